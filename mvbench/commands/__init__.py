@@ -1,0 +1,1 @@
+"""One module per CLI command; each is a thin wrapper around a Python API function."""

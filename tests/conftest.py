@@ -1,0 +1,43 @@
+"""Shared fixtures: where the real data lives (../shared/data or $MVBENCH_TEST_DATA)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _data_root() -> Path:
+    env = os.environ.get("MVBENCH_TEST_DATA")
+    return Path(env) if env else REPO.parent / "shared" / "data"
+
+
+DATA = _data_root()
+
+
+def need_data(*parts: str) -> Path:
+    """Path under the real test data; skip when absent, fail when MVBENCH_REQUIRE_TEST_DATA=1."""
+    p = DATA.joinpath(*parts)
+    if not p.exists():
+        msg = f"real test data not found: {p}"
+        if os.environ.get("MVBENCH_REQUIRE_TEST_DATA") == "1":
+            pytest.fail(msg + " (MVBENCH_REQUIRE_TEST_DATA=1)")
+        pytest.skip(msg)
+    return p
+
+
+@pytest.fixture(scope="session")
+def data_root() -> Path:
+    return need_data()
+
+
+@pytest.fixture(scope="session")
+def wildtrack_root() -> Path:
+    return need_data("wildtrack")
+
+
+@pytest.fixture(scope="session")
+def predictions_root() -> Path:
+    return need_data("predictions")
