@@ -15,7 +15,7 @@ from .errors import MvbenchError
 
 # name -> (module under mvbench.commands, attribute, one-line help shown by `mvbench --help`)
 COMMANDS: dict[str, tuple[str, str, str]] = {
-    "info": ("info", "info", "Describe a dataset folder: kind, cameras, grid, frames, splits."),
+    "info": ("info", "info_cmd", "Describe a dataset folder: kind, cameras, grid, frames, splits."),
     "eval": ("eval", "eval_cmd", "Score detection files: MODA/MODP/precision/recall with CIs."),
     "synth": ("synth", "synth_cmd", "Write a seeded synthetic multiview dataset in the real layout."),
     "demo": ("demo", "demo_cmd", "Run the whole pipeline on a built-in synthetic demo."),

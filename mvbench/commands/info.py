@@ -1,0 +1,48 @@
+"""`mvbench info ROOT [--json]`."""
+from __future__ import annotations
+
+import json
+
+import click
+
+
+def info(root, kind=None, as_json=False) -> dict:
+    """Summary of a dataset folder (see Dataset.summary); the same dict the command prints."""
+    from ..datasets import load_dataset
+    return load_dataset(root, kind=kind).summary()
+
+
+def _text(s: dict) -> str:
+    g = s["grid"]
+    lines = [f"dataset   {s['root']}", f"kind      {s['kind']}" + ("  (mvbench synthetic)" if s["synthetic"] else ""),
+             f"grid      {g['shape'][0]} x {g['shape'][1]} cells of {g['cell'] * 100:g} cm from "
+             f"({g['origin'][0]:g}, {g['origin'][1]:g}) m; area {g['area_m'][0]:g} x {g['area_m'][1]:g} m",
+             f"frames    {s['frames']['count']} ({s['frames']['first']}..{s['frames']['last']}); "
+             f"train {s['frames']['train']}, test {s['frames']['test']}"
+             + (f" ({s['frames']['test_range'][0]}..{s['frames']['test_range'][1]})" if s['frames']['test_range'] else ""),
+             f"people    {s['people']['total']} (per frame mean {s['people']['per_frame_mean']}, max {s['people']['per_frame_max']})"]
+    o = s["outside"]
+    lines.append(f"outside   {o['people']} people in {o['frames']} frames" if o else "outside   none")
+    im = s["images"]
+    lines.append("images    " + (f"present, per view {im['per_view']}" + (f", image = frame {im['frame_offset']:+d}" if im['frame_offset'] else "")
+                                 if im["present"] else "none"))
+    lines.append("cameras")
+    for c in s["cameras"]:
+        lines.append(f"  {c['name']:<8} {c['resolution'][0]}x{c['resolution'][1]}  centre "
+                     f"({c['centre_m'][0]:.2f}, {c['centre_m'][1]:.2f}) m, height {c['height_m']:.2f} m"
+                     + ("  distortion" if c["distortion"] else "") + ("  (released with negative depth sign)" if c["depth_sign"] < 0 else ""))
+    return "\n".join(lines)
+
+
+@click.command("info")
+@click.argument("root", type=click.Path())
+@click.option("--kind", type=click.Choice(["wildtrack", "wildtrack+", "multiviewx", "multiviewx+"]), default=None,
+              help="Dataset kind (default: detected from the layout).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def info_cmd(root, kind, as_json):
+    """Describe a dataset folder: kind, cameras, grid and area in metres, frames, splits, people."""
+    s = info(root, kind)
+    click.echo(json.dumps(s, indent=2) if as_json else _text(s))
+
+
+info_cmd.name = "info"

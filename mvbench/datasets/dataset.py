@@ -1,0 +1,243 @@
+"""The Dataset object: cameras, grid, frames, splits, people, outside people, images, ground truth."""
+from __future__ import annotations
+
+import re
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataError, UsageError
+from ..geometry import Camera
+from ..grid import GroundGrid
+from .annotations import FrameAnnotations, load_json, read_frame, read_outside
+from .layout import (SYNTH_MARKER, TVEC_UNIT, base_kind, check_kind, default_grid, detect_kind,
+                     image_size_of, load_cameras, camera_names, standard_split)
+from .records import Box, OutsidePerson, Person
+
+_IMAGE_EXT = (".png", ".jpg", ".jpeg")
+
+
+class Dataset:
+    """A Wildtrack / MultiviewX (+) folder read in place. Frames keep the dataset's own numbers."""
+
+    def __init__(self, root: Path, kind: str, cameras: list[Camera], grid: GroundGrid,
+                 annotations: dict[int, FrameAnnotations], outside_files: dict[int, Path],
+                 image_offset: int, synthetic: dict | None):
+        self.root = root
+        self.kind = kind
+        self.cameras = cameras
+        self.grid = grid
+        self._ann = annotations
+        self._outside_files = outside_files
+        self.image_offset = image_offset
+        self.synthetic = synthetic
+
+    def __repr__(self) -> str:
+        return f"Dataset({str(self.root)!r}, kind={self.kind!r}, views={self.n_views}, frames={len(self.frames)})"
+
+    # ---- structure -------------------------------------------------------------------
+    @property
+    def n_views(self) -> int:
+        return len(self.cameras)
+
+    @cached_property
+    def frames(self) -> list[int]:
+        return sorted(self._ann)
+
+    def split(self, name: str = "test") -> list[int]:
+        """Frame numbers of 'train', 'test' (the field's: last 10 % of frames) or 'all'."""
+        return standard_split(self.kind, self.frames, name)
+
+    def _frames_of(self, split) -> list[int]:
+        if split is None or isinstance(split, str):
+            return self.split(split or "all")
+        return [int(f) for f in split]
+
+    def annotations(self, frame: int) -> FrameAnnotations:
+        try:
+            return self._ann[int(frame)]
+        except KeyError:
+            raise UsageError(f"frame {frame} is not annotated in this dataset", self.root,
+                             hint=f"frames run {self.frames[0]}..{self.frames[-1]}" if self.frames else None)
+
+    # ---- people ----------------------------------------------------------------------
+    def people(self, frame: int) -> list[Person]:
+        """Annotated people of a frame, with world xy in metres and a Box or None per view."""
+        a = self.annotations(frame)
+        xy = self.grid.pid_to_xy(a.pids)
+        out = []
+        for i in range(len(a.ids)):
+            boxes = tuple(None if np.isnan(b[0]) else Box(*map(float, b)) for b in a.boxes[i])
+            out.append(Person(int(a.ids[i]), int(a.pids[i]), xy[i], boxes))
+        return out
+
+    def outside(self, frame: int) -> list[OutsidePerson]:
+        """People outside the area ("+" variants); [] for frames without an outside file."""
+        path = self._outside_files.get(int(frame))
+        if path is None:
+            return []
+        out = []
+        for p in read_outside(path, self.n_views, TVEC_UNIT[base_kind(self.kind)]):
+            pts = [w for w in p["world_points"] if w is not None]
+            out.append(OutsidePerson(p["id"], np.mean(pts, axis=0)[:2],
+                                     tuple(None if b is None else Box(*b) for b in p["boxes"]),
+                                     tuple(p["standing_points"]), tuple(p["world_points"])))
+        return out
+
+    @property
+    def has_outside(self) -> bool:
+        return bool(self._outside_files)
+
+    def ground_truth(self, split="all") -> "pd.DataFrame":
+        """DataFrame[frame, x, y, id] in metres, as the field builds gt.txt: a person counts when at
+        least one view has a box. ``split``: 'train', 'test', 'all' or a list of frames."""
+        import pandas as pd
+        frames, pids, ids = [], [], []
+        for f in self._frames_of(split):
+            a = self.annotations(f)
+            keep = a.visible
+            frames.append(np.full(int(keep.sum()), f, dtype=np.int64))
+            pids.append(a.pids[keep])
+            ids.append(a.ids[keep])
+        fr = np.concatenate(frames) if frames else np.zeros(0, np.int64)
+        pid = np.concatenate(pids) if pids else np.zeros(0, np.int64)
+        xy = self.grid.pid_to_xy(pid).reshape(-1, 2)
+        return pd.DataFrame({"frame": fr, "x": xy[:, 0], "y": xy[:, 1],
+                             "id": np.concatenate(ids) if ids else np.zeros(0, np.int64)})
+
+    # ---- images ----------------------------------------------------------------------
+    @cached_property
+    def _images(self) -> dict[int, dict[int, Path]]:
+        """view -> {image number -> path}, indexed once."""
+        out = {}
+        for v in range(self.n_views):
+            d = self.root / "Image_subsets" / f"C{v + 1}"
+            imgs = {}
+            if d.is_dir():
+                for p in d.iterdir():
+                    if p.suffix.lower() in _IMAGE_EXT and p.stem.isdigit():
+                        imgs[int(p.stem)] = p
+            out[v] = imgs
+        return out
+
+    @property
+    def has_images(self) -> bool:
+        return any(self._images.values())
+
+    def image_path(self, frame: int, view: int) -> Path | None:
+        """Path of a frame's image in a view, or None when absent (PNG or JPG)."""
+        return self._images.get(int(view), {}).get(int(frame) + self.image_offset)
+
+    def load_image(self, frame: int, view: int) -> np.ndarray:
+        """RGB uint8 (H, W, 3) image; needs OpenCV (the 'images' extra)."""
+        p = self.image_path(frame, view)
+        if p is None:
+            raise DataError(f"no image for frame {frame} in view {view}", self.root / "Image_subsets")
+        from ..imageio import read_image
+        return read_image(p)
+
+    # ---- summary ---------------------------------------------------------------------
+    def summary(self) -> dict:
+        """Everything `mvbench info` prints, as plain JSON-able data (metres)."""
+        counts = np.array([int(self._ann[f].visible.sum()) for f in self.frames]) if self.frames else np.zeros(1)
+        x0, x1, y0, y1 = self.grid.extent
+        n_out = [len(self.outside(f)) for f in sorted(self._outside_files)]
+        return {
+            "root": str(self.root), "kind": self.kind, "synthetic": bool(self.synthetic),
+            "cameras": [{"name": c.name, "resolution": list(c.image_size),
+                         "centre_m": [round(float(v), 3) for v in c.center],
+                         "height_m": round(float(c.center[2]), 3), "distortion": c.has_distortion,
+                         "depth_sign": c.depth_sign} for c in self.cameras],
+            "grid": {**self.grid.to_dict(), "extent_m": [x0, x1, y0, y1],
+                     "area_m": [round(x1 - x0, 3), round(y1 - y0, 3)]},
+            "frames": {"count": len(self.frames), "first": self.frames[0] if self.frames else None,
+                       "last": self.frames[-1] if self.frames else None,
+                       "train": len(self.split("train")), "test": len(self.split("test")),
+                       "test_range": [self.split("test")[0], self.split("test")[-1]] if self.split("test") else None},
+            "people": {"total": int(counts.sum()), "per_frame_mean": round(float(counts.mean()), 2),
+                       "per_frame_max": int(counts.max())},
+            "outside": {"frames": len(n_out), "people": int(sum(n_out))} if n_out else None,
+            "images": {"present": self.has_images,
+                       "per_view": [len(self._images[v]) for v in range(self.n_views)],
+                       "frame_offset": self.image_offset},
+        }
+
+
+def _frame_number(path: Path) -> int | None:
+    m = re.match(r"(\d+)", path.stem)
+    return int(m.group(1)) if m else None
+
+
+def load_dataset(root, kind: str | None = None, intrinsics: str | None = None,
+                 distortion: bool | None = None, image_offset: int | None = None) -> Dataset:
+    """Read a dataset folder in place. ``kind`` ('wildtrack', 'wildtrack+', 'multiviewx',
+    'multiviewx+') is detected from the layout when None. ``intrinsics`` picks the calibration
+    folder (default: Wildtrack 'intrinsic_zero', MultiviewX 'intrinsic'); ``distortion=False``
+    ignores distortion. ``image_offset``: image number = frame + offset (detected when None:
+    MultiviewX's first demo release pairs image N with annotation N+1)."""
+    root = Path(root)
+    if not root.exists():
+        raise DataError("dataset folder not found", root)
+    if not root.is_dir():
+        raise DataError("not a folder", root)
+    synthetic = None
+    if (root / SYNTH_MARKER).is_file():
+        synthetic = load_json(root / SYNTH_MARKER)
+    if not (root / "calibrations").is_dir() or not (root / "annotations_positions").is_dir():
+        raise DataError("not a dataset folder: expected calibrations/ and annotations_positions/", root,
+                        hint="point at the folder that holds Image_subsets/, annotations_positions/, calibrations/")
+    detected = detect_kind(root)
+    if synthetic and synthetic.get("kind"):
+        detected = check_kind(synthetic["kind"]) if "+" in synthetic["kind"] or not detected.endswith("+") \
+            else check_kind(synthetic["kind"]) + "+"
+    kind = check_kind(kind) if kind else detected
+    if base_kind(kind) != base_kind(detected):
+        raise UsageError(f"folder looks like {detected}, not {kind}", root)
+    grid = GroundGrid.from_dict(synthetic["grid"]) if synthetic and synthetic.get("grid") else default_grid(kind)
+
+    ann_files = sorted((root / "annotations_positions").glob("*.json"))
+    if not ann_files:
+        raise DataError("no annotation files (*.json)", root / "annotations_positions")
+    out_dir = root / "annotations_positions_outside"
+    outside_files = {}
+    if out_dir.is_dir():
+        pattern = "_all.json" if base_kind(kind) == "wildtrack" else "_outside.json"
+        for p in sorted(out_dir.glob("*.json")):
+            f = _frame_number(p)
+            if f is not None and (p.name.endswith(pattern) or p.name.endswith(("_outside.json", "_all.json"))):
+                outside_files.setdefault(f, p)
+    if kind.endswith("+") and not outside_files:
+        raise DataError(f"kind {kind} needs annotations_positions_outside/*.json files", out_dir)
+
+    names = camera_names(root)
+    sizes = {}
+    if synthetic and synthetic.get("image_size"):
+        sizes = {n: tuple(synthetic["image_size"]) for n in names}
+    for v, n in enumerate(names):
+        d = root / "Image_subsets" / f"C{v + 1}"
+        if d.is_dir():
+            first = next((p for p in sorted(d.iterdir()) if p.suffix.lower() in _IMAGE_EXT), None)
+            s = image_size_of(first) if first else None
+            if s:
+                sizes[n] = s
+    cameras = load_cameras(root, kind, grid, intrinsics, distortion, sizes)
+
+    annotations = {}
+    for p in ann_files:
+        f = _frame_number(p)
+        if f is None:
+            raise DataError("annotation file name is not a frame number", p)
+        annotations[f] = read_frame(p, len(cameras))
+
+    ds = Dataset(root, kind, cameras, grid, annotations, outside_files, 0, synthetic)
+    if image_offset is None:
+        image_offset = 0
+        imgs = set(ds._images.get(0, {}))
+        if imgs:
+            fr = set(ds.frames)
+            # MultiviewX's first demo release pairs image N with annotation N+1
+            if not fr <= imgs and {f - 1 for f in fr} <= imgs:
+                image_offset = -1
+    ds.image_offset = int(image_offset)
+    return ds

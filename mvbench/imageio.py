@@ -1,0 +1,35 @@
+"""Image reading/writing through OpenCV (imported here only; the 'images' extra)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataError, UsageError
+
+
+def _cv2():
+    try:
+        import cv2
+    except ImportError:
+        raise UsageError("this needs OpenCV", hint='pip install "mvbench[images]"')
+    return cv2
+
+
+def read_image(path) -> np.ndarray:
+    """RGB uint8 (H, W, 3)."""
+    cv2 = _cv2()
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DataError("cannot decode image", path)
+    return img[:, :, ::-1].copy()
+
+
+def encode_image(rgb: np.ndarray, ext: str, quality: int = 90) -> bytes:
+    """Encode an RGB uint8 image as PNG or JPEG bytes (deterministic for the same input)."""
+    cv2 = _cv2()
+    params = [cv2.IMWRITE_JPEG_QUALITY, quality] if ext.lower() in (".jpg", ".jpeg") else [cv2.IMWRITE_PNG_COMPRESSION, 3]
+    ok, buf = cv2.imencode(ext, np.ascontiguousarray(rgb[:, :, ::-1]), params)
+    if not ok:
+        raise UsageError(f"cannot encode image as {ext}")
+    return buf.tobytes()
