@@ -11,7 +11,7 @@ from ..errors import DataError, UsageError
 from ..geometry import Camera
 from ..grid import GroundGrid
 from .annotations import FrameAnnotations, load_json, read_frame, read_outside
-from .layout import (SYNTH_MARKER, TVEC_UNIT, base_kind, check_kind, default_grid, detect_kind,
+from .layout import (SYNTH_MARKER, base_kind, check_kind, default_grid, detect_kind,
                      image_size_of, load_cameras, camera_names, standard_split)
 from .records import Box, OutsidePerson, Person
 
@@ -78,7 +78,9 @@ class Dataset:
         if path is None:
             return []
         out = []
-        for p in read_outside(path, self.n_views, TVEC_UNIT[base_kind(self.kind)]):
+        # MultiviewX+ *_outside.json files write metres; Wildtrack+ *_all.json files centimetres
+        unit = 0.01 if path.name.endswith("_all.json") else 1.0
+        for p in read_outside(path, self.n_views, unit):
             pts = [w for w in p["world_points"] if w is not None]
             out.append(OutsidePerson(p["id"], np.mean(pts, axis=0)[:2],
                                      tuple(None if b is None else Box(*b) for b in p["boxes"]),
