@@ -1,0 +1,77 @@
+import numpy as np
+import pytest
+
+from mvbench.geometry import Camera, rodrigues, rotation_to_rvec
+
+cv2 = pytest.importorskip("cv2")
+
+
+def _camera(dist=None, sign=1):
+    K = np.array([[1000.0, 0, 960], [0, 990, 540], [0, 0, 1]])
+    # looking at the origin from (8, -6, 3)
+    c = np.array([8.0, -6.0, 3.0])
+    fwd = -c / np.linalg.norm(c)
+    right = np.cross(fwd, [0, 0, 1.0]); right /= np.linalg.norm(right)
+    down = np.cross(fwd, right)
+    R = np.stack([right, down, fwd])
+    return Camera(K=K, R=sign * R, t=-(sign * R) @ c, dist=np.zeros(5) if dist is None else dist, depth_sign=sign)
+
+
+def test_rodrigues_matches_opencv_both_ways():
+    rng = np.random.default_rng(0)
+    for r in rng.normal(size=(20, 3)):
+        assert np.allclose(rodrigues(r), cv2.Rodrigues(r)[0], atol=1e-12)
+        assert np.allclose(rodrigues(rotation_to_rvec(rodrigues(r))), rodrigues(r), atol=1e-9)
+
+
+@pytest.mark.parametrize("dist", [None, np.array([-0.3, 0.1, 0.001, -0.002, -0.02])])
+def test_project_matches_cv2_projectPoints(dist):
+    cam = _camera(dist)
+    pts = np.random.default_rng(1).uniform([-3, -3, 0], [3, 3, 2], size=(200, 3))
+    ref = cv2.projectPoints(pts, cam.rvec, cam.t, cam.K, cam.dist)[0].reshape(-1, 2)
+    assert np.allclose(cam.project(pts), ref, atol=1e-6)
+
+
+def test_points_behind_the_camera_are_nan_and_flagged_not_mirrored():
+    cam = _camera()
+    behind = cam.center + (cam.center - np.zeros(3))  # further away, opposite side of the camera
+    uv, front = cam.project(np.stack([np.zeros(3), behind]), return_mask=True)
+    assert front.tolist() == [True, False]
+    assert np.isfinite(uv[0]).all() and np.isnan(uv[1]).all()
+
+
+@pytest.mark.parametrize("dist", [None, np.array([-0.3, 0.1, 0.001, -0.002, -0.02])])
+def test_ground_points_invert_projection(dist):
+    cam = _camera(dist)
+    pts = np.c_[np.random.default_rng(2).uniform(-3, 3, size=(100, 2)), np.zeros(100)]
+    back = cam.ground_points(cam.project(pts))
+    assert np.allclose(back, pts, atol=1e-6)
+
+
+def test_sky_pixels_do_not_hit_the_ground():
+    cam = _camera()
+    P, ok = cam.ground_points(np.array([[960.0, -2000.0]]), return_mask=True)
+    assert not ok[0] and np.isnan(P).all()
+
+
+def test_vertical_plane_recovers_head_height():
+    cam = _camera()
+    foot = np.array([[1.0, 0.5]])
+    head = np.array([[1.0, 0.5, 1.8]])
+    P = cam.vertical_plane_points(cam.project(head), foot)
+    assert np.allclose(P, head, atol=1e-9)
+
+
+def test_negative_depth_sign_projects_like_the_positive_camera():
+    pos, neg = _camera(sign=1), _camera(sign=-1)
+    pts = np.c_[np.random.default_rng(3).uniform(-2, 2, size=(50, 2)), np.zeros(50)]
+    assert np.allclose(pos.project(pts), neg.project(pts))
+    assert np.allclose(neg.ground_points(neg.project(pts)), pts, atol=1e-9)
+    assert np.allclose(pos.center, neg.center)
+
+
+def test_homography_maps_ground_points():
+    cam = _camera()
+    pts = np.c_[np.random.default_rng(4).uniform(-2, 2, size=(30, 2)), np.zeros(30)]
+    h = np.c_[pts[:, :2], np.ones(30)] @ cam.ground_homography().T
+    assert np.allclose(h[:, :2] / h[:, 2:], cam.project(pts), atol=1e-8)

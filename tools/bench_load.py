@@ -1,0 +1,45 @@
+#!/usr/bin/env python3
+"""Benchmark the foundation: `import mvbench`, and loading all 400 Wildtrack annotation files +
+building the ground-truth table. Targets (issue 2): import < 0.5 s without torch/cv2/matplotlib;
+load + ground truth < 1 s. Prints the best of N runs, each in a fresh interpreter.
+
+    python tools/bench_load.py [--data ../shared/data] [--repeat 5]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+IMPORT = ("import time; t = time.perf_counter(); import mvbench, sys; "
+          "dt = time.perf_counter() - t; import json; "
+          "print(json.dumps({'s': dt, 'heavy': [m for m in ('torch', 'cv2', 'matplotlib') if m in sys.modules]}))")
+LOAD = ("import time, json; t = time.perf_counter(); import mvbench; "
+        "ds = mvbench.load_dataset({root!r}); t1 = time.perf_counter(); gt = ds.ground_truth('all'); "
+        "t2 = time.perf_counter(); print(json.dumps({{'load': t1 - t, 'gt': t2 - t1, 'total': t2 - t, 'rows': len(gt)}}))")
+
+
+def run(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args()
+    imports = [run(IMPORT) for _ in range(a.repeat)]
+    best = min(imports, key=lambda r: r["s"])
+    print(f"import mvbench: best {best['s'] * 1000:.0f} ms of {a.repeat}; heavy modules loaded: {best['heavy'] or 'none'}")
+    root = str(Path(a.data) / "wildtrack")
+    loads = [run(LOAD.format(root=root)) for _ in range(a.repeat)]
+    b = min(loads, key=lambda r: r["total"])
+    print(f"Wildtrack, 400 annotation files -> ground truth ({b['rows']} rows), including import: "
+          f"best {b['total'] * 1000:.0f} ms (load {b['load'] * 1000:.0f} ms, table {b['gt'] * 1000:.0f} ms) of {a.repeat}")
+
+
+if __name__ == "__main__":
+    main()
