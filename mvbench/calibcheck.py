@@ -1,0 +1,504 @@
+"""Is the rig right? Per-camera calibration checks against the dataset's own annotations.
+
+Three families of checks, each per camera, then a verdict (ok / warn / fail with reasons):
+
+- *sanity*: R orthonormal with det +1, K plausible (focal > 0, principal point inside the
+  image), camera centre above the ground, depth-sign convention, the fraction of the detection
+  area the camera sees;
+- *reprojection*: each annotated ground position projected into each view where the person has
+  a box, against the box's bottom centre (pixels, and relative to the box height), with the
+  calibration's distortion and with distortion ignored; binned over the ground (BEV map);
+- *cross-view*: box bottoms of the same person back-projected to the ground from every view;
+  spread in metres and distance to the annotated position.
+
+Boxes clipped at the image border are ignored (their bottom centre is not the foot). All
+world quantities are metres; image quantities are pixels.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UsageError
+from .geometry import Camera
+from .grid import GroundGrid
+
+#: Verdict thresholds (see docs/calibration.md for how they were chosen from real data).
+THRESHOLDS: dict[str, float] = {
+    # median foot-point residual / box height: real Wildtrack 0.017-0.041, MultiviewX v1
+    # 0.026-0.040; HEAD MultiviewX calibrations on the v1 annotations 0.08-0.13
+    "rel_median_warn": 0.05,
+    "rel_median_fail": 0.08,
+    # a camera stands out from the rig: its relative median exceeds both this factor times and
+    # this margin above the median of the other cameras' (real Wildtrack: at most 1.3x, +0.01)
+    "outlier_factor": 2.0,
+    "outlier_margin": 0.02,
+    # residuals below this many pixels never warn (tiny boxes make relative errors noisy)
+    "abs_floor_px": 3.0,
+    # systematic offset |mean (du, dv)| / median box height
+    "rel_bias_warn": 0.04,
+    # ignoring the calibration's distortion moves foot points by more than this (median, px)
+    "distortion_shift_warn_px": 3.0,
+    # ground plane: median distance (m) from a view's back-projected box bottom to the annotated
+    # position (real Wildtrack 0.07-0.12, MultiviewX v1 0.08-0.09; the eval radius is 0.5 m)
+    "ground_median_warn_m": 0.2,
+    "ground_median_fail_m": 0.4,
+    # sanity
+    "orthonormal_tol": 1e-6,
+    "aspect_warn": 0.05,          # |fx/fy - 1|
+    "principal_offset_note": 0.15,  # |pp - image centre| / image size, per axis (Wildtrack IDIAP2: 0.165)
+    "coverage_warn": 0.05,        # fraction of the area seen
+    "behind_fail": 0.01,          # fraction of annotated boxes whose ground point is behind the camera
+    "min_observations": 10,       # fewer unclipped boxes than this: residual checks inconclusive
+}
+
+
+@dataclass
+class CameraVerdict:
+    """A camera's status ('ok', 'warn', 'fail') with the reasons; ``notes`` never change it."""
+
+    name: str
+    status: str = "ok"
+    reasons: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def flag(self, level: str, reason: str) -> None:
+        order = {"ok": 0, "warn": 1, "fail": 2}
+        if order[level] > order[self.status]:
+            self.status = level
+        self.reasons.append(f"{level}: {reason}")
+
+    def to_dict(self) -> dict:
+        return {"camera": self.name, "status": self.status, "reasons": list(self.reasons), "notes": list(self.notes)}
+
+
+# ---- sanity ---------------------------------------------------------------------------------
+def coverage_fraction(cam: Camera, grid: GroundGrid, step: float = 0.1) -> float:
+    """Fraction of the detection area (sampled every ``step`` m) in front of ``cam`` and in its image."""
+    x0, x1, y0, y1 = grid.extent
+    xs = np.arange(x0 + step / 2, x1, step)
+    ys = np.arange(y0 + step / 2, y1, step)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    P = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    uv = cam.project(P, distort=True)
+    return float(cam.in_image(uv).mean())
+
+
+def camera_sanity(cam: Camera, grid: GroundGrid) -> dict:
+    """Intrinsic and extrinsic plausibility of one camera, as plain numbers."""
+    w, h = cam.image_size
+    K = cam.K
+    R = cam.R
+    ortho = float(np.linalg.norm(R.T @ R - np.eye(3)))
+    fx, fy, cx, cy = float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+    return {
+        "orthonormality_error": ortho,
+        "det_R": float(np.linalg.det(R)),
+        "fx": fx, "fy": fy, "cx": cx, "cy": cy, "skew": float(K[0, 1]),
+        "aspect": fx / fy if fy else float("nan"),
+        "principal_offset": [(cx - w / 2) / w, (cy - h / 2) / h],
+        "principal_inside": bool(0 <= cx < w and 0 <= cy < h),
+        "image_size": [w, h],
+        "centre_m": [float(v) for v in cam.center],
+        "height_m": float(cam.center[2]),
+        "depth_sign": int(cam.depth_sign),
+        "distortion": [float(v) for v in cam.dist],
+        "has_distortion": cam.has_distortion,
+        "coverage": coverage_fraction(cam, grid),
+    }
+
+
+# ---- reprojection ---------------------------------------------------------------------------
+def _residual_table(ds, cameras: list[Camera] | None = None, frames=None):
+    """foot_point_residuals with and without distortion side by side (one row per box)."""
+    from .reprojection import foot_point_residuals
+    view = _DatasetView(ds, cameras, frames)
+    on = foot_point_residuals(view, distort=True)
+    off = foot_point_residuals(view, distort=False)
+    on["u_nodist"], on["v_nodist"] = off["u"].to_numpy(), off["v"].to_numpy()
+    on["err_nodist"] = off["err"].to_numpy()
+    on["du_nodist"], on["dv_nodist"] = off["du"].to_numpy(), off["dv"].to_numpy()
+    on["rel"] = on["err"] / on["box_h"]
+    on["rel_nodist"] = on["err_nodist"] / on["box_h"]
+    on["dist_shift"] = np.hypot(on["u"] - on["u_nodist"], on["v"] - on["v_nodist"])
+    return on
+
+
+class _DatasetView:
+    """The attributes foot_point_residuals reads, with cameras and frames substituted."""
+
+    def __init__(self, ds, cameras=None, frames=None):
+        self._ds = ds
+        self.cameras = cameras if cameras is not None else ds.cameras
+        self.grid = ds.grid
+        self.frames = list(frames) if frames is not None else ds.frames
+
+    def annotations(self, frame):
+        return self._ds.annotations(frame)
+
+
+def _q(a, q) -> float:
+    a = np.asarray(a, dtype=np.float64)
+    a = a[np.isfinite(a)]
+    return float(np.quantile(a, q)) if a.size else float("nan")
+
+
+def residual_stats(df) -> dict:
+    """Per-camera summary of a residual table restricted to one view (unclipped, in front)."""
+    use = df[~df["clipped"] & df["front"]]
+    n_behind = int((~df["front"]).sum())
+    out = {"n": int(len(use)), "n_clipped": int(df["clipped"].sum()), "n_behind": n_behind,
+           "behind_fraction": n_behind / len(df) if len(df) else 0.0,
+           "box_h_median": _q(use["box_h"], 0.5)}
+    for suffix, key in (("", "distortion"), ("_nodist", "no_distortion")):
+        e, du, dv = use["err" + suffix], use["du" + suffix], use["dv" + suffix]
+        out[key] = {"median_px": _q(e, 0.5), "p90_px": _q(e, 0.9), "mean_px": float(e.mean()) if len(e) else float("nan"),
+                    "bias_px": [float(du.mean()) if len(du) else float("nan"), float(dv.mean()) if len(dv) else float("nan")],
+                    "rel_median": _q(use["rel" + suffix], 0.5), "rel_p90": _q(use["rel" + suffix], 0.9)}
+    out["distortion_shift_px"] = _q(use["dist_shift"], 0.5)
+    return out
+
+
+def bev_residual_map(df, grid: GroundGrid, cell: float = 1.0, min_count: int = 3, column: str = "rel") -> dict:
+    """Residuals binned on the ground: per ``cell``-metre bin, count and median of ``column``.
+
+    Returns {'extent': (x0, x1, y0, y1), 'cell', 'count' (nx, ny), 'median' (nx, ny), NaN where
+    fewer than ``min_count`` boxes}; index [ix, iy] along world X and Y.
+    """
+    use = df[~df["clipped"] & df["front"]]
+    x0, x1, y0, y1 = grid.extent
+    nx, ny = int(np.ceil((x1 - x0) / cell)), int(np.ceil((y1 - y0) / cell))
+    ix = np.clip(np.floor((use["x"].to_numpy() - x0) / cell).astype(int), 0, nx - 1)
+    iy = np.clip(np.floor((use["y"].to_numpy() - y0) / cell).astype(int), 0, ny - 1)
+    val = use[column].to_numpy()
+    count = np.zeros((nx, ny), dtype=np.int64)
+    med = np.full((nx, ny), np.nan)
+    flat = ix * ny + iy
+    order = np.argsort(flat, kind="stable")
+    flat_s, val_s = flat[order], val[order]
+    starts = np.flatnonzero(np.r_[True, flat_s[1:] != flat_s[:-1]]) if len(flat_s) else np.zeros(0, int)
+    ends = np.r_[starts[1:], len(flat_s)]
+    for s, e in zip(starts, ends):
+        k = flat_s[s]
+        count.flat[k] = e - s
+        if e - s >= min_count:
+            med.flat[k] = np.median(val_s[s:e])
+    return {"extent": (x0, x0 + nx * cell, y0, y0 + ny * cell), "cell": cell, "count": count, "median": med,
+            "column": column}
+
+
+def edge_profile(df, grid: GroundGrid, bands=(0.0, 1.0, 2.0, 4.0, np.inf)) -> list[dict]:
+    """Median relative residual by distance (m) of the annotated position to the area's border."""
+    use = df[~df["clipped"] & df["front"]]
+    x0, x1, y0, y1 = grid.extent
+    x, y = use["x"].to_numpy(), use["y"].to_numpy()
+    d = np.minimum.reduce([x - x0, x1 - x, y - y0, y1 - y])
+    out = []
+    for lo, hi in zip(bands[:-1], bands[1:]):
+        sel = (d >= lo) & (d < hi)
+        r = use["rel"].to_numpy()[sel]
+        e = use["err"].to_numpy()[sel]
+        out.append({"from_m": float(lo), "to_m": float(hi), "n": int(sel.sum()),
+                    "median_px": _q(e, 0.5), "rel_median": _q(r, 0.5), "rel_p90": _q(r, 0.9)})
+    return out
+
+
+def hot_spots(bev: dict, top: int = 5, min_count: int = 10) -> list[dict]:
+    """The ``top`` BEV bins with the largest median residual (at least ``min_count`` boxes)."""
+    med = np.where(bev["count"] >= min_count, bev["median"], np.nan)
+    flat = np.where(np.isfinite(med.ravel()))[0]
+    if not len(flat):
+        return []
+    order = flat[np.argsort(-med.ravel()[flat], kind="stable")][:top]
+    x0, _, y0, _ = bev["extent"]
+    c = bev["cell"]
+    ny = med.shape[1]
+    return [{"x_m": [x0 + (k // ny) * c, x0 + (k // ny + 1) * c], "y_m": [y0 + (k % ny) * c, y0 + (k % ny + 1) * c],
+             "n": int(bev["count"].flat[k]), bev["column"] + "_median": float(med.flat[k])} for k in order]
+
+
+# ---- cross-view ---------------------------------------------------------------------------
+def cross_view_table(df, cameras: list[Camera]):
+    """Back-project unclipped box bottoms to the ground, per box: gx, gy (m), distance to the
+    annotated position ``d_annot`` and to the median of the person's other views ``d_loo`` (m)."""
+    import pandas as pd
+    use = df[~df["clipped"]].copy()
+    gx = np.full(len(use), np.nan)
+    gy = np.full(len(use), np.nan)
+    views = use["view"].to_numpy()
+    pix = use[["bu", "bv"]].to_numpy()
+    for v, cam in enumerate(cameras):
+        sel = views == v
+        if sel.any():
+            P = cam.ground_points(pix[sel], distort=True)
+            gx[sel], gy[sel] = P[:, 0], P[:, 1]
+    use["gx"], use["gy"] = gx, gy
+    use = use[np.isfinite(gx) & np.isfinite(gy)]
+    use["d_annot"] = np.hypot(use["gx"] - use["x"], use["gy"] - use["y"])
+    use = use.sort_values(["frame", "id", "view"], kind="stable")
+    fid = use["frame"].to_numpy() * (int(use["id"].max()) + 1 if len(use) else 1) + use["id"].to_numpy()
+    starts = np.flatnonzero(np.r_[True, fid[1:] != fid[:-1]]) if len(fid) else np.zeros(0, int)
+    sizes = np.diff(np.r_[starts, len(fid)])
+    n = np.repeat(sizes, sizes)
+    loo = np.full(len(use), np.nan)
+    G = use[["gx", "gy"]].to_numpy()
+    # robust leave-one-out: distance to the coordinate-wise median of the person's other views,
+    # vectorised over people seen in the same number of views
+    for k in np.unique(sizes[sizes >= 2]):
+        idx = starts[sizes == k][:, None] + np.arange(k)          # (people, k)
+        pts = G[idx]                                               # (people, k, 2)
+        for j in range(k):
+            others = np.delete(pts, j, axis=1)
+            loo[idx[:, j]] = np.linalg.norm(pts[:, j] - np.median(others, axis=1), axis=1)
+    use["n_views"] = n
+    use["d_loo"] = loo
+    return pd.DataFrame(use)
+
+
+def cross_view_people(cv) -> dict:
+    """Per person (2+ views): spread (RMS distance to the centroid, m) and centroid error (m)."""
+    multi = cv[cv["n_views"] >= 2]
+    if not len(multi):
+        return {"people": 0, "spread_median_m": float("nan"), "spread_p90_m": float("nan"),
+                "centroid_error_median_m": float("nan"), "centroid_error_p90_m": float("nan")}
+    g = multi.groupby(["frame", "id"])
+    cx, cy = g["gx"].transform("mean"), g["gy"].transform("mean")
+    multi = multi.assign(r2=(multi["gx"] - cx) ** 2 + (multi["gy"] - cy) ** 2, cx=cx, cy=cy)
+    g = multi.groupby(["frame", "id"])
+    spread = np.sqrt(g["r2"].mean().to_numpy())
+    first = g[["cx", "cy", "x", "y"]].first()
+    cerr = np.hypot(first["cx"] - first["x"], first["cy"] - first["y"]).to_numpy()
+    return {"people": int(len(spread)), "spread_median_m": _q(spread, 0.5), "spread_p90_m": _q(spread, 0.9),
+            "centroid_error_median_m": _q(cerr, 0.5), "centroid_error_p90_m": _q(cerr, 0.9)}
+
+
+# ---- verdicts --------------------------------------------------------------------------------
+def camera_verdict(name: str, sanity: dict, res: dict, cross: dict, th: dict = THRESHOLDS,
+                   rig_rel_median: float = float("nan")) -> CameraVerdict:
+    """Apply the thresholds to one camera's numbers; ``rig_rel_median`` is the median of the
+    other cameras' relative median residuals (for the stands-out rule)."""
+    v = CameraVerdict(name)
+    if sanity["orthonormality_error"] > th["orthonormal_tol"]:
+        v.flag("fail", f"R is not orthonormal (|R'R - I| = {sanity['orthonormality_error']:.2g})")
+    if sanity["det_R"] < 0:
+        v.flag("fail", f"det R = {sanity['det_R']:.3f} (a reflection, not a rotation)")
+    if sanity["fx"] <= 0 or sanity["fy"] <= 0:
+        v.flag("fail", f"focal length not positive (fx {sanity['fx']:.1f}, fy {sanity['fy']:.1f})")
+    elif abs(sanity["aspect"] - 1) > th["aspect_warn"]:
+        v.flag("warn", f"fx/fy = {sanity['aspect']:.3f} (pixels far from square)")
+    if not sanity["principal_inside"]:
+        v.flag("fail", f"principal point ({sanity['cx']:.0f}, {sanity['cy']:.0f}) outside the "
+                       f"{sanity['image_size'][0]}x{sanity['image_size'][1]} image")
+    elif max(abs(o) for o in sanity["principal_offset"]) > th["principal_offset_note"]:
+        v.notes.append(f"principal point ({sanity['cx']:.0f}, {sanity['cy']:.0f}) is "
+                       f"{100 * max(abs(o) for o in sanity['principal_offset']):.0f} % of the image size off centre")
+    if sanity["height_m"] <= 0:
+        v.flag("fail", f"camera centre {sanity['height_m']:.2f} m, not above the ground")
+    if sanity["coverage"] == 0:
+        v.flag("fail", "sees none of the detection area")
+    elif sanity["coverage"] < th["coverage_warn"]:
+        v.flag("warn", f"sees only {100 * sanity['coverage']:.1f} % of the detection area")
+    if sanity["depth_sign"] < 0:
+        v.notes.append("extrinsics released with negative depth sign (visible points at camera z < 0); handled")
+    if abs(sanity["skew"]) > 1e-9:
+        v.notes.append(f"non-zero skew {sanity['skew']:.3g}")
+
+    if res["behind_fraction"] > th["behind_fail"]:
+        v.flag("fail", f"{100 * res['behind_fraction']:.1f} % of annotated positions project behind the camera")
+    if res["n"] < th["min_observations"]:
+        v.notes.append(f"only {res['n']} unclipped boxes: residual checks inconclusive")
+    else:
+        d = res["distortion"]
+        rel, px = d["rel_median"], d["median_px"]
+        if px >= th["abs_floor_px"]:
+            if rel >= th["rel_median_fail"]:
+                v.flag("fail", f"median foot-point residual {px:.1f} px = {100 * rel:.1f} % of box height")
+            elif rel >= th["rel_median_warn"]:
+                v.flag("warn", f"median foot-point residual {px:.1f} px = {100 * rel:.1f} % of box height")
+        if (np.isfinite(rig_rel_median) and px >= th["abs_floor_px"] and rel < th["rel_median_warn"]
+                and rel > th["outlier_factor"] * rig_rel_median and rel - rig_rel_median > th["outlier_margin"]):
+            v.flag("warn", f"stands out from the rig: median residual {100 * rel:.1f} % of box height, "
+                           f"other cameras {100 * rig_rel_median:.1f} %")
+        bias = float(np.hypot(*d["bias_px"]))
+        if bias >= th["abs_floor_px"] and res["box_h_median"] > 0 and bias / res["box_h_median"] >= th["rel_bias_warn"]:
+            v.flag("warn", f"systematic offset ({d['bias_px'][0]:+.1f}, {d['bias_px'][1]:+.1f}) px "
+                           f"= {100 * bias / res['box_h_median']:.1f} % of median box height")
+        shift = res["distortion_shift_px"]
+        if sanity["has_distortion"] and shift >= th["distortion_shift_warn_px"]:
+            nd = res["no_distortion"]
+            v.flag("warn", f"distortion matters: ignoring it moves foot points by {shift:.1f} px (median); "
+                           f"mean offset ({d['bias_px'][0]:+.1f}, {d['bias_px'][1]:+.1f}) -> "
+                           f"({nd['bias_px'][0]:+.1f}, {nd['bias_px'][1]:+.1f}) px, median residual "
+                           f"{px:.1f} -> {nd['median_px']:.1f} px")
+    gm = cross.get("annot_median_m", float("nan"))
+    if cross.get("n", 0) >= th["min_observations"] and np.isfinite(gm):
+        if gm >= th["ground_median_fail_m"]:
+            v.flag("fail", f"box bottoms meet the ground {gm:.2f} m (median) from the annotated positions")
+        elif gm >= th["ground_median_warn_m"]:
+            v.flag("warn", f"box bottoms meet the ground {gm:.2f} m (median) from the annotated positions")
+    return v
+
+
+# ---- the whole check ----------------------------------------------------------------------
+@dataclass
+class CalibReport:
+    """Everything `mvbench check-calib` reports; ``to_dict()`` is its JSON."""
+
+    root: str
+    kind: str
+    calib_from: str | None
+    frames: list[int]
+    cameras: list[dict]
+    verdicts: list[CameraVerdict]
+    cross_view: dict
+    edge: list[dict]
+    hot_spots: list[dict]
+    thresholds: dict
+    residuals: "object" = None      # the per-box DataFrame (not in the JSON)
+    cross: "object" = None          # the per-box cross-view DataFrame (not in the JSON)
+    bev: dict | None = None
+    bev_cameras: list[dict] | None = None
+
+    @property
+    def status(self) -> str:
+        s = [v.status for v in self.verdicts]
+        return "fail" if "fail" in s else "warn" if "warn" in s else "ok"
+
+    @property
+    def failed(self) -> bool:
+        return self.status == "fail"
+
+    def to_dict(self) -> dict:
+        def clean(o):
+            if isinstance(o, dict):
+                return {k: clean(v) for k, v in o.items()}
+            if isinstance(o, (list, tuple)):
+                return [clean(v) for v in o]
+            if isinstance(o, (np.floating, float)):
+                f = float(o)
+                return None if not np.isfinite(f) else round(f, 6)
+            if isinstance(o, np.integer):
+                return int(o)
+            if isinstance(o, np.bool_):
+                return bool(o)
+            return o
+        bev = None
+        if self.bev is not None:
+            bev = {"extent_m": list(self.bev["extent"]), "cell_m": self.bev["cell"], "column": self.bev["column"],
+                   "index": "[ix, iy] along world X, Y", "count": self.bev["count"].tolist(),
+                   "median": [[None if not np.isfinite(x) else round(float(x), 5) for x in row] for row in self.bev["median"]]}
+        return clean({"root": self.root, "kind": self.kind, "calib_from": self.calib_from,
+                      "frames": {"count": len(self.frames), "first": self.frames[0] if self.frames else None,
+                                 "last": self.frames[-1] if self.frames else None},
+                      "status": self.status, "cameras": self.cameras,
+                      "verdicts": [v.to_dict() for v in self.verdicts], "cross_view": self.cross_view,
+                      "edge_profile": self.edge, "hot_spots": self.hot_spots, "thresholds": self.thresholds,
+                      "bev_map": bev})
+
+    def table(self) -> str:
+        """The terminal table: one row per camera, then reasons, edge profile and hot spots."""
+        lines = [f"dataset {self.root} ({self.kind})" + (f", calibrations from {self.calib_from}" if self.calib_from else ""),
+                 f"{len(self.frames)} frames; residuals: annotated ground position projected vs box bottom centre, "
+                 "clipped boxes ignored", ""]
+        hdr = (f"{'camera':<9}{'status':<7}{'n':>6}{'med px':>7}{'p90 px':>7}{'med %h':>7}{'bias dx,dy':>13}"
+               f"{'no-dist: med':>13}{'bias dx,dy':>13}{'shift':>6}{'gnd m':>7}{'loo m':>6}{'cover':>6}")
+        lines += [hdr, "-" * len(hdr)]
+        for c, v in zip(self.cameras, self.verdicts):
+            r, d = c["residuals"], c["residuals"]["distortion"]
+            nd = r["no_distortion"]
+            x = c["cross_view"]
+            lines.append(f"{c['name']:<9}{v.status:<7}{r['n']:>6}{d['median_px']:>7.1f}{d['p90_px']:>7.1f}"
+                         f"{100 * d['rel_median']:>7.1f}{d['bias_px'][0]:>+7.1f},{d['bias_px'][1]:>+5.1f}"
+                         f"{nd['median_px']:>13.1f}{nd['bias_px'][0]:>+7.1f},{nd['bias_px'][1]:>+5.1f}"
+                         f"{r['distortion_shift_px']:>6.1f}{x['annot_median_m']:>7.2f}{x['loo_median_m']:>6.2f}"
+                         f"{100 * c['sanity']['coverage']:>5.0f}%")
+        lines.append("(med/p90: pixels; %h: of box height; bias: mean (du, dv) projected - box; no-dist: distortion "
+                     "ignored; shift: median px moved by ignoring it; gnd: median m from box bottom on the ground to "
+                     "the annotated position; loo: to the median of the other views; cover: area seen)")
+        lines.append("")
+        for v in self.verdicts:
+            for s in v.reasons + [f"note: {n}" for n in v.notes]:
+                lines.append(f"  {v.name}: {s}")
+        cv = self.cross_view
+        lines += ["", f"cross-view: {cv['people']} people seen unclipped in 2+ views; spread median "
+                      f"{cv['spread_median_m']:.2f} m (p90 {cv['spread_p90_m']:.2f}); centroid to annotation median "
+                      f"{cv['centroid_error_median_m']:.2f} m (p90 {cv['centroid_error_p90_m']:.2f})",
+                  "residual vs distance of the position to the area border (all cameras):"]
+        for b in self.edge:
+            hi = "inf" if not np.isfinite(b["to_m"]) else f"{b['to_m']:g}"
+            lines.append(f"  {b['from_m']:g}-{hi} m: n {b['n']:>6}, median {b['median_px']:5.1f} px = "
+                         f"{100 * b['rel_median']:4.1f} % h (p90 {100 * b['rel_p90']:4.1f} %)" if b["n"] else
+                         f"  {b['from_m']:g}-{hi} m: no boxes")
+        if self.hot_spots:
+            lines.append(f"largest residuals on the ground ({self.bev['cell']:g} m bins, all cameras):")
+            for h in self.hot_spots:
+                lines.append(f"  x {h['x_m'][0]:6.1f}..{h['x_m'][1]:6.1f} m, y {h['y_m'][0]:6.1f}..{h['y_m'][1]:6.1f} m: "
+                             f"median {100 * h['rel_median']:.1f} % h over {h['n']} boxes")
+        lines += ["", f"overall: {self.status}"]
+        return "\n".join(lines)
+
+
+def load_cameras_from(calib_root, ds, intrinsics: str | None = None, distortion: bool | None = None) -> list[Camera]:
+    """Cameras read from another folder's calibrations/ (same camera names as ``ds``), keeping
+    ``ds``'s image sizes: to test one release's calibrations against another's annotations."""
+    from .datasets.layout import camera_names, load_cameras
+    from .errors import CalibrationError
+    calib_root = Path(calib_root)
+    if (calib_root / "extrinsic").is_dir() and not (calib_root / "calibrations").is_dir():
+        calib_root = calib_root.parent
+    if not (calib_root / "calibrations").is_dir():
+        raise CalibrationError("no calibrations/ folder", calib_root, hint="--calib-from takes a dataset folder or its calibrations/")
+    names = camera_names(calib_root)
+    have = [c.name for c in ds.cameras]
+    if names != have:
+        raise CalibrationError(f"cameras {names} differ from the dataset's {have}", calib_root / "calibrations")
+    sizes = {c.name: c.image_size for c in ds.cameras}
+    return load_cameras(calib_root, ds.kind, ds.grid, intrinsics, distortion, sizes)
+
+
+def check_calibration(root, kind: str | None = None, intrinsics: str | None = None, calib_from=None,
+                      distortion: bool | None = None,
+                      split: str = "all", bev_cell: float = 1.0, thresholds: dict | None = None,
+                      dataset=None, cameras: list[Camera] | None = None) -> CalibReport:
+    """Run every check on a dataset folder (or a loaded ``dataset``); see the module docstring.
+
+    ``calib_from``: read the cameras from this folder's calibrations/ instead; ``distortion=False``
+    ignores the distortion coefficients, as most loaders do; ``cameras``: use
+    these Camera objects instead (Python API). ``split``: which frames' annotations to use.
+    """
+    from .datasets import load_dataset
+    th = {**THRESHOLDS, **(thresholds or {})}
+    ds = dataset if dataset is not None else load_dataset(root, kind=kind, intrinsics=intrinsics, distortion=distortion)
+    if calib_from is not None and cameras is not None:
+        raise UsageError("give calib_from or cameras, not both")
+    cams = cameras if cameras is not None else (
+        load_cameras_from(calib_from, ds, intrinsics, distortion) if calib_from is not None else ds.cameras)
+    if len(cams) != ds.n_views:
+        raise UsageError(f"{len(cams)} cameras for a dataset with {ds.n_views} views")
+    frames = ds.split(split)
+    df = _residual_table(ds, cams, frames)
+    cv = cross_view_table(df, cams)
+    cam_rows = []
+    for v, cam in enumerate(cams):
+        sanity = camera_sanity(cam, ds.grid)
+        res = residual_stats(df[df["view"] == v])
+        c = cv[cv["view"] == v]
+        cross = {"n": int(len(c)), "annot_median_m": _q(c["d_annot"], 0.5), "annot_p90_m": _q(c["d_annot"], 0.9),
+                 "loo_median_m": _q(c["d_loo"], 0.5), "loo_p90_m": _q(c["d_loo"], 0.9)}
+        cam_rows.append({"view": v, "name": cam.name or f"view{v}", "sanity": sanity, "residuals": res, "cross_view": cross})
+    rels = np.array([r["residuals"]["distortion"]["rel_median"] if r["residuals"]["n"] >= th["min_observations"]
+                     else np.nan for r in cam_rows])
+    verdicts = []
+    for v, row in enumerate(cam_rows):
+        others = np.delete(rels, v)
+        others = others[np.isfinite(others)]
+        rig = float(np.median(others)) if len(others) >= 2 else float("nan")
+        verdicts.append(camera_verdict(row["name"], row["sanity"], row["residuals"], row["cross_view"], th, rig))
+    bev = bev_residual_map(df, ds.grid, bev_cell)
+    bev_cams = [bev_residual_map(df[df["view"] == v], ds.grid, bev_cell) for v in range(len(cams))]
+    return CalibReport(root=str(ds.root), kind=ds.kind, calib_from=None if calib_from is None else str(calib_from),
+                       frames=frames, cameras=cam_rows, verdicts=verdicts, cross_view=cross_view_people(cv),
+                       edge=edge_profile(df, ds.grid), hot_spots=hot_spots(bev), thresholds=th,
+                       residuals=df, cross=cv, bev=bev, bev_cameras=bev_cams)

@@ -1,0 +1,174 @@
+"""Plots for check-calib and mask: residual histograms, BEV residual maps, projected-grid
+overlays, mask previews. matplotlib is imported inside each function (Agg backend)."""
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from .fileio import write_bytes
+
+
+def _plt():
+    try:
+        import matplotlib
+        matplotlib.use("Agg", force=True)
+        import matplotlib.pyplot as plt
+    except ImportError:
+        from .errors import UsageError
+        raise UsageError("plots need matplotlib", hint="pip install matplotlib")
+    return plt
+
+
+def _save(fig, path, force: bool) -> Path:
+    """PNG bytes without a timestamp or version stamp (same inputs -> same file), atomically."""
+    plt = _plt()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return write_bytes(path, buf.getvalue(), force)
+
+
+def _outline(ax, grid, **kw):
+    x0, x1, y0, y1 = grid.extent
+    ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], **{"color": "k", "lw": 1, **kw})
+
+
+def residual_histograms(report, path, force: bool = False) -> Path:
+    """Per camera: histogram of foot-point residuals (px), with and without distortion."""
+    plt = _plt()
+    df = report.residuals
+    df = df[~df["clipped"] & df["front"]]
+    n = len(report.cameras)
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    hi = float(np.nanquantile(df["err"], 0.99)) if len(df) else 1.0
+    bins = np.linspace(0, max(hi, 1.0), 40)
+    for k, (c, v) in enumerate(zip(report.cameras, report.verdicts)):
+        ax = axes.flat[k]
+        d = df[df["view"] == c["view"]]
+        ax.hist(np.clip(d["err"], 0, bins[-1]), bins, color="C0", alpha=0.7, label="as calibrated")
+        if c["sanity"]["has_distortion"]:
+            ax.hist(np.clip(d["err_nodist"], 0, bins[-1]), bins, histtype="step", color="C3", label="distortion ignored")
+            ax.legend(fontsize=6)
+        med = c["residuals"]["distortion"]["median_px"]
+        ax.axvline(med, color="k", lw=0.8)
+        ax.set_title(f"{c['name']} [{v.status}] median {med:.1f} px", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.set_xlabel("residual (px)", fontsize=7)
+    for ax in axes.flat[n:]:
+        ax.axis("off")
+    fig.suptitle("foot-point residuals (unclipped boxes)", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path, force)
+
+
+def bev_residual_map(report, grid, path, force: bool = False, vmax: float = 0.10) -> Path:
+    """Median relative residual over the ground, pooled and per camera (1 m bins by default)."""
+    plt = _plt()
+    maps = [("all cameras", report.bev)] + [(c["name"], b) for c, b in zip(report.cameras, report.bev_cameras)]
+    n = len(maps)
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    x0, x1, y0, y1 = grid.extent
+    aspect = (y1 - y0) / max(x1 - x0, 1e-9)
+    w = 2.6 if aspect > 1.5 else 3.6
+    fig, axes = plt.subplots(rows, cols, figsize=(w * cols, w * min(aspect, 2.5) * rows * 0.55 + 0.6), squeeze=False)
+    im = None
+    for k, (title, b) in enumerate(maps):
+        ax = axes.flat[k]
+        e = b["extent"]
+        im = ax.imshow(b["median"].T, origin="lower", extent=e, cmap="magma_r", vmin=0, vmax=vmax,
+                       interpolation="nearest", aspect="equal")
+        _outline(ax, grid)
+        ax.set_title(title, fontsize=8)
+        ax.tick_params(labelsize=6)
+    for ax in axes.flat[n:]:
+        ax.axis("off")
+    if im is not None:
+        cb = fig.colorbar(im, ax=list(axes.flat[:n]), shrink=0.8)
+        cb.set_label("median residual / box height", fontsize=7)
+        cb.ax.tick_params(labelsize=6)
+    fig.suptitle(f"where the foot-point residuals lie (world X right, Y up, {report.bev['cell']:g} m bins, "
+                 "blank: < 3 boxes)", fontsize=8)
+    return _save(fig, path, force)
+
+
+def grid_overlay(image, cam, grid, path, force: bool = False, step: float = 1.0, foot=None, boxes=None) -> Path:
+    """The image with the ground grid (every ``step`` m) and the area outline projected into it;
+    optional annotated foot points (N, 2 px, red) and box bottom centres (N, 2 px, green)."""
+    plt = _plt()
+    h, w = image.shape[:2]
+    fig = plt.figure(figsize=(w / 220, h / 220))
+    ax = fig.add_axes([0, 0, 1, 1])
+    ax.imshow(image)
+    x0, x1, y0, y1 = grid.extent
+    lines = [np.stack([np.full(200, x), np.linspace(y0, y1, 200)], 1) for x in np.arange(x0, x1 + 1e-9, step)]
+    lines += [np.stack([np.linspace(x0, x1, 200), np.full(200, y)], 1) for y in np.arange(y0, y1 + 1e-9, step)]
+    def proj(xy):
+        # points barely in front of the camera project far outside the image: break the line there
+        P = np.c_[xy, np.zeros(len(xy))]
+        uv = cam.project(P)
+        far = (cam.depth(P) < 0.5) | ~cam.in_image(uv, margin=max(w, h))
+        uv[far] = np.nan
+        return uv
+
+    for ln in lines:
+        uv = proj(ln)
+        ax.plot(uv[:, 0], uv[:, 1], color="yellow", lw=0.4, alpha=0.6)
+    t = np.linspace(0, 1, 400)
+    border = np.concatenate([np.stack([x0 + (x1 - x0) * t, np.full_like(t, y0)], 1),
+                             np.stack([np.full_like(t, x1), y0 + (y1 - y0) * t], 1),
+                             np.stack([x1 - (x1 - x0) * t, np.full_like(t, y1)], 1),
+                             np.stack([np.full_like(t, x0), y1 - (y1 - y0) * t], 1)])
+    uv = proj(border)
+    ax.plot(uv[:, 0], uv[:, 1], color="cyan", lw=1.5)
+    if foot is not None and len(foot):
+        ax.plot(foot[:, 0], foot[:, 1], "o", ms=3, mfc="none", mec="red")
+    if boxes is not None and len(boxes):
+        ax.plot(boxes[:, 0], boxes[:, 1], "+", ms=4, color="lime")
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.axis("off")
+    return _save(fig, path, force)
+
+
+def mask_preview(mask_arr, mask_grid, path, train_xy=None, test_xy=None, compare=None, title: str = "",
+                 force: bool = False) -> Path:
+    """BEV preview: the kept cells, GT density of the train (and test) positions, the outline of a
+    compared mask. ``mask_arr`` bool (nx, ny) on ``mask_grid``; positions (N, 2) metres."""
+    plt = _plt()
+    x0, x1, y0, y1 = mask_grid.extent
+    aspect = (y1 - y0) / max(x1 - x0, 1e-9)
+    fig, ax = plt.subplots(figsize=(4.2 if aspect > 1.5 else 7.0, min(9.0, 4.2 * aspect) if aspect > 1.5 else 5.0))
+    ax.imshow(mask_arr.T, origin="lower", extent=(x0, x1, y0, y1), cmap="Greens", vmin=0, vmax=2.5,
+              interpolation="nearest", aspect="equal")
+    cell = 0.25
+    if train_xy is not None and len(train_xy):
+        H, xe, ye = np.histogram2d(train_xy[:, 0], train_xy[:, 1], bins=[np.arange(x0, x1 + cell, cell),
+                                                                          np.arange(y0, y1 + cell, cell)])
+        Hm = np.ma.masked_equal(H, 0)
+        im = ax.imshow(np.log1p(Hm).T, origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), cmap="Blues",
+                       alpha=0.8, interpolation="nearest", aspect="equal")
+        cb = fig.colorbar(im, ax=ax, shrink=0.6)
+        cb.set_label("log(1 + train positions per 25 cm cell)", fontsize=7)
+    if test_xy is not None and len(test_xy):
+        ax.plot(test_xy[:, 0], test_xy[:, 1], ".", ms=1.2, color="orange", label="test positions")
+    if compare is not None:
+        carr, cgrid, clabel = compare
+        cx0, cx1, cy0, cy1 = cgrid.extent
+        xs = cx0 + (np.arange(cgrid.nx) + 0.5) * cgrid.cell
+        ys = cy0 + (np.arange(cgrid.ny) + 0.5) * cgrid.cell
+        ax.contour(xs, ys, carr.T.astype(float), levels=[0.5], colors="red", linewidths=0.8)
+        ax.plot([], [], color="red", lw=0.8, label=clabel)
+    _outline(ax, mask_grid, color="0.3")
+    ax.set_xlabel("X (m)", fontsize=8)
+    ax.set_ylabel("Y (m)", fontsize=8)
+    ax.tick_params(labelsize=7)
+    if (test_xy is not None and len(test_xy)) or compare is not None:
+        ax.legend(fontsize=6, loc="upper right")
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path, force)

@@ -1,0 +1,140 @@
+"""check-calib on synthetic rigs with exact boxes: a clean rig passes, each injected fault is
+flagged on the camera that carries it, and the clean cameras still pass."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mvbench.calibcheck import check_calibration
+from mvbench.calibration import write_camera
+from mvbench.geometry import Camera, rodrigues
+from mvbench.grid import GroundGrid
+
+GRID = GroundGrid((0.0, 0.0), 0.025, (480, 640), "synthetic-test")  # 12 m x 16 m
+SIZE = (1920, 1080)
+HEIGHT = 1.75  # person height, m
+
+
+def look_at(centre, target, f=1000.0, name="") -> Camera:
+    """A pinhole camera at ``centre`` (m) looking at ``target``, image x horizontal."""
+    c = np.asarray(centre, float)
+    z = np.asarray(target, float) - c
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])
+    K = np.array([[f, 0, SIZE[0] / 2], [0, f, SIZE[1] / 2], [0, 0, 1]])
+    return Camera(K=K, R=R, t=-R @ c, image_size=SIZE, name=name)
+
+
+def rig() -> list[Camera]:
+    """Five cameras around a 12 x 16 m area, 4-6 m high, all looking at its middle."""
+    mid = (6.0, 8.0, 0.0)
+    spots = [(-3, -3, 5), (15, -3, 5.5), (15, 19, 4.5), (-3, 19, 6), (-4, 8, 4)]
+    return [look_at(c, mid, name=f"Camera{i + 1}") for i, c in enumerate(spots)]
+
+
+def person_boxes(cams, xy) -> list[dict]:
+    """Exact boxes: bottom centre = the projected foot, top at the projected head height."""
+    views = []
+    for v, cam in enumerate(cams):
+        foot = cam.project(np.array([[xy[0], xy[1], 0.0]]))[0]
+        head = cam.project(np.array([[xy[0], xy[1], HEIGHT]]))[0]
+        h = foot[1] - head[1]
+        box = [foot[0] - 0.2 * h, foot[1] - h, foot[0] + 0.2 * h, foot[1]]
+        inside = np.all(np.isfinite(box)) and h > 10 and box[0] > 2 and box[1] > 2 \
+            and box[2] < SIZE[0] - 3 and box[3] < SIZE[1] - 3
+        views.append({"viewNum": v, **dict(zip(("xmin", "ymin", "xmax", "ymax"),
+                                             [float(b) for b in box] if inside else [-1, -1, -1, -1]))})
+    return views
+
+
+def write_rig(root: Path, cams, frames=12, people=14, seed=0) -> Path:
+    """A dataset folder in the MultiviewX layout with a synthetic-grid marker."""
+    rng = np.random.default_rng(seed)
+    for cam in cams:
+        write_camera(root / "calibrations", cam, ("intrinsic",))
+    (root / "annotations_positions").mkdir(parents=True)
+    for f in range(frames):
+        recs = []
+        cells = np.stack([rng.integers(20, GRID.nx - 20, people), rng.integers(20, GRID.ny - 20, people)], axis=1)
+        for i, cell in enumerate(cells):
+            xy = GRID.cell_to_xy(cell)
+            recs.append({"personID": i, "positionID": int(GRID.cell_to_pid(cell)), "views": person_boxes(cams, xy)})
+        (root / "annotations_positions" / f"{f:08d}.json").write_text(json.dumps(recs))
+    (root / "mvbench_synth.json").write_text(json.dumps({"kind": "multiviewx", "grid": GRID.to_dict(),
+                                                         "image_size": list(SIZE)}))
+    return root
+
+
+def write_calibrations(root: Path, cams) -> Path:
+    for cam in cams:
+        write_camera(root / "calibrations", cam, ("intrinsic",))
+    return root
+
+
+def _rotated(cam: Camera, degrees: float) -> Camera:
+    """Rotated about its own centre by ``degrees`` around an oblique axis."""
+    axis = np.array([1.0, 1.0, 0.3]) / np.linalg.norm([1.0, 1.0, 0.3])
+    dR = rodrigues(axis * np.deg2rad(degrees))
+    R = dR @ cam.R
+    return cam.with_(R=R, t=-R @ cam.center)
+
+
+def _moved(cam: Camera, metres: float) -> Camera:
+    c = cam.center + np.array([metres, 0.0, 0.0])
+    return cam.with_(t=-cam.R @ c)
+
+
+def _focal(cam: Camera, factor: float) -> Camera:
+    K = cam.K.copy()
+    K[0, 0] *= factor
+    K[1, 1] *= factor
+    return cam.with_(K=K)
+
+
+def _cx(cam: Camera, px: float) -> Camera:
+    K = cam.K.copy()
+    K[0, 2] += px
+    return cam.with_(K=K)
+
+
+FAULTS = {
+    "rotated 1 deg": (1, lambda c: _rotated(c, 1.0)),
+    "moved 20 cm": (2, lambda c: _moved(c, 0.20)),
+    "focal x1.05": (3, lambda c: _focal(c, 1.05)),
+    "cx +10 px": (4, lambda c: _cx(c, 10.0)),
+}
+
+
+@pytest.fixture(scope="module")
+def clean_root(tmp_path_factory) -> Path:
+    return write_rig(tmp_path_factory.mktemp("rig") / "clean", rig())
+
+
+def test_clean_rig_passes_every_check(clean_root):
+    rep = check_calibration(clean_root)
+    assert [v.status for v in rep.verdicts] == ["ok"] * 5, rep.table()
+    for c in rep.cameras:
+        assert c["residuals"]["n"] > 30
+        assert c["residuals"]["distortion"]["median_px"] < 0.01
+        assert c["cross_view"]["annot_median_m"] < 1e-3
+    assert rep.cross_view["spread_median_m"] < 1e-3
+    assert not rep.failed
+
+
+@pytest.mark.parametrize("fault", sorted(FAULTS))
+def test_injected_fault_is_flagged_on_its_camera_only(clean_root, tmp_path, fault):
+    view, change = FAULTS[fault]
+    cams = rig()
+    cams[view] = change(cams[view])
+    faulty = write_calibrations(tmp_path / "faulty", cams)
+    rep = check_calibration(clean_root, calib_from=faulty)
+    status = [v.status for v in rep.verdicts]
+    assert status[view] in ("warn", "fail"), f"{fault} not flagged:\n{rep.table()}"
+    assert all(s == "ok" for i, s in enumerate(status) if i != view), f"{fault} spilled over:\n{rep.table()}"
+    assert rep.verdicts[view].reasons  # says why
