@@ -1,0 +1,250 @@
+"""Cardboard human modelling: 2D boxes + standing points -> upright, one-pixel-thick world point clouds.
+
+For each box (MvCHM, Sec. 4.2): the standing-point ray meets the ground Z = 0 (the foot); the head
+pixel (foot u, box top) meets the vertical plane through the foot that faces the camera (the
+head). Camera-frame depth (z, not Euclidean distance) is interpolated linearly in the image row
+between the head row and the foot row and is constant across the box width; every sampled box
+pixel then becomes the world point ``C + z * R^T K^-1 [u, v, 1]`` carrying its RGB. Boxes whose
+foot meets the ground behind the camera, whose head is not above the foot, or whose foot lies
+outside the ground grid are dropped. Boxes are independent (no occlusion reasoning).
+
+Everything is vectorised over all boxes of a frame: per-row quantities are computed once per box
+row, and each sampled point costs one gather and one multiply-add. Units: pixels of the
+dataset's own images, metres in the world.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UsageError
+from ..geometry import Camera
+from ..grid import GroundGrid
+
+
+@dataclass
+class Cardboards:
+    """The point clouds of one frame's boxes.
+
+    ``xyz`` (N, 3) float32 world metres; ``rgb`` (N, 3) uint8 or None (no images);
+    ``kept`` (B,) bool, True for input boxes that produced a cardboard; ``foot`` / ``head``
+    (B, 3) world metres of every input box (NaN where dropped); ``point_row`` (N,) and
+    ``row_box`` (R,) map points to sampled box rows and rows to input boxes (see ``box``).
+    """
+
+    xyz: np.ndarray
+    rgb: np.ndarray | None
+    kept: np.ndarray
+    foot: np.ndarray
+    head: np.ndarray
+    point_row: np.ndarray
+    row_box: np.ndarray
+
+    @property
+    def box(self) -> np.ndarray:
+        """(N,) index of the input box each point comes from (computed on demand)."""
+        return np.take(self.row_box, self.point_row)
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+    @property
+    def height(self) -> np.ndarray:
+        """(B,) head height above the foot in metres (NaN where dropped)."""
+        return self.head[:, 2] - self.foot[:, 2]
+
+
+def parse_height(spec) -> float | None:
+    """``'box'`` -> None (head from the box top); ``'fixed:1.8'`` or a number -> metres."""
+    if spec is None or (isinstance(spec, str) and spec.strip().lower() == "box"):
+        return None
+    if isinstance(spec, (int, float)):
+        h = float(spec)
+    else:
+        s = str(spec).strip().lower()
+        if not s.startswith("fixed:"):
+            raise UsageError(f"bad height {spec!r}", hint="use box or fixed:<metres>, e.g. fixed:1.8")
+        try:
+            h = float(s[6:])
+        except ValueError:
+            raise UsageError(f"bad height {spec!r}", hint="use box or fixed:<metres>, e.g. fixed:1.8")
+    if not 0.1 <= h <= 3.0:
+        raise UsageError(f"fixed height {h} m is implausible", hint="use a value between 0.1 and 3 m")
+    return h
+
+
+def _feet_and_heads(cameras, boxes, views, standing, fixed_height, grid):
+    """Per box: foot (B,3), head (B,3), head row (B,), foot row (B,), validity (B,)."""
+    B = len(boxes)
+    foot = np.full((B, 3), np.nan)
+    head = np.full((B, 3), np.nan)
+    v_head = np.full(B, np.nan)
+    ok = np.zeros(B, dtype=bool)
+    for v in np.unique(views):
+        idx = np.flatnonzero(views == v)
+        cam: Camera = cameras[int(v)]
+        F, okf = cam.ground_points(standing[idx], return_mask=True)
+        Fs = np.where(okf[:, None], F, 0.0)
+        hp = np.stack([standing[idx, 0], boxes[idx, 1]], axis=1)
+        if fixed_height is None:
+            H, okh = cam.vertical_plane_points(hp, Fs[:, :2], return_mask=True)
+        else:  # the head is assumed at a fixed height above the foot, still at the box-top row
+            H = Fs + np.array([0.0, 0.0, fixed_height])
+            okh = np.ones(len(idx), dtype=bool)
+        vh = boxes[idx, 1]
+        good = okf & okh & np.isfinite(H).all(axis=1) & (H[:, 2] > F[:, 2] + 1e-3)
+        with np.errstate(invalid="ignore"):
+            good &= cam.depth(np.where(good[:, None], H, Fs)) > 1e-3
+        if grid is not None:
+            good &= grid.contains(Fs[:, :2])
+        # the head row must lie above the foot row by at least one pixel for interpolation
+        good &= np.isfinite(vh) & (standing[idx, 1] - vh > 1.0)
+        foot[idx[good]] = F[good]
+        head[idx[good]] = H[good]
+        v_head[idx[good]] = vh[good]
+        ok[idx] = good
+    return foot, head, v_head, ok
+
+
+def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=None,
+                     rate: float = 0.3, height="box", pitch: float = 1.0,
+                     grid: GroundGrid | None = None, depth: str = "rows", rng=None) -> Cardboards:
+    """Cardboard point clouds of one frame.
+
+    ``boxes`` (B, 4) xmin, ymin, xmax, ymax pixels; ``views`` (B,) 0-based camera index;
+    ``standing`` (B, 2) standing-point pixels; ``images`` optional list (per view) of RGB uint8
+    arrays at the cameras' resolution. ``rate`` in (0, 1]: fraction of box pixels kept, by
+    jittered stratified sampling (each point its own stratum of 1/rate pixels: no duplicates,
+    uniform). ``height``: 'box' (the head is where the box-top ray meets the vertical plane) or
+    'fixed:<m>' / metres (the box-top row is given the depth of a head that high above the foot).
+    ``depth``: 'rows' (the reference: camera-frame depth linear in the row between the box-top
+    row and the standing-point row, constant across the width: the board is parallel to the
+    image x axis) or 'plane' (every pixel's ray meets the vertical plane through the foot that
+    faces the camera: exact for a camera-facing board; ``height`` then only gates validity).
+    ``pitch``: pixel lattice spacing
+    in source pixels (2 = a box sampled as if the image were half size). ``grid``: drop boxes
+    whose foot is outside it. ``rng``: numpy Generator or seed.
+    """
+    if not 0.0 < rate <= 1.0:
+        raise UsageError(f"sample rate {rate} outside (0, 1]")
+    if pitch <= 0:
+        raise UsageError(f"pixel pitch {pitch} must be positive")
+    fixed = parse_height(height)
+    if depth not in ("rows", "plane"):
+        raise UsageError(f"unknown depth mode {depth!r}", hint="use rows or plane")
+    rng = np.random.default_rng(rng)
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    views = np.asarray(views, dtype=np.int64).reshape(-1)
+    standing = np.asarray(standing, dtype=np.float64).reshape(-1, 2)
+    B = len(boxes)
+    if not (len(views) == len(standing) == B):
+        raise UsageError("boxes, views and standing points differ in length")
+    if B and (views.min() < 0 or views.max() >= len(cameras)):
+        raise UsageError(f"view index outside 0..{len(cameras) - 1}")
+
+    foot, head, v_head, ok = _feet_and_heads(cameras, boxes, views, standing, fixed, grid)
+    # sampled region: the box clipped to its image
+    sizes = np.array([cameras[int(v)].image_size for v in views], dtype=np.float64).reshape(-1, 2)
+    x0 = np.clip(boxes[:, 0], 0, sizes[:, 0]); x1 = np.clip(boxes[:, 2], 0, sizes[:, 0])
+    y0 = np.clip(boxes[:, 1], 0, sizes[:, 1]); y1 = np.clip(boxes[:, 3], 0, sizes[:, 1])
+    ok &= (x1 - x0 >= 1.0) & (y1 - y0 >= 1.0)
+
+    empty = Cardboards(np.zeros((0, 3), np.float32), None if images is None else np.zeros((0, 3), np.uint8),
+                       ok, foot, head, np.zeros(0, np.int32), np.zeros(0, np.int32))
+    sel = np.flatnonzero(ok)
+    if len(sel) == 0:
+        return empty
+    sel = sel[np.argsort(views[sel], kind="stable")]  # points grouped by view (for RGB lookup)
+    vb = views[sel]
+    nr = np.maximum(1, np.rint((y1[sel] - y0[sel]) / pitch)).astype(np.int64)
+    nc = np.maximum(1, np.rint((x1[sel] - x0[sel]) / pitch)).astype(np.int64)
+    dy = (y1[sel] - y0[sel]) / nr
+    dx = (x1[sel] - x0[sel]) / nc
+
+    # ---- per row: depth and the world point of pixel (0, v) plus its u-slope -------------
+    row_start = np.concatenate([[0], np.cumsum(nr)])
+    R = int(row_start[-1])
+    row_box = np.repeat(np.arange(len(sel)), nr)
+    r_local = np.arange(R) - row_start[row_box]
+    v_row = y0[sel][row_box] + (r_local + 0.5) * dy[row_box]
+    zf = np.empty(len(sel)); zh = np.empty(len(sel))
+    M = np.empty((len(sel), 3, 3)); C = np.empty((len(sel), 3))
+    for v in np.unique(vb):
+        j = vb == v
+        cam = cameras[int(v)]
+        zf[j] = cam.depth(foot[sel[j]])
+        zh[j] = cam.depth(head[sel[j]])
+        M[j] = cam.R_eff.T @ np.linalg.inv(cam.K)
+        C[j] = cam.center
+    vf = standing[sel, 1]
+    vh = v_head[sel]
+    Mb = M[row_box]
+    ray_row = Mb[:, :, 1] * v_row[:, None] + Mb[:, :, 2]  # world direction of pixel (0, v), z_cam = 1
+    if depth == "rows":
+        t = (v_row - vh[row_box]) / (vf - vh)[row_box]
+        z_row = np.maximum(zh[row_box] + t * (zf - zh)[row_box], 0.05)
+        base = C[row_box] + z_row[:, None] * ray_row
+        slope = z_row[:, None] * Mb[:, :, 0]
+    else:
+        nrm = foot[sel, :2] - C[:, :2]
+        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+        num = np.einsum("ij,ij->i", foot[sel, :2] - C[:, :2], nrm)  # plane offset along its normal
+        n_ray = np.einsum("ij,ij->i", ray_row[:, :2], nrm[row_box])
+        n_col = np.einsum("ij,ij->i", M[:, :2, 0], nrm)
+        z_row = None
+
+    # ---- per point: jittered stratified sample along each row ----------------------------
+    # Each row keeps floor(rate * width + U) points (unbiased); point j of a row lies at
+    # u = x0 + (j + U_j) * width / m_row: stratified, uniform, no duplicates. float32 / int32 and
+    # np.take: this block is the hot path (~1e6 points for a 1080p Wildtrack frame).
+    nc_row = np.take(nc, row_box)
+    m_row = np.floor(rate * nc_row + rng.random(R)).astype(np.int64)
+    if rate >= 1.0:
+        m_row = nc_row
+    pt_start = np.concatenate([[0], np.cumsum(m_row)])
+    N = int(pt_start[-1])
+    idx_t = np.int32 if max(N, R) < 2**31 - 1 else np.int64
+    g = np.repeat(np.arange(R, dtype=idx_t), m_row)
+    jj = np.arange(N, dtype=np.float32) - np.take(pt_start[:-1].astype(np.float32), g)
+    jj += rng.random(N, dtype=np.float32) if rate < 1.0 else np.float32(0.5)
+    step = np.where(m_row > 0, (x1[sel] - x0[sel])[row_box] / np.maximum(m_row, 1), 0.0)
+    u = np.take(x0[sel][row_box].astype(np.float32), g) + jj * np.take(step.astype(np.float32), g)
+    if depth == "rows":
+        xyz = np.take(base.astype(np.float32), g, axis=0)
+        xyz += u[:, None] * np.take(slope.astype(np.float32), g, axis=0)
+        z_pt = None
+    else:
+        z_pt = np.maximum(np.take(num[row_box].astype(np.float32), g)
+                          / (np.take(n_ray.astype(np.float32), g) + u * np.take(n_col[row_box].astype(np.float32), g)), 0.05)
+        ray = np.take(ray_row.astype(np.float32), g, axis=0)
+        ray += u[:, None] * np.take(M[row_box, :, 0].astype(np.float32), g, axis=0)
+        xyz = np.take(C[row_box].astype(np.float32), g, axis=0) + z_pt[:, None] * ray
+
+    distorted = [int(v) for v in np.unique(vb) if cameras[int(v)].has_distortion]
+    if distorted:  # slow path: exact rays through the lens model for distorted cameras
+        vv = np.take(v_row, g)
+        zz = np.take(z_row, g) if z_pt is None else z_pt
+        for v in distorted:
+            cam = cameras[v]
+            j = np.take(vb[row_box], g) == v
+            _, d = cam.rays(np.stack([u[j], vv[j]], axis=1))
+            dc = d @ cam.R_eff.T  # camera-frame directions
+            xyz[j] = (cam.center + d * (zz[j] / dc[:, 2])[:, None]).astype(np.float32)
+
+    rgb = None
+    if images is not None:
+        rgb = np.zeros((N, 3), np.uint8)
+        ui = u.astype(idx_t)  # u >= 0: truncation is floor
+        vi = np.take(v_row.astype(np.float32), g).astype(idx_t)
+        first_row = row_start[np.searchsorted(vb, np.unique(vb))]  # boxes are sorted by view
+        bounds = np.append(pt_start[first_row], N)
+        for q, v in enumerate(np.unique(vb)):
+            img = images[int(v)]
+            if img is None:
+                continue
+            lo, hi = int(bounds[q]), int(bounds[q + 1])
+            h_, w_ = img.shape[:2]
+            flat = np.minimum(vi[lo:hi], h_ - 1) * w_ + np.minimum(ui[lo:hi], w_ - 1)
+            rgb[lo:hi] = np.take(img.reshape(-1, img.shape[2])[:, :3], flat, axis=0)
+    return Cardboards(xyz, rgb, ok, foot, head, g, sel[row_box].astype(np.int32))

@@ -1,0 +1,146 @@
+"""Benchmarks of the MvCHM baseline (figures go to docs/baseline.md).
+
+    python tools/bench_baseline.py cardboard            # cardboards of a Wildtrack-size frame
+    python tools/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
+    python tools/bench_baseline.py train-memory [--config cpu] [--frames 8]
+
+``cardboard``: 7 views (the real Wildtrack rig when ../shared/data is present, else a synthetic
+ring of 7 cameras), 25 people standing in the area, boxes = the 1080p image boxes of a
+0.5 x 0.5 x 1.75 m person, RGB images of 1920 x 1080, sample rate 0.3: median wall time of
+``build_cardboards`` over repeated runs. Target: < 50 ms.
+``inference``: boxes -> standing points -> cardboards -> pillars -> network -> decoding per
+frame, CPU config, frames/s (target >= 5). ``train-memory``: peak resident memory of a short
+training run (``ru_maxrss``) and seconds per training frame.
+"""
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def wildtrack_like_rig():
+    """The real Wildtrack cameras when available, else 7 synthetic cameras around the area."""
+    from mvbench.grid import WILDTRACK_GRID
+    root = REPO.parent / "shared" / "data" / "wildtrack"
+    if root.is_dir():
+        from mvbench.datasets import load_dataset
+        ds = load_dataset(root)
+        return ds.cameras, ds.grid, "real Wildtrack calibration"
+    from mvbench.geometry import Camera
+    cams = []
+    for k in range(7):
+        a = 2 * np.pi * k / 7
+        C = np.array([3 + 12 * np.cos(a), 9 + 22 * np.sin(a), 3.0])
+        f = np.array([3.0, 9.0, 0.0]) - C
+        f /= np.linalg.norm(f)
+        x = np.cross(f, [0, 0, 1.0]); x /= np.linalg.norm(x)
+        R = np.stack([x, np.cross(f, x), f])
+        cams.append(Camera(np.array([[1700, 0, 960], [0, 1700, 540], [0, 0, 1.0]]), R, -R @ C))
+    return cams, WILDTRACK_GRID, "synthetic 7-camera ring"
+
+
+def people_boxes(cameras, grid, n_people=25, seed=0):
+    """Boxes (B, 4), views (B,), standing points (B, 2) of n people seen by the rig."""
+    rng = np.random.default_rng(seed)
+    x0, x1, y0, y1 = grid.extent
+    xy = rng.uniform([x0 + 0.5, y0 + 0.5], [x1 - 0.5, y1 - 0.5], size=(n_people, 2))
+    offs = np.array([[dx, dy, z] for dx in (-0.25, 0.25) for dy in (-0.25, 0.25) for z in (0.0, 1.75)])
+    boxes, views, sps = [], [], []
+    for v, cam in enumerate(cameras):
+        w, h = cam.image_size
+        for p in xy:
+            uv, front = cam.project(np.array([p[0], p[1], 0.0]) + offs, return_mask=True)
+            if not front.all():
+                continue
+            b = np.array([uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()])
+            if b[2] < 0 or b[0] >= w or b[3] < 0 or b[1] >= h:
+                continue
+            sp = cam.project(np.array([[p[0], p[1], 0.0]]))[0]
+            boxes.append(b); views.append(v); sps.append(sp)
+    return np.array(boxes), np.array(views), np.array(sps)
+
+
+def bench_cardboard(args):
+    from mvbench.baseline.cardboard import build_cardboards
+    cams, grid, what = wildtrack_like_rig()
+    boxes, views, sps = people_boxes(cams, grid, args.people, args.seed)
+    rng = np.random.default_rng(0)
+    images = [rng.integers(0, 256, (c.image_size[1], c.image_size[0], 3), dtype=np.uint8) for c in cams]
+    times = []
+    for i in range(args.repeat + 2):
+        t0 = time.perf_counter()
+        cb = build_cardboards(cams, boxes, views, sps, images=images, rate=args.rate, grid=grid,
+                              depth=args.depth, rng=i)
+        times.append(time.perf_counter() - t0)
+    times = np.array(times[2:]) * 1000
+    area = float(np.sum((np.clip(boxes[:, 2], 0, 1920) - np.clip(boxes[:, 0], 0, 1920))
+                        * (np.clip(boxes[:, 3], 0, 1080) - np.clip(boxes[:, 1], 0, 1080))))
+    print(f"cardboard: {what}; {args.people} people -> {len(boxes)} boxes in {len(cams)} views, "
+          f"{area / 1e6:.2f} Mpx of boxes, rate {args.rate}, depth={args.depth} -> {len(cb):,} points "
+          f"({int(cb.kept.sum())} boxes kept)")
+    print(f"cardboard: median {np.median(times):.1f} ms, min {times.min():.1f} ms, "
+          f"max {times.max():.1f} ms over {args.repeat} runs (target < 50 ms)")
+
+
+def bench_inference(args):
+    from mvbench.baseline.predict import Predictor
+    from mvbench.datasets import load_dataset
+    pred = Predictor.from_checkpoint(args.ckpt)
+    ds = load_dataset(args.root)
+    frames = ds.split("test")[: args.frames]
+    pred.predict_frame(ds, frames[0])  # warm-up
+    t0 = time.perf_counter()
+    for f in frames:
+        pred.predict_frame(ds, f)
+    dt = time.perf_counter() - t0
+    print(f"inference: {len(frames)} frames of {ds.root.name} ({ds.n_views} views), config "
+          f"{pred.config.get('name')}, {len(frames) / dt:.1f} frames/s ({1000 * dt / len(frames):.0f} ms/frame; "
+          f"boxes, standing points, cardboards, pillars, network, decoding; target >= 5 frames/s)")
+
+
+def bench_train_memory(args):
+    import tempfile
+    from mvbench.baseline.train import train
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        train(args.root, Path(tmp) / "run", config=args.config, epochs=1, max_frames=args.frames,
+              no_appearance=args.no_appearance, quiet=True)
+        dt = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(f"train-memory: config {args.config}, {args.frames} frames x 1 epoch of {args.root}: "
+          f"peak RSS {peak / 1024:.0f} MiB (before training {before / 1024:.0f} MiB), {dt:.1f} s")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="what", required=True)
+    a = sub.add_parser("cardboard")
+    a.add_argument("--people", type=int, default=25)
+    a.add_argument("--rate", type=float, default=0.3)
+    a.add_argument("--depth", default="rows", choices=["rows", "plane"])
+    a.add_argument("--repeat", type=int, default=20)
+    a.add_argument("--seed", type=int, default=0)
+    b = sub.add_parser("inference")
+    b.add_argument("--ckpt", required=True)
+    b.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
+    b.add_argument("--frames", type=int, default=20)
+    c = sub.add_parser("train-memory")
+    c.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
+    c.add_argument("--config", default="cpu")
+    c.add_argument("--frames", type=int, default=8)
+    c.add_argument("--no-appearance", action="store_true", default=True)
+    args = ap.parse_args(argv)
+    {"cardboard": bench_cardboard, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
+
+
+if __name__ == "__main__":
+    main()
