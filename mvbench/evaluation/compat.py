@@ -1,0 +1,276 @@
+"""Exact re-implementations of the two reference evaluators everybody copies (hou-yz/MVDet).
+
+Written from the behaviour documented in notes/eval-conventions.md and docs/eval.md, not from
+their code. Both work in grid cells (2.5 cm; threshold ``td = 20`` cells = 0.5 m) on rows in
+file order, because their tie-breaking depends on that order.
+
+- :func:`pyeval_frames`: ``pyeval/evaluateDetection.py`` + ``CLEAR_MOD_HUN.py``. Only frames that
+  have predictions; those after the last such frame that has GT are dropped; distances > td are
+  set to 1e6, scipy's ``linear_sum_assignment`` is solved and pairs with cost < td kept (so a
+  pair at exactly td is not a match, but still took part in the assignment).
+- :func:`matlab_frames`: ``evaluateDetection.m`` + ``CLEAR_MOD_HUN.m`` + ``Hungarian.m``. Only
+  frames that have predictions, all of them; distances > td are Inf; ``Hungarian.m`` condenses
+  the matrix, pads it with ``cnum`` extra rows/columns of cost ``Pmax`` (``cnum`` from a greedy,
+  order-dependent starring) and returns every real pair of the optimal padded assignment, so a
+  pair at exactly td is a match and the matching can be smaller than the maximum. Reproduced
+  exactly: a frame whose greedy starring is maximum is solved with scipy on the same padded
+  matrix (all optima then give the same counts and distance sum); any other frame is solved by
+  :func:`munkres`, a step-by-step Munkres with the same scan order and arithmetic as Hungarian.m.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: The references' threshold in 2.5 cm cells: 50 cm / 2.5 cm.
+TD_CELLS = 50 / 2.5
+#: pyeval replaces distances above td by this constant before linear_sum_assignment.
+PYEVAL_BIG = 1e6
+
+
+@dataclass
+class CompatFrames:
+    """Per-frame outcome of a reference evaluator (distances in cells)."""
+
+    frames: np.ndarray          # frame numbers scored, sorted
+    n_gt: np.ndarray
+    n_pred: np.ndarray
+    tp: np.ndarray
+    sim: np.ndarray             # per frame sum over matches of (1 - d/td), only d < td
+    gt_idx: np.ndarray          # matched pairs (row numbers into the inputs) ...
+    pred_idx: np.ndarray
+    dist: np.ndarray            # ... and their distances in cells
+    notes: list[str] = field(default_factory=list)
+    crashed: bool = False       # the original raises an exception on this input
+
+
+def _groups(frames: np.ndarray, keys: np.ndarray) -> list[np.ndarray]:
+    """Row indices (in file order) of ``frames == k`` for each k in ``keys``."""
+    order = np.argsort(frames, kind="stable")
+    sf = frames[order]
+    lo = np.searchsorted(sf, keys, "left")
+    hi = np.searchsorted(sf, keys, "right")
+    return [order[a:b] for a, b in zip(lo, hi)]
+
+
+def _dist(g: np.ndarray, p: np.ndarray) -> np.ndarray:
+    dx = g[:, None, 0] - p[None, :, 0]
+    dy = g[:, None, 1] - p[None, :, 1]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def pyeval_frames(gt_f, gt_c, pr_f, pr_c, td: float = TD_CELLS, *, single_line: bool = False,
+                  gt_single_line: bool = False) -> CompatFrames:
+    """MVDet's Python evaluator, frame by frame (cells in, cells out)."""
+    from scipy.optimize import linear_sum_assignment
+
+    notes: list[str] = []
+    crashed = False
+    if single_line or gt_single_line:
+        crashed = True
+        notes.append("pyeval crashes on a one-line file (np.loadtxt returns a 1-D array and "
+                     "'[:, 0]' raises IndexError); mvbench scores the line as a 1-row table")
+    if pr_f.size == 0:
+        notes.append("pyeval returns 0 for every metric when the prediction file is empty")
+        z = np.zeros(0, np.int64)
+        return CompatFrames(z, z, z, z, np.zeros(0), z, z, np.zeros(0), notes, crashed)
+    keys = np.unique(pr_f)
+    gg = _groups(gt_f, keys)
+    pg = _groups(pr_f, keys)
+    has_gt = np.array([g.size > 0 for g in gg])
+    if not has_gt.any():
+        notes.append("pyeval crashes when no prediction frame has GT (max() of an empty array); "
+                     "mvbench reports what its formulas give after its clamping: 0")
+        crashed = True
+        z = np.zeros(0, np.int64)
+        return CompatFrames(z, z, z, z, np.zeros(0), z, z, np.zeros(0), notes, crashed)
+    F = int(np.flatnonzero(has_gt)[-1]) + 1
+    if F < keys.size:
+        dropped = sum(pg[i].size for i in range(F, keys.size))
+        notes.append(f"pyeval ignores {dropped} prediction(s) in {keys.size - F} frame(s) after the last "
+                     f"prediction frame that has GT ({', '.join(map(str, keys[F:F + 5].tolist()))}"
+                     f"{', ...' if keys.size - F > 5 else ''})")
+    n = F
+    n_gt = np.zeros(n, np.int64)
+    n_pr = np.zeros(n, np.int64)
+    tp = np.zeros(n, np.int64)
+    sim = np.zeros(n)
+    mg, mp, md = [], [], []
+    for t in range(n):
+        gi, pi = gg[t], pg[t]
+        n_gt[t], n_pr[t] = gi.size, pi.size
+        if gi.size == 0 or pi.size == 0:
+            continue
+        dist = _dist(gt_c[gi], pr_c[pi])
+        cost = dist.copy()
+        cost[cost > td] = PYEVAL_BIG
+        r, c = linear_sum_assignment(cost)
+        ok = cost[r, c] < td
+        r, c = r[ok], c[ok]
+        tp[t] = r.size
+        d = dist[r, c]
+        sim[t] = np.sum(1.0 - d / td)
+        mg.append(gi[r]); mp.append(pi[c]); md.append(d)
+    cat = (lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt))
+    return CompatFrames(keys[:n], n_gt, n_pr, tp, sim, cat(mg, np.int64), cat(mp, np.int64),
+                        cat(md, np.float64), notes, crashed)
+
+
+def matlab_frames(gt_f, gt_c, pr_f, pr_c, td: float = TD_CELLS) -> CompatFrames:
+    """MVDet's MATLAB devkit, frame by frame (cells in, cells out)."""
+    notes: list[str] = []
+    if pr_f.size == 0:
+        notes.append("the MATLAB devkit cannot evaluate an empty result (its CLEAR_MOD_HUN gets "
+                     "empty matrices); mvbench reports 0 as its NaN->0 rule would")
+        z = np.zeros(0, np.int64)
+        return CompatFrames(z, z, z, z, np.zeros(0), z, z, np.zeros(0), notes, False)
+    keys = np.unique(pr_f)
+    gg = _groups(gt_f, keys)
+    pg = _groups(pr_f, keys)
+    n = keys.size
+    n_gt = np.array([g.size for g in gg], np.int64)
+    n_pr = np.array([p.size for p in pg], np.int64)
+    tp = np.zeros(n, np.int64)
+    sim = np.zeros(n)
+    mg, mp, md = [], [], []
+    slow = 0
+    for t in range(n):
+        gi, pi = gg[t], pg[t]
+        if gi.size == 0 or pi.size == 0:
+            continue
+        dist = _dist(gt_c[gi], pr_c[pi])
+        r, c, used_slow = hungarian_m(np.where(dist > td, np.inf, dist))
+        slow += used_slow
+        tp[t] = r.size
+        d = dist[r, c]
+        sim[t] = np.sum(1.0 - d[d < td] / td)
+        mg.append(gi[r]); mp.append(pi[c]); md.append(d)
+    if slow:
+        notes.append(f"{slow} frame(s) where Hungarian.m's greedy padding is not maximum were solved "
+                     "by the exact Munkres port (the result depends on row order, as in MATLAB)")
+    if n_gt.sum() == 0:
+        notes.append("no prediction frame has GT: the MATLAB devkit gives MODA = -Inf")
+    cat = (lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt))
+    return CompatFrames(keys, n_gt, n_pr, tp, sim, cat(mg, np.int64), cat(mp, np.int64),
+                        cat(md, np.float64), notes, False)
+
+
+# ---------------------------------------------------------------------------------------------
+# Hungarian.m
+# ---------------------------------------------------------------------------------------------
+def _greedy_stars(edge: np.ndarray) -> np.ndarray:
+    """Row-major greedy starring of zeros (``edge`` True = zero); returns the star mask."""
+    n, m = edge.shape
+    star = np.zeros((n, m), bool)
+    col_used = np.zeros(m, bool)
+    for i in range(n):
+        cand = edge[i] & ~col_used
+        if cand.any():
+            j = int(np.argmax(cand))
+            star[i, j] = True
+            col_used[j] = True
+    return star
+
+
+def hungarian_m(perf: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Matching that ``Hungarian.m`` returns for cost matrix ``perf`` (Inf = no edge).
+
+    Returns (rows, cols, used_munkres): the matched pairs sorted by column then row (MATLAB's
+    ``find`` order), and 1 when the exact Munkres port was needed.
+    """
+    finite = np.isfinite(perf)
+    if not finite.any():
+        z = np.zeros(0, np.int64)
+        return z, z, 0
+    xc = np.flatnonzero(finite.any(axis=1))
+    yc = np.flatnonzero(finite.any(axis=0))
+    block = perf[np.ix_(xc, yc)]
+    lx, ly = xc.size, yc.size
+    p = max(lx, ly)
+    edge = np.ones((p, p), bool)                       # zero padding is "connected"
+    edge[:lx, :ly] = np.isfinite(block)
+    stars = _greedy_stars(edge)
+    cnum = p - int(stars.sum())
+    size = p + cnum
+    pmax = float(block[np.isfinite(block)].max())
+    pmax = max(pmax, 0.0) if (lx < p or ly < p) else pmax
+    cost = np.full((size, size), pmax)
+    cost[:lx, :ly] = block
+    greedy_real = int(stars[:lx, :ly].sum())
+    maxcard = _max_cardinality(np.isfinite(block))
+    if greedy_real == maxcard:
+        # every perfect matching of the padded matrix then has maxcard real pairs, and every
+        # optimum the same distance sum: any exact solver gives Hungarian.m's counts
+        from scipy.optimize import linear_sum_assignment
+
+        r, c = linear_sum_assignment(cost)
+        used = 0
+    else:
+        mask = munkres(cost)
+        r, c = np.nonzero(mask)
+        used = 1
+    keep = (r < lx) & (c < ly)
+    r, c = xc[r[keep]], yc[c[keep]]
+    o = np.lexsort((r, c))
+    return r[o], c[o], used
+
+
+def _max_cardinality(adj: np.ndarray) -> int:
+    from scipy.optimize import linear_sum_assignment
+
+    cost = (~adj).astype(np.float64)
+    r, c = linear_sum_assignment(cost)
+    return int((cost[r, c] == 0).sum())
+
+
+def munkres(cost: np.ndarray) -> np.ndarray:
+    """Square min-cost assignment by the Munkres steps exactly as Hungarian.m orders them.
+
+    Same operations in the same order (row-minimum subtraction, row-major greedy starring,
+    first uncovered zero in row-major order, alternating path, add-then-subtract of the minimum
+    uncovered value), so ties are broken as MATLAB breaks them. Returns the star mask.
+    """
+    c = np.array(cost, dtype=np.float64)
+    n = c.shape[0]
+    c -= c.min(axis=1, keepdims=True)                             # step 1
+    star = _greedy_stars(c == 0)                                  # step 2
+    prime = np.zeros_like(star)
+    r_cov = np.zeros(n, bool)
+    while True:
+        c_cov = star.any(axis=0)                                  # step 3
+        if c_cov.sum() == n:
+            return star
+        while True:                                               # step 4
+            z = (c == 0) & ~r_cov[:, None] & ~c_cov[None, :]
+            if not z.any():                                       # step 6
+                ur, uc = ~r_cov, ~c_cov
+                minval = c[np.ix_(ur, uc)].min()
+                c[r_cov, :] += minval
+                c[:, uc] -= minval
+                continue
+            k = int(np.argmax(z.ravel()))
+            row, col = divmod(k, n)
+            prime[row, col] = True
+            srow = np.flatnonzero(star[row])
+            if srow.size:
+                r_cov[row] = True
+                c_cov[srow] = False
+                continue
+            break
+        # step 5: alternating path from the uncovered primed zero
+        path = [(row, col)]
+        while True:
+            rs = np.flatnonzero(star[:, path[-1][1]])
+            if rs.size == 0:
+                break
+            path.append((int(rs[0]), path[-1][1]))
+            cs = np.flatnonzero(prime[path[-1][0]])
+            path.append((path[-1][0], int(cs[0])))
+        for (i, j) in path:
+            if star[i, j]:
+                star[i, j] = False
+            else:
+                star[i, j] = True
+        prime[:] = False
+        r_cov[:] = False

@@ -1,0 +1,68 @@
+"""Frame-level bootstrap: confidence intervals and paired comparisons, reusing per-frame counts.
+
+A resample draws frames with replacement; its totals are ``weights @ per_frame_counts``, so no
+matching is redone. The same weight matrix (same seed) is used for every method, which makes
+comparisons paired: P(MODA_A > MODA_B) is the fraction of resamples in which A beats B (ties
+count one half). Optional moving blocks (``block > 1``) resample runs of consecutive frames,
+for the temporal correlation of video frames.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .metrics import METRICS, clear_mod
+
+#: Column order of the per-frame count matrix: TP, FP, FN, N_gt, sim.
+COUNT_COLUMNS = ("tp", "fp", "fn", "n_gt", "sim")
+
+
+def resample_weights(n_frames: int, n_boot: int, seed: int = 0, block: int = 1) -> np.ndarray:
+    """(n_boot, n_frames) counts of how often each frame is drawn; each row sums to n_frames."""
+    rng = np.random.default_rng(seed)
+    if n_frames == 0 or n_boot <= 0:
+        return np.zeros((max(n_boot, 0), n_frames), np.int32)
+    block = max(1, min(int(block), n_frames))
+    if block == 1:
+        idx = rng.integers(0, n_frames, size=(n_boot, n_frames))
+    else:
+        n_blocks = -(-n_frames // block)
+        starts = rng.integers(0, n_frames - block + 1, size=(n_boot, n_blocks))
+        idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(n_boot, -1)[:, :n_frames]
+    flat = idx + (np.arange(n_boot) * n_frames)[:, None]
+    w = np.bincount(flat.ravel(), minlength=n_boot * n_frames).reshape(n_boot, n_frames)
+    return w.astype(np.int32)
+
+
+def resampled_metrics(counts: np.ndarray, weights: np.ndarray, compat: str = "strict") -> dict[str, np.ndarray]:
+    """Metrics (percent) of every resample: ``counts`` is (n_frames, 5) in COUNT_COLUMNS order."""
+    tot = weights.astype(np.float64) @ counts.astype(np.float64)       # (n_boot, 5)
+    return clear_mod(tot[:, 0], tot[:, 1], tot[:, 2], tot[:, 3], tot[:, 4], compat)
+
+
+def percentile_ci(samples: np.ndarray, level: float = 95.0) -> list[float | None]:
+    """Percentile interval [lo, hi] at ``level`` percent; None where undefined (all NaN)."""
+    s = np.asarray(samples, dtype=np.float64)
+    s = s[~np.isnan(s)]
+    if s.size == 0:
+        return [None, None]
+    a = (100.0 - level) / 2.0
+    lo, hi = np.percentile(s, [a, 100.0 - a])
+    return [float(lo), float(hi)]
+
+
+def bootstrap_ci(counts: np.ndarray, weights: np.ndarray, level: float = 95.0,
+                 compat: str = "strict") -> dict[str, list[float | None]]:
+    """Percentile CIs of MODA, MODP, precision, recall."""
+    m = resampled_metrics(counts, weights, compat)
+    return {k: percentile_ci(m[k], level) for k in METRICS}
+
+
+def p_better(moda_a: np.ndarray, moda_b: np.ndarray) -> float | None:
+    """Fraction of paired resamples with MODA_A > MODA_B (ties count 1/2; NaN pairs skipped)."""
+    a = np.asarray(moda_a, dtype=np.float64)
+    b = np.asarray(moda_b, dtype=np.float64)
+    ok = ~(np.isnan(a) | np.isnan(b))
+    if not ok.any():
+        return None
+    a, b = a[ok], b[ok]
+    return float(((a > b).sum() + 0.5 * (a == b).sum()) / a.size)

@@ -1,0 +1,199 @@
+"""Ground-plane evaluation masks: file IO and point lookup only (generation lives elsewhere).
+
+A mask is a boolean array indexed ``[gx, gy]`` on its own :class:`GroundGrid` (often coarser than
+the dataset's, e.g. 10 cm). A world point (metres) is inside when
+``array[floor((x - x0) / cell), floor((y - y0) / cell)]`` is True; points off the mask's grid
+are outside. On disk: ``<name>.mask.json`` (grid spec, provenance) + the ``.npy`` it names.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FormatError, UsageError
+from .grid import WILDTRACK_GRID, GroundGrid
+
+MASK_VERSION = 1
+#: Cells are found by floor((x - x0) / cell + CELL_TOL).
+CELL_TOL = 1e-9
+
+#: Named grids for importing bare ``.npy`` masks. 'mvchm-wildtrack' is MvCHM's ``n_mask.npy``:
+#: uint8 120 x 360 on 10 cm cells over the Wildtrack grid, index [gx/4, gy/4], 1 = keep.
+MASK_GRIDS: dict[str, GroundGrid] = {
+    "mvchm-wildtrack": WILDTRACK_GRID.coarsen(4),
+    "wildtrack": WILDTRACK_GRID,
+    "wildtrack-10cm": WILDTRACK_GRID.coarsen(4),
+}
+
+
+@dataclass
+class Mask:
+    """A boolean ground mask on ``grid`` (``array.shape == grid.shape``), with its metadata."""
+
+    grid: GroundGrid
+    array: np.ndarray
+    meta: dict = field(default_factory=dict)
+    path: str | None = None
+
+    def __post_init__(self):
+        self.array = np.asarray(self.array).astype(bool)
+        if self.array.shape != (self.grid.nx, self.grid.ny):
+            raise FormatError(f"mask array has shape {self.array.shape}, its grid needs "
+                              f"{(self.grid.nx, self.grid.ny)}", self.path)
+
+    def contains(self, xy) -> np.ndarray:
+        """Boolean (...,): the mask cell under each world point (metres) is True."""
+        xy = np.asarray(xy, dtype=np.float64)
+        # + CELL_TOL: a point on a cell edge (e.g. a 2.5 cm grid point, whose metres carry float
+        # noise) falls in the cell that starts there, as integer division of grid indices says
+        c = np.floor((xy - np.asarray(self.grid.origin)) / self.grid.cell + CELL_TOL)
+        ok = np.isfinite(c).all(axis=-1)
+        c = np.where(np.isfinite(c), c, -1).astype(np.int64)
+        gx, gy = c[..., 0], c[..., 1]
+        ok &= (gx >= 0) & (gx < self.grid.nx) & (gy >= 0) & (gy < self.grid.ny)
+        out = np.zeros(gx.shape, bool)
+        out[ok] = self.array[gx[ok], gy[ok]]
+        return out
+
+    @property
+    def kept_cells(self) -> int:
+        return int(self.array.sum())
+
+    @property
+    def area_m2(self) -> float:
+        return self.kept_cells * self.grid.cell ** 2
+
+    def describe(self) -> str:
+        src = self.path or self.meta.get("method", "mask")
+        return (f"{src} ({self.kept_cells} of {self.grid.size} cells of {self.grid.cell * 100:g} cm kept, "
+                f"{self.area_m2:.1f} m²)")
+
+
+def parse_grid_spec(spec) -> GroundGrid:
+    """A grid from a name in :data:`MASK_GRIDS`, a dict, a JSON string or 'x0,y0,cell,nx,ny'."""
+    if isinstance(spec, GroundGrid):
+        return spec
+    if isinstance(spec, dict):
+        return GroundGrid.from_dict(spec)
+    s = str(spec).strip()
+    if s.lower() in MASK_GRIDS:
+        return MASK_GRIDS[s.lower()]
+    if s.startswith("{"):
+        try:
+            return GroundGrid.from_dict(json.loads(s))
+        except json.JSONDecodeError as e:
+            raise UsageError(f"bad grid spec JSON: {e}") from None
+    parts = s.split(",")
+    if len(parts) == 5:
+        try:
+            x0, y0, cell = (float(v) for v in parts[:3])
+            nx, ny = (int(v) for v in parts[3:])
+            return GroundGrid((x0, y0), cell, (nx, ny))
+        except ValueError:
+            pass
+    raise UsageError(f"bad mask grid spec {spec!r}",
+                     hint="use " + ", ".join(MASK_GRIDS) + ", 'x0,y0,cell,nx,ny' (metres) or a JSON grid")
+
+
+def load_mask(path: str | Path, grid=None) -> Mask:
+    """Read a ``.mask.json`` (its grid inside) or a bare ``.npy`` with an explicit ``grid`` spec."""
+    p = Path(path)
+    if not p.exists():
+        raise FormatError("mask file not found", p)
+    if p.suffix.lower() == ".npy":
+        if grid is None:
+            raise UsageError("a bare .npy mask needs its grid", p,
+                             hint="pass --mask-grid (e.g. mvchm-wildtrack for MvCHM's n_mask.npy) "
+                                  "or use a .mask.json")
+        g = parse_grid_spec(grid)
+        arr = _load_npy(p)
+        if arr.shape != (g.nx, g.ny):
+            raise FormatError(f"array shape {arr.shape} does not fit grid {g.nx}x{g.ny}", p,
+                              hint="check --mask-grid")
+        if arr.dtype != bool and not np.isin(np.unique(arr), [0, 1]).all():
+            raise FormatError("mask values must be 0/1 or boolean", p)
+        return Mask(g, arr >= 1 if arr.dtype != bool else arr,
+                    {"mvbench_mask": MASK_VERSION, "method": f"imported {p.name}", "grid_spec": str(grid)},
+                    str(p))
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise FormatError(f"invalid mask JSON: {e}", p) from None
+    if not isinstance(doc, dict) or doc.get("mvbench_mask") != MASK_VERSION:
+        raise FormatError(f"not an mvbench mask (needs \"mvbench_mask\": {MASK_VERSION})", p)
+    if grid is not None:
+        raise UsageError("--mask-grid is only for bare .npy masks; a .mask.json carries its grid", p)
+    try:
+        g = GroundGrid.from_dict(doc["grid"])
+        arr_path = p.parent / doc["array"]
+    except KeyError as e:
+        raise FormatError(f"mask JSON lacks {e}", p) from None
+    if not arr_path.exists():
+        raise FormatError(f"mask array {doc['array']!r} not found beside the JSON", p)
+    arr = _load_npy(arr_path)
+    if arr.shape != (g.nx, g.ny):
+        raise FormatError(f"array shape {arr.shape} does not match the grid {g.nx}x{g.ny}", arr_path)
+    m = Mask(g, arr, doc, str(p))
+    if "kept_cells" in doc and int(doc["kept_cells"]) != m.kept_cells:
+        raise FormatError(f"kept_cells says {doc['kept_cells']}, the array keeps {m.kept_cells}", p)
+    return m
+
+
+def _load_npy(p: Path) -> np.ndarray:
+    try:
+        arr = np.load(p, allow_pickle=False)
+    except (ValueError, OSError) as e:
+        raise FormatError(f"cannot read .npy: {e}", p) from None
+    if arr.ndim != 2:
+        raise FormatError(f"mask array must be 2-D, got shape {arr.shape}", p)
+    return arr
+
+
+def save_mask(path_json: str | Path, mask: Mask, force: bool = False) -> Path:
+    """Write ``<name>.mask.json`` and its ``<name>.npy`` beside it (atomic, no overwrite w/o force)."""
+    from .fileio import atomic_open, check_writable, write_json
+
+    pj = Path(path_json)
+    if not pj.name.endswith(".mask.json"):
+        raise UsageError("mask files are named <name>.mask.json", pj)
+    npy = pj.with_name(pj.name[: -len(".mask.json")] + ".npy")
+    check_writable(pj, force)
+    check_writable(npy, force)
+    with atomic_open(npy, "wb", force) as f:
+        np.save(f, mask.array.astype(bool), allow_pickle=False)
+    meta = {k: v for k, v in mask.meta.items() if k not in ("grid", "array", "kept_cells", "mvbench_mask")}
+    doc = {"mvbench_mask": MASK_VERSION, "dataset": meta.pop("dataset", mask.grid.name or ""),
+           "grid": mask.grid.to_dict(), "array": npy.name, "method": meta.pop("method", ""),
+           "parameters": meta.pop("parameters", {}), "command": meta.pop("command", ""),
+           "inputs": meta.pop("inputs", {}), "use_test_labels": bool(meta.pop("use_test_labels", False)),
+           "kept_cells": mask.kept_cells, **meta}
+    write_json(pj, doc, force)
+    return pj
+
+
+def default_mask_path(dataset: str) -> Path:
+    """``annotations/<dataset>.mask.json`` of the repository that holds the installed package."""
+    import mvbench
+
+    return Path(mvbench.__file__).resolve().parents[1] / "annotations" / f"{dataset}.mask.json"
+
+
+def resolve_mask(spec: str | None, dataset: str | None, grid=None) -> Mask | None:
+    """``--mask`` value -> Mask: None = no mask, 'default' = the dataset's default, else a file."""
+    if spec is None:
+        return None
+    if spec == "default":
+        if not dataset:
+            raise UsageError("--mask without a file needs --dataset (or --root) to pick the default mask")
+        base = dataset.rstrip("+").lower()
+        cands = [default_mask_path(dataset.lower()), default_mask_path(base)]
+        for c in cands:
+            if c.exists():
+                return load_mask(c)
+        raise UsageError(f"no default mask for {dataset}: {cands[-1]} does not exist yet",
+                         hint="pass --mask FILE (a .mask.json, or a .npy with --mask-grid, e.g. "
+                              "MvCHM's n_mask.npy with --mask-grid mvchm-wildtrack)")
+    return load_mask(spec, grid)

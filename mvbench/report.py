@@ -1,0 +1,107 @@
+"""Rendering an :class:`~mvbench.evaluation.run.EvalReport`: terminal table, JSON, CSV, per-frame CSV.
+
+Metrics are in percent, as the field reports them, printed to one decimal.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+from .evaluation.metrics import METRICS
+
+
+def _f(v, nd: int = 1) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-inf" if isinstance(v, float) and v == -math.inf else "n/a"
+    return f"{v:.{nd}f}"
+
+
+def table(report) -> str:
+    """One row per method, sorted by MODA (best first), with bootstrap CIs when computed."""
+    s = report.settings
+    have_ci = bool(s.get("bootstrap"))
+    rows = []
+    for m in report.ranked():
+        r = m.result
+        cell = {}
+        for k in METRICS:
+            v = _f(r.metrics[k])
+            if have_ci and m.ci.get(k):
+                lo, hi = m.ci[k]
+                v += f" [{_f(lo)}, {_f(hi)}]"
+            cell[k] = v
+        c = r.counts
+        rows.append([m.name, cell["MODA"], cell["MODP"], cell["precision"], cell["recall"],
+                     str(c["TP"]), str(c["FP"]), str(c["FN"]), str(c["N_gt"]), str(len(r.per_frame))])
+    ci_lbl = f" [{s['ci']:g}% CI]" if have_ci else ""
+    head = ["method", "MODA" + ci_lbl, "MODP", "precision", "recall", "TP", "FP", "FN", "GT", "frames"]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
+    lines = [_row(head, widths), _row(["-" * w for w in widths], widths)]
+    lines += [_row(r, widths) for r in rows]
+    gt = report.gt_info
+    where = gt.get("path") or gt.get("root") or gt.get("dataset")
+    mask = f"; mask {s['mask']} ({s['mask_mode']})" if s.get("mask") else ""
+    lines.insert(0, f"mvbench eval: {s['compat']} mode, radius {s['radius']:g} m, GT {where}"
+                    f" ({gt.get('split')}){mask}")
+    if have_ci:
+        lines.append(f"CIs: frame bootstrap, {s['bootstrap']} resamples, seed {s['seed']}"
+                     + (f", blocks of {s['block']} frames" if s.get("block", 1) > 1 else ""))
+    if report.comparisons:
+        lines.append("paired bootstrap, P(MODA of A > MODA of B):")
+        for c in report.comparisons:
+            p = c["p_a_better"]
+            lines.append(f"  {c['a']} > {c['b']}: {'n/a' if p is None else f'{p:.3f}'}")
+    for m in report.ranked():
+        for n in m.result.notes:
+            lines.append(f"note ({m.name}): {n}")
+        if m.sweep:
+            lines.append(f"sweep ({m.name}): " + "  ".join(f"{row['radius']:g} m: {_f(row['MODA'])}" for row in m.sweep))
+    return "\n".join(lines)
+
+
+def _row(cells, widths) -> str:
+    out = [cells[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(cells[1:], widths[1:])]
+    return "  ".join(out).rstrip()
+
+
+def csv_text(report) -> str:
+    """One row per method: metrics, CI bounds, counts, file and hash."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    head = ["rank", "method"] + list(METRICS) + [f"{k}_ci_{b}" for k in METRICS for b in ("lo", "hi")] + \
+        ["TP", "FP", "FN", "N_gt", "N_pred", "frames", "compat", "radius", "file", "sha256"]
+    w.writerow(head)
+    s = report.settings
+    for i, m in enumerate(report.ranked(), 1):
+        r = m.result
+        ci = [m.ci.get(k, [None, None])[j] for k in METRICS for j in (0, 1)]
+        w.writerow([i, m.name] + [_c(r.metrics[k]) for k in METRICS] + [_c(v) for v in ci]
+                   + [r.counts[k] for k in ("TP", "FP", "FN", "N_gt", "N_pred")]
+                   + [len(r.per_frame), s["compat"], s["radius"], m.file, m.sha256])
+    return buf.getvalue()
+
+
+def _c(v):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    return repr(float(v))
+
+
+def per_frame_csv(report) -> str:
+    """One row per (method, frame): counts and the frame's own MODA (percent, empty if no GT)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["method", "frame", "n_gt", "n_pred", "tp", "fp", "fn", "ignored", "moda", "sum_1_minus_d_over_r"])
+    for m in report.ranked():
+        pf = m.result.per_frame
+        for row in pf.itertuples(index=False):
+            moda = "" if row.n_gt == 0 else repr(100.0 * (1 - (row.fn + row.fp) / row.n_gt))
+            w.writerow([m.name, row.frame, row.n_gt, row.n_pred, row.tp, row.fp, row.fn, row.ignored, moda,
+                        repr(float(row.sim))])
+    return buf.getvalue()
+
+
+def json_document(report) -> dict:
+    """The ``--json`` document (see docs/eval.md for its schema)."""
+    return report.document()
