@@ -1,0 +1,342 @@
+"""Boards (one per dataset protocol), the quoted table, and whether a run fits a board.
+
+``leaderboard/boards.json`` defines each board: dataset, split, the number of test frames, the
+matching radius, the compatibility modes accepted, the mask (by the sha256 of its file) and the
+mask modes accepted. ``leaderboard/published.csv`` holds quoted numbers, one row per
+(board, method). An :class:`Entry` is one row of the rendered leaderboard, quoted or computed.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import FormatError, UsageError
+from ..fileio import sha256_file
+from .records import METRICS, MODES, Run, read_json
+
+BOARDS_FORMAT = "mvbench-leaderboard-boards/1"
+PUBLISHED_COLUMNS = ("board", "method", "MODA", "MODP", "precision", "recall", "dataset", "split",
+                     "mask", "table_column", "provenance", "source", "cite_key", "citation", "note")
+
+#: spellings of dataset names seen in the wild -> mvbench kind
+DATASET_ALIASES = {
+    "wildtrack": "wildtrack", "wild-track": "wildtrack", "wildtrack_dataset": "wildtrack",
+    "wildtrack-dataset": "wildtrack", "wildtrack+": "wildtrack+", "wildtrack_plus": "wildtrack+",
+    "wildtrack-plus": "wildtrack+", "multiviewx": "multiviewx", "multiview-x": "multiviewx",
+    "multiviewx+": "multiviewx+", "multiviewx_plus": "multiviewx+", "multiviewx-plus": "multiviewx+",
+}
+
+
+def normalise_dataset(name: Any) -> str | None:
+    """mvbench kind for a dataset name or folder path ('Wildtrack_dataset' -> 'wildtrack')."""
+    if not isinstance(name, str) or not name.strip():
+        return None
+    s = name.strip().rstrip("/").lower()
+    if s in DATASET_ALIASES:
+        return DATASET_ALIASES[s]
+    base = s.replace("\\", "/").rsplit("/", 1)[-1]
+    return DATASET_ALIASES.get(base, base)
+
+
+@dataclass(frozen=True)
+class MaskSpec:
+    id: str
+    description: str
+    sha256: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Board:
+    id: str
+    title: str
+    dataset: str
+    split: str
+    frames: int
+    frame_range: tuple[int, int]
+    radius_m: float
+    modes: tuple[str, ...]
+    mask: str | None
+    mask_modes: tuple[str, ...]
+    description: str
+    gt_sha256: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class BoardSet:
+    boards: tuple[Board, ...]
+    masks: dict[str, MaskSpec]
+    path: Path
+
+    def get(self, board_id: str) -> Board:
+        for b in self.boards:
+            if b.id == board_id:
+                return b
+        raise UsageError(f"no board {board_id!r}; boards: {', '.join(b.id for b in self.boards)}", self.path)
+
+    def ids(self) -> list[str]:
+        return [b.id for b in self.boards]
+
+
+def load_boards(board_dir: Path) -> BoardSet:
+    """Read ``<board_dir>/boards.json``."""
+    path = Path(board_dir) / "boards.json"
+    if not path.exists():
+        raise UsageError("no boards.json here: not a leaderboard folder", path,
+                         hint="run from the mvbench repository root or pass --board-dir")
+    raw = read_json(path)
+    if not isinstance(raw, dict) or raw.get("format") != BOARDS_FORMAT:
+        raise FormatError(f"expected an object with format {BOARDS_FORMAT!r}", path)
+    masks = {}
+    for mid, m in (raw.get("masks") or {}).items():
+        masks[mid] = MaskSpec(mid, m.get("description", ""), tuple(sorted(m.get("sha256") or ())))
+    boards = []
+    for i, b in enumerate(raw.get("boards") or []):
+        try:
+            board = Board(id=b["id"], title=b["title"], dataset=b["dataset"], split=b["split"],
+                          frames=int(b["frames"]), frame_range=tuple(b["frame_range"]),
+                          radius_m=float(b["radius_m"]), modes=tuple(b["modes"]), mask=b.get("mask"),
+                          mask_modes=tuple(b.get("mask_modes") or ()), description=b.get("description", ""),
+                          gt_sha256=tuple(sorted(b.get("gt_sha256") or ())))
+        except (KeyError, TypeError, ValueError) as e:
+            raise FormatError(f"board {i}: missing or bad field {e}", path) from None
+        if board.mask is not None and board.mask not in masks:
+            raise FormatError(f"board {board.id!r} names mask {board.mask!r}, which 'masks' does not define", path)
+        if any(m not in MODES for m in board.modes):
+            raise FormatError(f"board {board.id!r}: modes must be among {MODES}", path)
+        boards.append(board)
+    if len({b.id for b in boards}) != len(boards):
+        raise FormatError("board ids are not unique", path)
+    return BoardSet(tuple(boards), masks, path)
+
+
+# ---------------------------------------------------------------------------------------------
+# entries
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class Entry:
+    """One row of the leaderboard. Metrics and CIs in percent; None = not reported."""
+
+    board: str
+    method: str
+    provenance: str                       # 'quoted' | 'computed'
+    metrics: dict[str, float | None]
+    mode: str                             # 'paper' for quoted rows, else strict/pyeval/matlab
+    mask: str | None
+    citation: str = ""
+    cite_key: str = ""
+    source: str = ""
+    note: str = ""
+    ci: dict[str, tuple[float, float]] = field(default_factory=dict)
+    counts: dict[str, int] | None = None
+    frames: int | None = None
+    run: Run | None = None
+
+    def value(self, metric: str) -> float | None:
+        return self.metrics.get(metric)
+
+    def as_dict(self) -> dict:
+        """Plain data (what the rendering depends on) for hashing and for the HTML page."""
+        d = {k: getattr(self, k) for k in ("board", "method", "provenance", "metrics", "mode", "mask",
+                                           "citation", "cite_key", "source", "note", "counts", "frames")}
+        d["ci"] = {k: list(v) for k, v in sorted(self.ci.items())}
+        if self.run is not None:
+            d["run"] = {"name": self.run.name, "sha256": self.run.record["sha256"]}
+        return d
+
+
+def _number(text: str, where: str, path: Path, line: int) -> float | None:
+    text = text.strip()
+    if text in ("", "-", "–"):
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise FormatError(f"{where}: {text!r} is not a number", path, line) from None
+    if not math.isfinite(v) or v > 100:
+        raise FormatError(f"{where}: {v} is not a percentage", path, line)
+    return v
+
+
+def load_published(board_dir: Path, boards: BoardSet) -> list[Entry]:
+    """Quoted rows of ``<board_dir>/published.csv``; every row's board must exist."""
+    path = Path(board_dir) / "published.csv"
+    if not path.exists():
+        return []
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in PUBLISHED_COLUMNS if c not in (reader.fieldnames or [])]
+        if missing:
+            raise FormatError(f"missing column(s) {', '.join(missing)}", path, 1)
+        out, seen = [], set()
+        for line, row in enumerate(reader, start=2):
+            board = boards.get(row["board"]) if row["board"] in boards.ids() else None
+            if board is None:
+                raise FormatError(f"unknown board {row['board']!r}", path, line)
+            if row["provenance"] != "quoted":
+                raise FormatError(f"provenance is {row['provenance']!r}; published.csv holds quoted "
+                                  "numbers only (computed runs go in runs/)", path, line)
+            key = (row["board"], row["method"])
+            if key in seen:
+                raise FormatError(f"duplicate row for {row['method']!r} on {row['board']!r}", path, line)
+            seen.add(key)
+            mask = row["mask"] if row["mask"] not in ("", "none") else None
+            if mask != board.mask:
+                raise FormatError(f"mask {row['mask']!r} differs from board {board.id!r}'s mask "
+                                  f"{board.mask or 'none'!r}", path, line)
+            metrics = {m: _number(row[m], m, path, line) for m in METRICS}
+            out.append(Entry(board=board.id, method=row["method"], provenance="quoted", metrics=metrics,
+                             mode="paper", mask=mask, citation=row["citation"], cite_key=row["cite_key"],
+                             source=row["source"], note=row["note"]))
+    return out
+
+
+def run_entry(run: Run) -> Entry:
+    """The leaderboard row of a verified run."""
+    m, rec, s = run.method, run.record, run.settings
+    ci = {k: (float(v[0]), float(v[1])) for k, v in (m.get("ci") or {}).items()
+          if k in METRICS and None not in v}
+    frames = m["frames"] if isinstance(m["frames"], int) else len(m["frames"])
+    return Entry(board=run.board, method=rec["method"]["name"], provenance="computed",
+                 metrics={k: (None if m["metrics"][k] is None else float(m["metrics"][k])) for k in METRICS}, mode=s["compat"],
+                 mask=mask_label(s), citation=rec["method"].get("citation", ""), cite_key="",
+                 source=f"runs/{run.name}.json", note=rec["method"].get("note", ""), ci=ci,
+                 counts={k: int(m["counts"][k]) for k in ("TP", "FP", "FN", "N_gt", "N_pred")},
+                 frames=frames, run=run)
+
+
+# ---------------------------------------------------------------------------------------------
+# does a result fit a board?
+# ---------------------------------------------------------------------------------------------
+def _no_mask(value: Any) -> bool:
+    return value in (None, False, "", "none", "None") or (isinstance(value, dict) and not value)
+
+
+def mask_label(settings: dict) -> str | None:
+    """Short description of the mask a result was scored with (None when unmasked)."""
+    mask = settings.get("mask")
+    if _no_mask(mask):
+        return None
+    if isinstance(mask, dict):
+        for key in ("name", "id", "path", "file"):
+            if isinstance(mask.get(key), str):
+                return Path(mask[key]).name if key in ("path", "file") else mask[key]
+        return "mask"
+    return Path(str(mask)).name
+
+
+def mask_hashes(result: dict, base: Path | None = None) -> set[str]:
+    """Every sha256 a result records for its mask (and of the mask file when it is on disk)."""
+    settings = result.get("settings", {})
+    found: set[str] = set()
+
+    def walk(obj, under_mask: bool):
+        if isinstance(obj, dict):
+            for k, v in obj.items():
+                inside = under_mask or "mask" in k.lower()
+                if isinstance(v, str) and inside and "sha256" in k.lower():
+                    found.add(v.lower())
+                elif isinstance(v, str) and inside and k.lower() in ("path", "file", "mask") and base is not None:
+                    _hash_if_file(v)
+                else:
+                    walk(v, inside)
+
+    def _hash_if_file(p: str):
+        for cand in (Path(p), (base / p) if base else None):
+            if cand is not None and cand.is_file():
+                found.add(sha256_file(cand))
+                return
+
+    walk(settings, False)
+    walk({k: v for k, v in result.items() if k.startswith("mask")}, True)
+    if isinstance(settings.get("mask"), str):
+        _hash_if_file(settings["mask"])
+        fp = mask_fingerprint(settings["mask"], settings.get("mask_grid"), base)
+        if fp:
+            found.add(fp)
+    return found
+
+
+def mask_fingerprint(path: str, grid_spec: Any = None, base: Path | None = None) -> str | None:
+    """Content hash of a mask file (its grid origin/cell/shape + cells), None if it cannot be read.
+
+    The same cells give the same fingerprint whether stored as MvCHM's ``n_mask.npy`` or as an
+    mvbench ``.mask.json`` + ``.npy``.
+    """
+    import hashlib
+
+    import numpy as np
+
+    from ..errors import MvbenchError
+    from ..masks import load_mask
+
+    for cand in (Path(path), (base / path) if base else None):
+        if cand is None or not cand.is_file():
+            continue
+        try:
+            m = load_mask(cand, grid_spec)
+        except MvbenchError:
+            return None
+        g = m.grid
+        head = json.dumps({"origin": [float(g.origin[0]), float(g.origin[1])], "cell": float(g.cell),
+                           "shape": [g.nx, g.ny]}, sort_keys=True).encode()
+        return hashlib.sha256(head + b"\n" + np.ascontiguousarray(m.array, dtype=bool).tobytes()).hexdigest()
+    return None
+
+
+def board_mismatches(board: Board, boards: BoardSet, result: dict, method: dict,
+                     mask_found: set[str], frames_seen: dict | None = None) -> list[str]:
+    """Why ``method`` of ``result`` may not go on ``board`` (empty list: it fits).
+
+    ``mask_found``: the mask hashes verified for the result (see :func:`mask_hashes`).
+    ``frames_seen``: {"first", "last", "count"} of the prediction file's frames (read by ``add``);
+    needed in pyeval/matlab modes, which score the predicted frames rather than a named split.
+    """
+    s = result["settings"]
+    why = []
+    ds = normalise_dataset(s.get("dataset")) or normalise_dataset(result.get("gt", {}).get("dataset"))
+    if ds != board.dataset:
+        why.append(f"dataset is {s.get('dataset')!r}, the board's is {board.dataset!r}")
+    if s.get("compat") == "strict" or s.get("compat") not in MODES:
+        if s.get("split") != board.split:
+            why.append(f"split is {s.get('split')!r}, the board's is {board.split!r}")
+    elif frames_seen is None:
+        why.append(f"mode {s.get('compat')!r} scores the predicted frames, and they could not be read to "
+                   f"check that they are the board's {board.split} frames (is the prediction file on disk?)")
+    elif (frames_seen["first"] < board.frame_range[0] or frames_seen["last"] > board.frame_range[1]):
+        why.append(f"predicted frames {frames_seen['first']}..{frames_seen['last']} are not within the board's "
+                   f"{board.split} frames {board.frame_range[0]}..{board.frame_range[1]}")
+    if s.get("compat") not in board.modes:
+        why.append(f"mode is {s.get('compat')!r}, the board accepts {', '.join(board.modes)}")
+    if abs(float(s.get("radius", -1)) - board.radius_m) > 1e-9:
+        why.append(f"radius is {s.get('radius')} m, the board's is {board.radius_m} m")
+    if board.mask is None:
+        if not _no_mask(s.get("mask")):
+            why.append(f"scored with mask {mask_label(s)!r}, the board uses no mask")
+    else:
+        spec = boards.masks[board.mask]
+        if _no_mask(s.get("mask")):
+            why.append(f"scored without a mask, the board uses the {board.mask!r} mask")
+        elif not mask_found:
+            why.append(f"mask {mask_label(s)!r} cannot be verified as the board's {board.mask!r} mask: "
+                       "its file is not found here and the result records no sha256 of it")
+        elif not (set(mask_found) & set(spec.sha256)):
+            why.append(f"mask {mask_label(s)!r} is not the board's {board.mask!r} mask "
+                       f"(sha256 {_short(spec.sha256[0])})")
+        if s.get("mask_mode") not in board.mask_modes:
+            why.append(f"mask mode is {s.get('mask_mode')!r}, the board accepts {', '.join(board.mask_modes)}")
+    gt_sha = result.get("gt", {}).get("sha256")
+    if board.gt_sha256 and gt_sha not in board.gt_sha256:
+        why.append(f"ground truth sha256 {_short(gt_sha)} is not one the board accepts "
+                   f"({', '.join(_short(h) for h in board.gt_sha256)})")
+    frames = method["frames"] if isinstance(method["frames"], int) else len(method["frames"])
+    if frames != board.frames:
+        why.append(f"{frames} frames scored, the board's split has {board.frames}")
+    return why
+
+
+def _short(h: Any) -> str:
+    return h[:12] + "…" if isinstance(h, str) and len(h) > 12 else repr(h)

@@ -1,0 +1,231 @@
+"""`mvbench leaderboard add`: real eval results go in; bad, foreign, edited or duplicate ones do not."""
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mvbench.errors import FormatError, MvbenchError, OutputExistsError, UsageError
+from mvbench.leaderboard import add, collect, render
+from mvbench.leaderboard.records import load_run, sha256_json
+
+from conftest import need_data
+
+REPO = Path(__file__).resolve().parents[1]
+LB = REPO / "leaderboard"
+
+
+def _eval(preds, **kw) -> dict:
+    from mvbench.evaluation.run import evaluate_files
+    kw.setdefault("bootstrap", 100)
+    return evaluate_files([str(p) for p in preds], command="mvbench eval (test)", **kw).document()
+
+
+@pytest.fixture(scope="module")
+def wt_results(tmp_path_factory):
+    """Real results for MVDet's released Wildtrack predictions: strict, matlab, masked, train split."""
+    root = need_data("wildtrack")
+    pred = need_data("predictions", "mvdet_wildtrack", "test-demo.txt")
+    mask = need_data("wildtrack", "masks", "n_mask.npy")
+    d = tmp_path_factory.mktemp("results")
+    out = {
+        "strict": _eval([pred], root=str(root)),
+        "matlab": _eval([pred], root=str(root), compat="matlab"),
+        "border": _eval([pred], root=str(root), mask=str(mask), mask_grid="mvchm-wildtrack", mask_mode="pred-only"),
+    }
+    paths = {}
+    for k, doc in out.items():
+        paths[k] = d / f"{k}.json"
+        paths[k].write_text(json.dumps(doc, indent=1))
+    return paths
+
+
+@pytest.fixture()
+def board(tmp_path):
+    """An empty leaderboard folder with the real boards and quoted table."""
+    d = tmp_path / "lb"
+    d.mkdir()
+    shutil.copy(LB / "boards.json", d)
+    shutil.copy(LB / "published.csv", d)
+    return d
+
+
+def _write(tmp_path, doc, name="r.json") -> Path:
+    p = tmp_path / name
+    p.write_text(json.dumps(doc))
+    return p
+
+
+def test_add_real_result_then_render(board, wt_results):
+    [p] = add(wt_results["strict"], board, label="MVDet demo")
+    assert p.parent == board / "runs" and p.name == "mvdet-demo-wildtrack-strict.json"
+    run = load_run(p)
+    src = json.loads(wt_results["strict"].read_text())
+    assert run.result == src and run.board == "wildtrack"
+    assert run.record["result_sha256"] == sha256_json(src)
+    [e] = [e for e in collect(board)[1] if e.provenance == "computed"]
+    assert e.metrics["MODA"] == pytest.approx(src["methods"][0]["metrics"]["MODA"])
+    render(board, chart=False)
+    text = (board / "README.md").read_text()
+    lo, hi = src["methods"][0]["ci"]["MODA"]
+    assert f"{src['methods'][0]['metrics']['MODA']:.1f} ({lo:.1f}–{hi:.1f})" in text
+
+
+def test_board_is_chosen_from_the_settings(board, wt_results):
+    [p] = add(wt_results["border"], board)
+    assert load_run(p).board == "wildtrack-border"
+    [p] = add(wt_results["matlab"], board)
+    assert load_run(p).board == "wildtrack" and load_run(p).record["verified"]["frames"] == {
+        "first": 1800, "last": 1995, "count": 40}
+
+
+def test_duplicate_is_refused(board, wt_results):
+    add(wt_results["strict"], board)
+    with pytest.raises(UsageError, match="duplicate"):
+        add(wt_results["strict"], board, name="another-name")
+    with pytest.raises(UsageError, match="duplicate"):
+        add(wt_results["strict"], board, force=True, name="x")
+    # another run may not take an existing run's name without --force
+    with pytest.raises(OutputExistsError):
+        add(wt_results["matlab"], board, name="test-demo-wildtrack-strict")
+    # the same predictions in another mode are a different run
+    add(wt_results["matlab"], board)
+    assert len(list((board / "runs").glob("*.json"))) == 2
+
+
+def test_result_from_another_dataset_is_refused(board, tmp_path):
+    pred = need_data("predictions", "mvdet_multiviewx_early", "test.txt")
+    gt = need_data("predictions", "mvdet_multiviewx_early", "gt.txt")
+    doc = _eval([pred], gt=str(gt), dataset="multiviewx")
+    p = _write(tmp_path, doc)
+    with pytest.raises(UsageError, match=r"dataset is 'multiviewx', the board's is 'wildtrack'"):
+        add(p, board, board="wildtrack")
+    [run] = add(p, board)  # it does fit the MultiviewX board
+    assert load_run(run).board == "multiviewx"
+
+
+def test_result_from_another_split_is_refused(board, tmp_path):
+    root = need_data("wildtrack")
+    gt = need_data("predictions", "mvdet_wildtrack", "gt-demo.txt")
+    # score MVDet's GT file itself on the train split: a perfect but off-split result
+    train = tmp_path / "train_only.txt"
+    train.write_text("".join(l for l in gt.read_text().splitlines(True) if int(l.split()[0]) < 1800))
+    doc = _eval([train], root=str(root), split="train")
+    assert doc["settings"]["split"] == "train"
+    with pytest.raises(UsageError, match=r"split is 'train', the board's is 'test'"):
+        add(_write(tmp_path, doc), board, board="wildtrack")
+    # in matlab mode the scored frames are the predicted ones: train frames are refused too
+    doc = _eval([train], root=str(root), compat="matlab")
+    with pytest.raises(UsageError, match=r"predicted frames 0\.\.1795 are not within"):
+        add(_write(tmp_path, doc), board, board="wildtrack")
+
+
+def test_partial_frame_result_is_refused(board, tmp_path):
+    root = need_data("wildtrack")
+    pred = need_data("predictions", "pedtr_mvdetr_fork_wildtrack", "run_2023-07-12_08-09-45_best_model.txt")
+    doc = _eval([pred], root=str(root), compat="pyeval")
+    with pytest.raises(UsageError, match="10 frames scored, the board's split has 40"):
+        add(_write(tmp_path, doc), board, board="wildtrack")
+
+
+def test_mask_must_be_the_boards(board, wt_results, tmp_path):
+    with pytest.raises(UsageError, match="scored without a mask"):
+        add(wt_results["strict"], board, board="wildtrack-border")
+    with pytest.raises(UsageError, match="the board uses no mask"):
+        add(wt_results["border"], board, board="wildtrack")
+    # a different mask (one cell changed) is not the border mask
+    import numpy as np
+    m = np.load(need_data("wildtrack", "masks", "n_mask.npy"))
+    m[0, 0] = 1 - m[0, 0]
+    other = tmp_path / "other_mask.npy"
+    np.save(other, m)
+    doc = _eval([need_data("predictions", "mvdet_wildtrack", "test-demo.txt")], root=str(need_data("wildtrack")),
+                mask=str(other), mask_grid="mvchm-wildtrack")
+    with pytest.raises(UsageError, match="is not the board's 'mvchm-border' mask"):
+        add(_write(tmp_path, doc), board, board="wildtrack-border")
+
+
+def test_missing_fields_are_refused(board, wt_results, tmp_path):
+    src = json.loads(wt_results["strict"].read_text())
+    for dotted in ("settings.split", "methods.0.counts.TP", "methods.0.metrics.MODA", "gt.sha256",
+                   "methods.0.sha256", "mvbench_version"):
+        doc = copy.deepcopy(src)
+        obj = doc
+        *parents, last = dotted.split(".")
+        for k in parents:
+            obj = obj[int(k)] if k.isdigit() else obj[k]
+        del obj[last]
+        with pytest.raises(FormatError, match=f"missing field '{dotted}'"):
+            add(_write(tmp_path, doc), board)
+    assert not (board / "runs").exists() or not list((board / "runs").iterdir())
+
+
+def test_edited_result_numbers_are_refused(board, wt_results, tmp_path):
+    doc = json.loads(wt_results["strict"].read_text())
+    doc["methods"][0]["metrics"]["MODA"] += 1.0
+    with pytest.raises(FormatError, match="MODA is .* but its counts give"):
+        add(_write(tmp_path, doc), board)
+    doc = json.loads(wt_results["strict"].read_text())
+    doc["methods"][0]["counts"]["FP"] -= 5
+    with pytest.raises(FormatError, match="counts do not add up"):
+        add(_write(tmp_path, doc), board)
+
+
+def test_hand_edited_run_file_is_refused(board, wt_results):
+    [p] = add(wt_results["strict"], board)
+    rec = json.loads(p.read_text())
+    rec["result"]["methods"][0]["metrics"]["MODP"] = 99.0      # consistent with counts, but edited
+    p.write_text(json.dumps(rec, indent=2))
+    with pytest.raises(FormatError, match="hash mismatch"):
+        collect(board)
+    rec = json.loads(p.read_text())
+    rec["result"]["methods"][0]["metrics"]["MODP"] = json.loads(wt_results["strict"].read_text())["methods"][0]["metrics"]["MODP"]
+    rec["method"]["name"] = "Renamed by hand"                   # the wrapper is hashed too
+    p.write_text(json.dumps(rec, indent=2))
+    with pytest.raises(FormatError, match="the run file hashes to"):
+        collect(board)
+    with pytest.raises(FormatError, match="hash mismatch"):
+        add(p, board, force=True)  # re-adding an edited run file is refused as well
+
+
+def test_changed_prediction_file_is_refused(board, tmp_path):
+    pred = tmp_path / "det.txt"
+    shutil.copy(need_data("predictions", "mvdet_wildtrack", "test-demo.txt"), pred)
+    doc = _eval([pred], root=str(need_data("wildtrack")))
+    p = _write(tmp_path, doc)
+    with open(pred, "a") as f:
+        f.write("1800 100 100\n")
+    with pytest.raises(FormatError, match="changed after it was scored"):
+        add(p, board)
+
+
+def test_cli_errors_are_one_line(board, wt_results, tmp_path):
+    doc = json.loads(wt_results["strict"].read_text())
+    del doc["methods"][0]["counts"]
+    bad = _write(tmp_path, doc)
+    r = subprocess.run([sys.executable, "-m", "mvbench", "leaderboard", "--board-dir", str(board), "add", str(bad)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "missing field 'methods.0.counts" in lines[0] and str(bad) in lines[0]
+    r = subprocess.run([sys.executable, "-m", "mvbench", "leaderboard", "--board-dir", str(board), "add",
+                        str(wt_results["strict"]), "--no-render"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "mvbench", "leaderboard", "--board-dir", str(board), "add",
+                        str(wt_results["strict"]), "--name", "again", "--no-render"], capture_output=True, text=True)
+    assert r.returncode == 2 and "duplicate" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_check_reports_a_stale_rendering(board, wt_results):
+    from mvbench.leaderboard import check
+    render(board, chart=False)
+    add(wt_results["strict"], board)
+    problems = check(board)
+    assert any("README.md: out of date" in p for p in problems)
+    render(board)
+    assert check(board) == []
