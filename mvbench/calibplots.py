@@ -21,11 +21,11 @@ def _plt():
     return plt
 
 
-def _save(fig, path, force: bool) -> Path:
+def _save(fig, path, force: bool, dpi: int = 110) -> Path:
     """PNG bytes without a timestamp or version stamp (same inputs -> same file), atomically."""
     plt = _plt()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     return write_bytes(path, buf.getvalue(), force)
 
@@ -97,42 +97,46 @@ def bev_residual_map(report, grid, path, force: bool = False, vmax: float = 0.10
 
 
 def grid_overlay(image, cam, grid, path, force: bool = False, step: float = 1.0, foot=None, boxes=None) -> Path:
-    """The image with the ground grid (every ``step`` m) and the area outline projected into it;
-    optional annotated foot points (N, 2 px, red) and box bottom centres (N, 2 px, green)."""
-    plt = _plt()
-    h, w = image.shape[:2]
-    fig = plt.figure(figsize=(w / 220, h / 220))
-    ax = fig.add_axes([0, 0, 1, 1])
-    ax.imshow(image)
+    """The image with the ground grid (every ``step`` m, yellow) and the area outline (cyan)
+    projected into it; optional annotated foot points (N, 2 px, red circles) and box bottom
+    centres (N, 2 px, green crosses). Drawn with OpenCV, written as JPEG (or PNG by suffix)."""
+    from .imageio import _cv2, encode_image
+    cv2 = _cv2()
+    img = np.ascontiguousarray(image[:, :, :3]).copy()
+    h, w = img.shape[:2]
     x0, x1, y0, y1 = grid.extent
-    lines = [np.stack([np.full(200, x), np.linspace(y0, y1, 200)], 1) for x in np.arange(x0, x1 + 1e-9, step)]
-    lines += [np.stack([np.linspace(x0, x1, 200), np.full(200, y)], 1) for y in np.arange(y0, y1 + 1e-9, step)]
-    def proj(xy):
+
+    def polyline(xy, colour, thick):
         # points barely in front of the camera project far outside the image: break the line there
         P = np.c_[xy, np.zeros(len(xy))]
         uv = cam.project(P)
-        far = (cam.depth(P) < 0.5) | ~cam.in_image(uv, margin=max(w, h))
-        uv[far] = np.nan
-        return uv
+        ok = (cam.depth(P) >= 0.5) & cam.in_image(uv, margin=max(w, h))
+        runs = np.split(np.arange(len(uv)), np.flatnonzero(np.diff(ok.astype(int))) + 1)
+        for r in runs:
+            if len(r) >= 2 and ok[r[0]]:
+                pts = np.rint(uv[r] * 4).astype(np.int32).reshape(-1, 1, 2)  # 2 fractional bits
+                cv2.polylines(img, [pts], False, colour, thick, cv2.LINE_AA, shift=2)
 
-    for ln in lines:
-        uv = proj(ln)
-        ax.plot(uv[:, 0], uv[:, 1], color="yellow", lw=0.4, alpha=0.6)
+    for x in np.arange(x0, x1 + 1e-9, step):
+        polyline(np.stack([np.full(200, x), np.linspace(y0, y1, 200)], 1), (255, 230, 0), 1)
+    for y in np.arange(y0, y1 + 1e-9, step):
+        polyline(np.stack([np.linspace(x0, x1, 200), np.full(200, y)], 1), (255, 230, 0), 1)
     t = np.linspace(0, 1, 400)
-    border = np.concatenate([np.stack([x0 + (x1 - x0) * t, np.full_like(t, y0)], 1),
-                             np.stack([np.full_like(t, x1), y0 + (y1 - y0) * t], 1),
-                             np.stack([x1 - (x1 - x0) * t, np.full_like(t, y1)], 1),
-                             np.stack([np.full_like(t, x0), y1 - (y1 - y0) * t], 1)])
-    uv = proj(border)
-    ax.plot(uv[:, 0], uv[:, 1], color="cyan", lw=1.5)
-    if foot is not None and len(foot):
-        ax.plot(foot[:, 0], foot[:, 1], "o", ms=3, mfc="none", mec="red")
-    if boxes is not None and len(boxes):
-        ax.plot(boxes[:, 0], boxes[:, 1], "+", ms=4, color="lime")
-    ax.set_xlim(0, w)
-    ax.set_ylim(h, 0)
-    ax.axis("off")
-    return _save(fig, path, force)
+    for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)), ((x0, y1), (x0, y0))):
+        polyline(np.stack([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t], 1), (0, 255, 255), 3)
+    for pts, kind in ((foot, "foot"), (boxes, "box")):
+        if pts is None:
+            continue
+        for u, v in np.asarray(pts, dtype=np.float64).reshape(-1, 2):
+            if not (np.isfinite(u) and np.isfinite(v)):
+                continue
+            c = (int(round(u)), int(round(v)))
+            if kind == "foot":
+                cv2.circle(img, c, 7, (255, 0, 0), 2, cv2.LINE_AA)
+            else:
+                cv2.drawMarker(img, c, (0, 255, 0), cv2.MARKER_CROSS, 14, 2)
+    ext = Path(path).suffix.lower() or ".jpg"
+    return write_bytes(path, encode_image(img, ext, quality=85), force)
 
 
 def mask_preview(mask_arr, mask_grid, path, train_xy=None, test_xy=None, compare=None, title: str = "",

@@ -13,7 +13,7 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
     """Run the calibration checks (mvbench.calibcheck) and write the requested outputs.
 
     Returns the CalibReport. ``json_out``: a path ('-' = return only); ``plots``: a folder for
-    residual_hist.png, bev_residuals.png and, with ``images``, overlay_<camera>_<frame>.png.
+    residual_hist.png, bev_residuals.png and, with ``images``, overlay_<camera>_<frame>.jpg.
     """
     from ..calibcheck import check_calibration
     from ..datasets import load_dataset
@@ -26,12 +26,27 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics, distortion=False if ignore_distortion else None)
     if images and not ds.has_images:
         raise UsageError("--images: this dataset has no Image_subsets/ frames", ds.root)
+    frames_checked = ds.split(split)
+    f = None
+    if images:
+        with_images = [fr for fr in frames_checked if any(ds.image_path(fr, v) for v in range(ds.n_views))]
+        if frame is not None:
+            if frame not in with_images:
+                raise UsageError(f"--frame {frame} has no image among the checked frames", ds.root / "Image_subsets")
+            f = frame
+        elif with_images:
+            f = with_images[0]
+        else:
+            raise UsageError("no checked frame has an image", ds.root / "Image_subsets")
     # refuse before computing anything when an output would be overwritten
     outs = []
     if json_out and json_out != "-":
         outs.append(Path(json_out))
     if plots:
         outs += [Path(plots) / "residual_hist.png", Path(plots) / "bev_residuals.png"]
+    names = [c.name or str(v) for v, c in enumerate(ds.cameras)]
+    if images:
+        outs += [Path(plots) / f"overlay_{n}_{f}.jpg" for v, n in enumerate(names) if ds.image_path(f, v)]
     for p in outs:
         check_writable(p, force)
     rep = check_calibration(root, calib_from=calib_from, intrinsics=intrinsics,
@@ -41,27 +56,17 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
         write_json(json_out, rep.to_dict(), force)
     if plots:
         from .. import calibplots
-        cams = [c for c in _cameras(rep, ds, calib_from, intrinsics, ignore_distortion)]
+        cams = _cameras(rep, ds, calib_from, intrinsics, ignore_distortion)
         calibplots.residual_histograms(rep, Path(plots) / "residual_hist.png", force)
         calibplots.bev_residual_map(rep, ds.grid, Path(plots) / "bev_residuals.png", force)
         if images:
-            frames = [f for f in rep.frames if any(ds.image_path(f, v) for v in range(ds.n_views))]
-            if frame is not None:
-                if frame not in frames:
-                    raise UsageError(f"--frame {frame} has no image", ds.root / "Image_subsets")
-                f = frame
-            elif frames:
-                f = frames[0]
-            else:
-                raise UsageError("no checked frame has an image", ds.root / "Image_subsets")
             df = rep.residuals
             for v, cam in enumerate(cams):
                 if ds.image_path(f, v) is None:
                     continue
                 d = df[(df["frame"] == f) & (df["view"] == v)]
-                calibplots.grid_overlay(ds.load_image(f, v), cam, ds.grid,
-                                        Path(plots) / f"overlay_{cam.name or v}_{f}.png", force,
-                                        foot=d[["u", "v"]].to_numpy(), boxes=d[["bu", "bv"]].to_numpy())
+                calibplots.grid_overlay(ds.load_image(f, v), cam, ds.grid, Path(plots) / f"overlay_{names[v]}_{f}.jpg",
+                                        force, foot=d[["u", "v"]].to_numpy(), boxes=d[["bu", "bv"]].to_numpy())
     return rep
 
 
