@@ -229,3 +229,34 @@ def test_check_reports_a_stale_rendering(board, wt_results):
     assert any("README.md: out of date" in p for p in problems)
     render(board)
     assert check(board) == []
+
+
+def test_result_with_two_methods_adds_two_runs(board, tmp_path):
+    root = need_data("wildtrack")
+    a = need_data("predictions", "mvdet_wildtrack", "test-demo.txt")
+    b = need_data("predictions", "mvrpn_wildtrack", "all_res_f6feb45e.txt")
+    doc = _eval([f"mvdet={a}"], root=str(root))
+    doc2 = _eval([f"mvrpn={b}"], root=str(root), format="mvrpn")
+    doc["methods"] += doc2["methods"]          # as one `mvbench eval` call over two files writes them
+    # the same file twice in one result is refused, not added twice
+    doc3 = copy.deepcopy(doc2)
+    doc3["methods"][0]["name"] = "copy"
+    doc3["methods"] = doc2["methods"] + doc3["methods"]
+    with pytest.raises(UsageError, match="are the same predictions"):
+        add(_write(tmp_path, doc3, "twice.json"), board)
+    assert not (board / "runs").exists() or not list((board / "runs").glob("*.json"))
+    p = _write(tmp_path, doc)
+    with pytest.raises(UsageError, match="--label names one method"):
+        add(p, board, label="x")
+    runs = add(p, board)
+    assert sorted(load_run(r).record["method"]["result_name"] for r in runs) == ["mvdet", "mvrpn"]
+
+
+def test_self_hash_of_a_result_is_verified(board, wt_results, tmp_path):
+    doc = json.loads(wt_results["strict"].read_text())
+    doc["sha256"] = sha256_json(doc)
+    [p] = add(_write(tmp_path, doc), board)
+    assert load_run(p).result["sha256"] == doc["sha256"]
+    doc["methods"][0]["metrics"]["MODP"] += 0.5
+    with pytest.raises(FormatError, match="its sha256 field records"):
+        add(_write(tmp_path, doc, "edited.json"), board, name="edited")

@@ -14,8 +14,9 @@ from ..leaderboard.records import METRICS
               help="Sort by (and chart) this metric.")
 @click.option("--out", type=click.Path(file_okay=False), default=None,
               help="Folder for README.md, index.html, leaderboard.png (default: the board folder).")
-@click.option("--board-dir", type=click.Path(file_okay=False), default="leaderboard", show_default=True,
-              help="The leaderboard folder (boards.json, published.csv, runs/).")
+@click.option("--board-dir", type=click.Path(file_okay=False), default=None,
+              help="The leaderboard folder (boards.json, published.csv, runs/). Default: ./leaderboard, "
+                   "else the one in the mvbench repository.")
 @click.option("--no-chart", is_flag=True, help="Skip the bar chart (no matplotlib needed).")
 @click.option("--force", is_flag=True, help="Replace output files that mvbench did not write.")
 @click.pass_context
@@ -26,7 +27,9 @@ def leaderboard_cmd(ctx, datasets, metric, out, board_dir, no_chart, force):
     leaderboard.png (bar chart with CIs). Subcommands: `add RESULT.json` adds a run,
     `check` verifies every run and that the committed rendering is up to date.
     """
+    from ..leaderboard import default_board_dir
     ctx.ensure_object(dict)
+    board_dir = board_dir or default_board_dir()
     ctx.obj["board_dir"] = board_dir
     if ctx.invoked_subcommand is not None:
         return

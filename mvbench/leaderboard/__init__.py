@@ -21,7 +21,8 @@ from .records import (METRICS, RUN_FORMAT, NAME_RE, Run, load_run, load_runs, ma
                       read_json, slug, validate_result)
 from .render import MARKER, data_hash, render_html, render_markdown
 
-__all__ = ["render", "rendered", "add", "check", "collect", "select_boards", "DEFAULT_DIR", "OUTPUTS",
+__all__ = ["render", "rendered", "add", "check", "collect", "select_boards", "default_board_dir",
+           "DEFAULT_DIR", "OUTPUTS",
            "Entry", "Board", "BoardSet", "Run", "METRICS"]
 
 DEFAULT_DIR = Path("leaderboard")
@@ -39,6 +40,16 @@ def _runs_on_boards(boards: BoardSet, runs: list[Run]) -> None:
                                set(v.get("mask_sha256") or []), v.get("frames"))
         if why:
             raise FormatError(f"no longer fits board {r.board!r}: " + "; ".join(why), r.path)
+
+
+def default_board_dir() -> Path:
+    """./leaderboard when it holds boards.json, else the leaderboard/ beside the installed package."""
+    here = DEFAULT_DIR
+    if (here / "boards.json").exists():
+        return here
+    import mvbench
+    repo = Path(mvbench.__file__).resolve().parents[1] / "leaderboard"
+    return repo if (repo / "boards.json").exists() else here
 
 
 def collect(board_dir: str | Path = DEFAULT_DIR) -> tuple[BoardSet, list[Entry]]:
@@ -77,12 +88,15 @@ def _check_metric(metric: str) -> str:
 
 
 def rendered(board_dir: str | Path = DEFAULT_DIR, datasets: Sequence[str] = (), metric: str = "MODA",
-             link_root: str = "", chart: bool = True) -> dict[str, bytes]:
-    """The rendered files in memory: {'README.md': ..., 'index.html': ..., 'leaderboard.png': ...}."""
+             link_root: str = "", chart: bool = True, chart_link: bool | None = None) -> dict[str, bytes]:
+    """The rendered files in memory: {'README.md': ..., 'index.html': ..., 'leaderboard.png': ...}.
+
+    ``chart``: also draw the PNG; ``chart_link``: README shows it (default: when drawn).
+    """
     _check_metric(metric)
     boards, entries = collect(board_dir)
     sel = select_boards(boards, datasets)
-    files = _texts(boards, entries, metric, sel, link_root, chart)
+    files = _texts(boards, entries, metric, sel, link_root, chart if chart_link is None else chart_link)
     if chart:
         from .chart import render_chart
         files[CHART] = render_chart(boards, entries, metric, sel)
@@ -118,7 +132,8 @@ def render(board_dir: str | Path = DEFAULT_DIR, out: str | Path | None = None,
     board_dir, out = Path(board_dir), Path(out) if out is not None else Path(board_dir)
     rel = os.path.relpath(board_dir.resolve(), out.resolve()).replace(os.sep, "/")
     link_root = "" if rel == "." else rel + "/"
-    files = rendered(board_dir, datasets, metric, link_root, chart)
+    # without a new chart, README still shows the one already there (check() reports it if stale)
+    files = rendered(board_dir, datasets, metric, link_root, chart, chart or (out / CHART).exists())
     for name in files:
         p = out / name
         if p.exists() and not force and not _is_generated(p):
@@ -165,6 +180,18 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
 # ---------------------------------------------------------------------------------------------
 # adding runs
 # ---------------------------------------------------------------------------------------------
+def _verify_self_hash(result: dict, path: Path) -> None:
+    """A result may carry ``"sha256"``: the canonical-JSON hash of itself without that field."""
+    from .records import sha256_json
+    if "sha256" not in result:
+        return
+    got = sha256_json({k: v for k, v in result.items() if k != "sha256"})
+    if got != result["sha256"]:
+        raise FormatError(f"hash mismatch: the result hashes to {got[:12]}… but its sha256 field records "
+                          f"{str(result['sha256'])[:12]}…; it was edited after `mvbench eval` wrote it", path,
+                          hint="re-run `mvbench eval --json`")
+
+
 def _verify_inputs(result: dict, base: Path, path: Path) -> dict[str, str]:
     """Re-hash the prediction and GT files that are on disk; refuse any that changed."""
     from ..fileio import sha256_file
@@ -263,6 +290,7 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
     else:
         result = obj
     validate_result(result, path)
+    _verify_self_hash(result, path)
     methods = result["methods"]
     if method is not None:
         methods = [m for m in methods if m["name"] == method]
@@ -299,6 +327,11 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
         if target.exists() and not force:
             raise OutputExistsError("a run of this name exists", target,
                                     hint="pass --name to choose another or --force to replace it")
+        for t, rec in planned:
+            pm = next(x for x in result["methods"] if x["name"] == rec["method"]["result_name"])
+            if rec["board"] == b.id and pm["sha256"] == m["sha256"]:
+                raise UsageError(f"methods {pm['name']!r} and {m['name']!r} are the same predictions "
+                                 f"(sha256 {m['sha256'][:12]}…)", path, hint="add one of them with --method")
         if any(t == target for t, _ in planned):
             raise UsageError(f"two methods would both be written to {target}", path, hint="add them one by one with --name")
         rec = make_record(run_name, b.id, result, m, label or m["name"], citation, note, path.name,

@@ -326,7 +326,7 @@ def board_mismatches(board: Board, boards: BoardSet, result: dict, method: dict,
         elif not (set(mask_found) & set(spec.sha256)):
             why.append(f"mask {mask_label(s)!r} is not the board's {board.mask!r} mask "
                        f"(sha256 {_short(spec.sha256[0])})")
-        if s.get("mask_mode") not in board.mask_modes:
+        if not _no_mask(s.get("mask")) and s.get("mask_mode") not in board.mask_modes:
             why.append(f"mask mode is {s.get('mask_mode')!r}, the board accepts {', '.join(board.mask_modes)}")
     gt_sha = result.get("gt", {}).get("sha256")
     if board.gt_sha256 and gt_sha not in board.gt_sha256:

@@ -167,7 +167,9 @@ def render_markdown(boards: BoardSet, entries: list[Entry], metric: str, selecte
                             f"{s.get('seed', '?')}); " if e.ci else "no CI; ")
                          + f"predictions `{_basename(m['file'])}` sha256 {_short(m['sha256'])}, GT sha256 "
                          f"{_short(r.result['gt']['sha256'])}; mvbench {r.result['mvbench_version']}.  ")
-                L.append(f"  `{_command(r)}`")
+                L.append(f"  `{_command(r)}`" + ("  " if m.get("notes") else ""))
+                for n in m.get("notes") or []:
+                    L.append(f"  eval note: {n}" + ("  " if n is not m["notes"][-1] else ""))
             L.append("")
     if refs:
         L += ["## References", ""]
@@ -204,9 +206,12 @@ div.track{position:relative;height:12px;background:#eef0f5;border-radius:3px;mar
 div.fill{position:absolute;left:0;top:0;bottom:0;border-radius:3px}
 div.fill.quoted{background:#8aa6dc}div.fill.computed{background:#f0a640}
 div.ci{position:absolute;top:5px;height:2px;background:#3a3a3a}
+div.ci::before,div.ci::after{content:"";position:absolute;top:-3px;width:1px;height:8px;background:#3a3a3a}
+div.ci::before{left:0}div.ci::after{right:0}
 small.note{color:#6b7385}
 ol.refs li{margin:.2em 0}
 code{font-size:.92em}
+a.run{font-family:ui-monospace,"DejaVu Sans Mono",monospace;font-size:.8em;white-space:nowrap}
 """
 
 _JS = r"""
@@ -245,6 +250,12 @@ _JS = r"""
   document.documentElement.setAttribute('data-sortable', String(tables.length));
 })();
 """
+
+
+def _short_run(e: Entry) -> str:
+    """Run name without the board id (shown in its own section) for the narrow source column."""
+    name = e.run.name if e.run else e.source
+    return name.replace(f"-{e.board}-", "-") if name.count(f"-{e.board}-") == 1 else name
 
 
 def _e(s) -> str:
@@ -317,7 +328,8 @@ def render_html(boards: BoardSet, entries: list[Entry], metric: str, selected: l
             if e.provenance == "quoted":
                 src = "Table 1" + (f' <a href="#ref-{n}">[{n}]</a>' if n else "")
             else:
-                src = f'<a href="{_e(link_root + e.source)}">{_e(e.source)}</a>' + (f' <a href="#ref-{n}">[{n}]</a>' if n else "")
+                src = (f'<a class="run" href="{_e(link_root + e.source)}" title="{_e(e.source)}">'
+                       f'{_e(_short_run(e))}</a>' + (f' <a href="#ref-{n}">[{n}]</a>' if n else ""))
             note = f'<br><small class="note">{_e(e.note)}</small>' if e.note else ""
             P.append(f'<tr class="{e.provenance}" data-board="{_e(bid)}">'
                      + (f'<td class="num" data-v="{rank}">{rank}</td>' if has else '<td class="num" data-v="">–</td>')
