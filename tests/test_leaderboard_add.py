@@ -63,10 +63,10 @@ def _write(tmp_path, doc, name="r.json") -> Path:
 
 def test_add_real_result_then_render(board, wt_results):
     [p] = add(wt_results["strict"], board, label="MVDet demo")
-    assert p.parent == board / "runs" and p.name == "mvdet-demo-wildtrack-strict.json"
+    assert p.parent == board / "runs" and p.name == "mvdet-demo-wildtrack-nomask-strict.json"
     run = load_run(p)
     src = json.loads(wt_results["strict"].read_text())
-    assert run.result == src and run.board == "wildtrack"
+    assert run.result == src and run.board == "wildtrack-nomask"
     assert run.record["result_sha256"] == sha256_json(src)
     [e] = [e for e in collect(board)[1] if e.provenance == "computed"]
     assert e.metrics["MODA"] == pytest.approx(src["methods"][0]["metrics"]["MODA"])
@@ -80,7 +80,7 @@ def test_board_is_chosen_from_the_settings(board, wt_results):
     [p] = add(wt_results["border"], board)
     assert load_run(p).board == "wildtrack-border"
     [p] = add(wt_results["matlab"], board)
-    assert load_run(p).board == "wildtrack" and load_run(p).record["verified"]["frames"] == {
+    assert load_run(p).board == "wildtrack-nomask" and load_run(p).record["verified"]["frames"] == {
         "first": 1800, "last": 1995, "count": 40}
 
 
@@ -92,7 +92,7 @@ def test_duplicate_is_refused(board, wt_results):
         add(wt_results["strict"], board, force=True, name="x")
     # another run may not take an existing run's name without --force
     with pytest.raises(OutputExistsError):
-        add(wt_results["matlab"], board, name="test-demo-wildtrack-strict")
+        add(wt_results["matlab"], board, name="test-demo-wildtrack-nomask-strict")
     # the same predictions in another mode are a different run
     add(wt_results["matlab"], board)
     assert len(list((board / "runs").glob("*.json"))) == 2
@@ -104,7 +104,7 @@ def test_result_from_another_dataset_is_refused(board, tmp_path):
     doc = _eval([pred], gt=str(gt), dataset="multiviewx")
     p = _write(tmp_path, doc)
     with pytest.raises(UsageError, match=r"dataset is 'multiviewx', the board's is 'wildtrack'"):
-        add(p, board, board="wildtrack")
+        add(p, board, board="wildtrack-nomask")
     [run] = add(p, board)  # it does fit the MultiviewX board
     assert load_run(run).board == "multiviewx"
 
@@ -118,11 +118,11 @@ def test_result_from_another_split_is_refused(board, tmp_path):
     doc = _eval([train], root=str(root), split="train")
     assert doc["settings"]["split"] == "train"
     with pytest.raises(UsageError, match=r"split is 'train', the board's is 'test'"):
-        add(_write(tmp_path, doc), board, board="wildtrack")
+        add(_write(tmp_path, doc), board, board="wildtrack-nomask")
     # in matlab mode the scored frames are the predicted ones: train frames are refused too
     doc = _eval([train], root=str(root), compat="matlab")
     with pytest.raises(UsageError, match=r"predicted frames 0\.\.1795 are not within"):
-        add(_write(tmp_path, doc), board, board="wildtrack")
+        add(_write(tmp_path, doc), board, board="wildtrack-nomask")
 
 
 def test_partial_frame_result_is_refused(board, tmp_path):
@@ -130,14 +130,14 @@ def test_partial_frame_result_is_refused(board, tmp_path):
     pred = need_data("predictions", "pedtr_mvdetr_fork_wildtrack", "run_2023-07-12_08-09-45_best_model.txt")
     doc = _eval([pred], root=str(root), compat="pyeval")
     with pytest.raises(UsageError, match="10 frames scored, the board's split has 40"):
-        add(_write(tmp_path, doc), board, board="wildtrack")
+        add(_write(tmp_path, doc), board, board="wildtrack-nomask")
 
 
 def test_mask_must_be_the_boards(board, wt_results, tmp_path):
     with pytest.raises(UsageError, match="scored without a mask"):
         add(wt_results["strict"], board, board="wildtrack-border")
     with pytest.raises(UsageError, match="the board uses no mask"):
-        add(wt_results["border"], board, board="wildtrack")
+        add(wt_results["border"], board, board="wildtrack-nomask")
     # a different mask (one cell changed) is not the border mask
     import numpy as np
     m = np.load(need_data("wildtrack", "masks", "n_mask.npy"))

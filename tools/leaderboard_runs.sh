@@ -36,7 +36,7 @@ add_run() {  # name label citation note board-suffix extra-args eval-args...
 for spec in "${RUNS[@]}"; do
   IFS='|' read -r name label citation note args <<<"$spec"
   for mode in strict matlab; do
-    add_run "$name" "$label" "$citation" "$note" wildtrack "$mode" $args
+    add_run "$name" "$label" "$citation" "$note" wildtrack-nomask "$mode" $args
     add_run "$name" "$label" "$citation" "$note" wildtrack-border "$mode" $args $MASK
   done
 done

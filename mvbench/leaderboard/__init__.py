@@ -69,10 +69,10 @@ def select_boards(boards: BoardSet, datasets: Sequence[str] = ()) -> list[str]:
         return boards.ids()
     out: list[str] = []
     for want in datasets:
-        ids = [b.id for b in boards.boards if b.id == want or b.title == want]
+        kind = normalise_dataset(want)
+        ids = [b.id for b in boards.boards if b.dataset == kind]          # a dataset: all its boards
         if not ids:
-            kind = normalise_dataset(want)
-            ids = [b.id for b in boards.boards if b.dataset == kind]
+            ids = [b.id for b in boards.boards if want in (b.id, b.title)]  # else one board
         if not ids:
             raise UsageError(f"--dataset {want!r} matches no board",
                              hint="datasets: " + ", ".join(sorted({b.dataset for b in boards.boards}))
