@@ -144,7 +144,9 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
             gt_care = g_in
     gi = np.flatnonzero(gt_sel & gt_care)
     pi = np.flatnonzero(pr_sel)
-    m = match_strict(np.searchsorted(fr, gt_f[gi]), gt_xy[gi], np.searchsorted(fr, pr_f[pi]), pr_xy[pi], radius)
+    gt_fi = np.searchsorted(fr, gt_f)            # frame index of every row (valid where selected)
+    pr_fi = np.searchsorted(fr, pr_f)
+    m = match_strict(gt_fi[gi], gt_xy[gi], pr_fi[pi], pr_xy[pi], radius)
     m = Matches(gi[m.gt], pi[m.pred], m.dist)
     counted = pr_sel.copy()
     if mask is not None and mask_mode == "ignore":
@@ -152,17 +154,15 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
         matched[m.pred] = True
         cand = np.flatnonzero(pr_sel & ~matched & pr_in)
         gx = np.flatnonzero(gt_sel & ~gt_care)
-        m2 = match_strict(np.searchsorted(fr, gt_f[gx]), gt_xy[gx], np.searchsorted(fr, pr_f[cand]),
-                          pr_xy[cand], radius)
+        m2 = match_strict(gt_fi[gx], gt_xy[gx], pr_fi[cand], pr_xy[cand], radius)
         absorbed = cand[m2.pred]
         counted[absorbed] = False
         counted[pr_sel & ~matched & ~pr_in] = False
     nf = fr.size
-    fi_gt = np.searchsorted(fr, gt_f[gi])
-    n_gt = np.bincount(fi_gt, minlength=nf)
-    n_pr = np.bincount(np.searchsorted(fr, pr_f[counted]), minlength=nf)
-    ign = np.bincount(np.searchsorted(fr, pr_f[pr_sel & ~counted]), minlength=nf)
-    mf = np.searchsorted(fr, gt_f[m.gt])
+    n_gt = np.bincount(gt_fi[gi], minlength=nf)
+    n_pr = np.bincount(pr_fi[counted], minlength=nf)
+    ign = np.bincount(pr_fi[pr_sel & ~counted], minlength=nf)
+    mf = gt_fi[m.gt]
     tp = np.bincount(mf, minlength=nf)
     simv = np.clip(1.0 - m.dist / radius, 0.0, 1.0)
     sim = np.bincount(mf, weights=simv, minlength=nf)

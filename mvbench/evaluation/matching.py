@@ -42,23 +42,53 @@ class Matches:
 
 def candidate_pairs(gt_fi: np.ndarray, gt_xy: np.ndarray, pr_fi: np.ndarray, pr_xy: np.ndarray,
                     radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All (gt, pred) pairs of the same frame index within ``radius`` (+ tolerance) metres."""
-    if gt_fi.size == 0 or pr_fi.size == 0:
-        z = np.zeros(0, np.int64)
-        return z, z, np.zeros(0)
-    from scipy.spatial import cKDTree
+    """All (gt, pred) pairs of the same frame index within ``radius`` (+ tolerance) metres.
 
-    # frames become a third coordinate far enough apart that no pair crosses frames
-    lo = min(gt_fi.min(), pr_fi.min())
-    sep = 4.0 * radius + 1.0
-    a = np.column_stack([gt_xy, (gt_fi - lo) * sep])
-    b = np.column_stack([pr_xy, (pr_fi - lo) * sep])
-    m = cKDTree(a).sparse_distance_matrix(cKDTree(b), radius + RADIUS_TOL, output_type="ndarray")
-    gi = m["i"].astype(np.int64)
-    pj = m["j"].astype(np.int64)
-    # recompute in 2D so the distance does not depend on the frame coordinate's rounding
-    d = np.hypot(gt_xy[gi, 0] - pr_xy[pj, 0], gt_xy[gi, 1] - pr_xy[pj, 1])
-    keep = d <= radius + RADIUS_TOL
+    Spatial hashing: GT points are bucketed by (frame, cell) with cells of 2 x radius; a
+    prediction can only meet GT in the 2 x 2 buckets around the quadrant of its own cell it
+    lies in. Linear in the input; one sorted lookup per neighbour.
+    """
+    z = np.zeros(0, np.int64)
+    if gt_fi.size == 0 or pr_fi.size == 0:
+        return z, z, np.zeros(0)
+    r = radius + RADIUS_TOL
+    size = 2.0 * r
+    lo = np.minimum(gt_xy.min(0), pr_xy.min(0))
+    gc = np.floor((gt_xy - lo) / size).astype(np.int64)
+    pf = (pr_xy - lo) / size
+    pc = np.floor(pf).astype(np.int64)
+    step = np.where(pf - pc >= 0.5, 1, -1)                    # towards the nearer neighbours
+    ny = int(max(gc[:, 1].max(), pc[:, 1].max())) + 3
+    nx = int(max(gc[:, 0].max(), pc[:, 0].max())) + 3
+    f0 = int(min(gt_fi.min(), pr_fi.min()))
+    gkey = ((gt_fi - f0) * nx + gc[:, 0] + 1) * ny + gc[:, 1] + 1
+    order = np.argsort(gkey, kind="stable")
+    skey = gkey[order]
+    ustart = np.flatnonzero(np.r_[True, skey[1:] != skey[:-1]])
+    ukey = skey[ustart]
+    ucount = np.diff(np.r_[ustart, skey.size])
+    pbase = ((pr_fi - f0) * nx + pc[:, 0] + 1) * ny + pc[:, 1] + 1
+    gis, pjs = [], []
+    for ox, oy in ((0, 0), (1, 0), (0, 1), (1, 1)):
+        k = pbase + ox * step[:, 0] * ny + oy * step[:, 1]
+        pos = np.minimum(np.searchsorted(ukey, k), ukey.size - 1)
+        hit = ukey[pos] == k
+        pj = np.flatnonzero(hit)
+        n = ucount[pos[pj]]
+        tot = int(n.sum())
+        if tot == 0:
+            continue
+        first = np.repeat(ustart[pos[pj]] - np.cumsum(n) + n, n)
+        gis.append(order[first + np.arange(tot)])
+        pjs.append(np.repeat(pj, n))
+    if not gis:
+        return z, z, np.zeros(0)
+    gi = np.concatenate(gis)
+    pj = np.concatenate(pjs)
+    dx = gt_xy[gi, 0] - pr_xy[pj, 0]
+    dy = gt_xy[gi, 1] - pr_xy[pj, 1]
+    d = np.sqrt(dx * dx + dy * dy)
+    keep = d <= r
     return gi[keep], pj[keep], d[keep]
 
 
@@ -66,15 +96,10 @@ def max_matching_min_cost(gi: np.ndarray, pj: np.ndarray, d: np.ndarray) -> Matc
     """Maximum-cardinality, then minimum-total-distance matching on the given candidate edges."""
     if gi.size == 0:
         return Matches.empty()
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     ug, gl = np.unique(gi, return_inverse=True)
     up, pl = np.unique(pj, return_inverse=True)
     ng, npr = ug.size, up.size
-    n = ng + npr
-    graph = coo_matrix((np.ones(gi.size, np.int8), (gl, pl + ng)), shape=(n, n))
-    _, lab = connected_components(graph, directed=False)
+    lab = connected_components(gl, pl + ng, ng + npr)
     comp = lab[gl]                                   # component of each edge
     g_count = np.bincount(lab[:ng], minlength=lab.max() + 1)
     p_count = np.bincount(lab[ng:], minlength=lab.max() + 1)
@@ -89,26 +114,139 @@ def max_matching_min_cost(gi: np.ndarray, pj: np.ndarray, d: np.ndarray) -> Matc
         first[1:] = comp[order[1:]] != comp[order[:-1]]
         best = order[first]
         parts.append(Matches(gi[best], pj[best], d[best]))
-    # the rest: a Hungarian solve per component
+    # the rest: a Hungarian solve per component, with local indices precomputed for all edges
     e = np.flatnonzero(~simple)
     if e.size:
-        from scipy.optimize import linear_sum_assignment
-
-        order = e[np.argsort(comp[e], kind="stable")]
-        cuts = np.flatnonzero(np.diff(comp[order])) + 1
-        for grp in np.split(order, cuts):
-            rg, ri = np.unique(gl[grp], return_inverse=True)
-            cg, ci = np.unique(pl[grp], return_inverse=True)
-            k = min(rg.size, cg.size)
-            big = 2.0 * (k + 1) * (d[grp].max() + 1.0)   # any non-edge costs more than all edges
-            cost = np.full((rg.size, cg.size), big)
-            cost[ri, ci] = d[grp]
-            r, c = linear_sum_assignment(cost)
-            ok = cost[r, c] < big
-            r, c = r[ok], c[ok]
-            dd = cost[r, c]
-            parts.append(Matches(ug[rg[r]], up[cg[c]], dd))
+        ec = comp[e]
+        gloc, gsize = _local_index(ec, gl[e])
+        ploc, psize = _local_index(ec, pl[e])
+        order = np.argsort(ec, kind="stable")
+        e, ec, gloc, ploc, gsize, psize = e[order], ec[order], gloc[order], ploc[order], gsize[order], psize[order]
+        starts = np.flatnonzero(np.r_[True, ec[1:] != ec[:-1]])
+        ends = np.r_[starts[1:], e.size]
+        de = d[e]
+        out_r = []
+        # 2 x 2 components (the common case) in closed form: a connected 2 x 2 component has
+        # >= 3 edges, so a perfect matching exists; take the cheaper valid one
+        two = (gsize[starts] == 2) & (psize[starts] == 2)
+        if two.any():
+            cid = np.repeat(np.cumsum(two) - 1, ends - starts)        # 2x2 component number per edge
+            in2 = np.repeat(two, ends - starts)
+            k = int(two.sum())
+            cost = np.full((k, 2, 2), np.inf)
+            edge = np.full((k, 2, 2), -1, np.int64)
+            cost[cid[in2], gloc[in2], ploc[in2]] = de[in2]
+            edge[cid[in2], gloc[in2], ploc[in2]] = np.flatnonzero(in2)
+            first = cost[:, 0, 0] + cost[:, 1, 1] <= cost[:, 0, 1] + cost[:, 1, 0]
+            pick = np.where(first[:, None], np.stack([edge[:, 0, 0], edge[:, 1, 1]], 1),
+                            np.stack([edge[:, 0, 1], edge[:, 1, 0]], 1))
+            out_r.append(pick.ravel())
+        big = 2.0 * (max(gsize.max(), psize.max()) + 1) * (float(de.max()) + 1.0)
+        for s0, s1 in zip(starts[~two].tolist(), ends[~two].tolist()):
+            shape = (int(gsize[s0]), int(psize[s0]))
+            cost = np.full(shape, big)
+            edge = np.full(shape, -1, np.int64)
+            gg, pp = gloc[s0:s1], ploc[s0:s1]
+            cost[gg, pp] = de[s0:s1]
+            edge[gg, pp] = np.arange(s0, s1)
+            r, c = min_cost_assignment(cost)
+            out_r.append(edge[r, c][cost[r, c] < big])
+        out_r = np.concatenate(out_r) if out_r else np.zeros(0, np.int64)
+        idx = e[np.asarray(out_r, dtype=np.int64)]
+        parts.append(Matches(gi[idx], pj[idx], d[idx]))
     return Matches.concat(parts)
+
+
+def connected_components(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """Component label (0..k-1) of each of ``n`` nodes of the undirected graph with edges a-b.
+
+    Min-label propagation with pointer jumping; the components here are small, so it converges
+    in a few vectorised passes (and avoids importing scipy.sparse).
+    """
+    lab = np.arange(n)
+    while True:
+        m = np.minimum(lab[a], lab[b])
+        new = lab.copy()
+        np.minimum.at(new, a, m)
+        np.minimum.at(new, b, m)
+        while True:                       # pointer jumping: follow labels to their roots
+            nxt = new[new]
+            if (nxt == new).all():
+                break
+            new = nxt
+        if (new == lab).all():
+            break
+        lab = new
+    return np.unique(lab, return_inverse=True)[1].reshape(-1)
+
+
+def min_cost_assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-cost assignment of min(n, m) pairs for a small finite (n, m) cost matrix.
+
+    Shortest augmenting paths with dual variables (the Jonker-Volgenant / Crouse scheme that
+    scipy's linear_sum_assignment uses), vectorised over columns. Returns (rows, cols) sorted by
+    row. Written here so that strict scoring does not import scipy.optimize (0.3-0.6 s).
+    """
+    c = np.asarray(cost, dtype=np.float64)
+    tr = c.shape[0] > c.shape[1]
+    if tr:
+        c = c.T
+    n, m = c.shape
+    u = np.zeros(n)
+    v = np.zeros(m)
+    col4row = np.full(n, -1, np.int64)
+    row4col = np.full(m, -1, np.int64)
+    for cur in range(n):
+        shortest = np.full(m, np.inf)
+        path = np.full(m, -1, np.int64)
+        sr = np.zeros(n, bool)
+        sc = np.zeros(m, bool)
+        i, min_val, sink = cur, 0.0, -1
+        while sink < 0:
+            sr[i] = True
+            red = min_val + c[i] - u[i] - v
+            better = ~sc & (red < shortest)
+            path[better] = i
+            shortest[better] = red[better]
+            cand = np.where(sc, np.inf, shortest)
+            lowest = cand.min()
+            ties = np.flatnonzero(cand == lowest)
+            free = ties[row4col[ties] < 0]
+            j = int(free[0] if free.size else ties[0])
+            min_val = float(lowest)
+            sc[j] = True
+            if row4col[j] < 0:
+                sink = j
+            else:
+                i = int(row4col[j])
+        u[cur] += min_val
+        others = sr.copy()
+        others[cur] = False
+        u[others] += min_val - shortest[col4row[others]]
+        v[sc] -= min_val - shortest[sc]
+        j = sink
+        while True:
+            i = int(path[j])
+            row4col[j] = i
+            col4row[i], j = j, int(col4row[i])
+            if i == cur:
+                break
+    rows = np.arange(n)
+    if tr:
+        order = np.argsort(col4row)
+        return col4row[order], rows[order]
+    return rows, col4row
+
+
+def _local_index(comp: np.ndarray, node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge: rank of its node among the distinct nodes of its component, and their count."""
+    key = np.unique(np.column_stack([comp, node]), axis=0)          # sorted distinct (comp, node)
+    first = np.r_[True, key[1:, 0] != key[:-1, 0]]
+    start = np.maximum.accumulate(np.where(first, np.arange(len(key)), 0))
+    rank = np.arange(len(key)) - start
+    size = np.bincount(key[:, 0].astype(np.int64))
+    pos = np.searchsorted(key[:, 0] * (node.max() + 1) + key[:, 1], comp * (node.max() + 1) + node)
+    return rank[pos], size[comp]
 
 
 def match_strict(gt_fi, gt_xy, pr_fi, pr_xy, radius: float) -> Matches:

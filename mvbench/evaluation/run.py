@@ -219,7 +219,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     from ..formats import (check_area, check_spread, duplicate_rows, read_raw, resolve_layout, suggest_layouts,
                            to_metres)
     from ..masks import resolve_mask
-    from .statistics import bootstrap_ci, p_better, resample_weights, resampled_metrics
+    from .statistics import p_better, paired_bootstrap, percentile_ci
 
     warnings: list[str] = []
 
@@ -294,13 +294,16 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     comparisons: list[dict] = []
     if bootstrap > 0 and methods:
         union = np.unique(np.concatenate([m.result.frames for m in methods]))
-        w = resample_weights(union.size, bootstrap, seed, block)
-        boot = {}
+        mats = []
         for m in methods:
             cm = np.zeros((union.size, 5))
             cm[np.searchsorted(union, m.result.frames)] = m.result.counts_matrix()
-            m.ci = bootstrap_ci(cm, w, ci, compat)
-            boot[m.name] = resampled_metrics(cm, w, compat)["MODA"]
+            mats.append(cm)
+        samples = paired_bootstrap(mats, bootstrap, seed, block, compat)
+        boot = {}
+        for m, smp in zip(methods, samples):
+            m.ci = {k: percentile_ci(smp[k], ci) for k in METRICS}
+            boot[m.name] = smp["MODA"]
         ranked = sorted(methods, key=lambda m: (-_sortval(m.result.metrics["MODA"]), m.name))
         for i, a in enumerate(ranked):
             for b in ranked[i + 1:]:

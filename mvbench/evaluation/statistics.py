@@ -23,14 +23,56 @@ def resample_weights(n_frames: int, n_boot: int, seed: int = 0, block: int = 1) 
         return np.zeros((max(n_boot, 0), n_frames), np.int32)
     block = max(1, min(int(block), n_frames))
     if block == 1:
-        idx = rng.integers(0, n_frames, size=(n_boot, n_frames))
+        idx = rng.integers(0, n_frames, size=(n_boot, n_frames), dtype=np.int32)
     else:
         n_blocks = -(-n_frames // block)
-        starts = rng.integers(0, n_frames - block + 1, size=(n_boot, n_blocks))
+        starts = rng.integers(0, n_frames - block + 1, size=(n_boot, n_blocks), dtype=np.int32)
         idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(n_boot, -1)[:, :n_frames]
-    flat = idx + (np.arange(n_boot) * n_frames)[:, None]
+    flat = idx.astype(np.int64) + (np.arange(n_boot, dtype=np.int64) * n_frames)[:, None]
     w = np.bincount(flat.ravel(), minlength=n_boot * n_frames).reshape(n_boot, n_frames)
     return w.astype(np.int32)
+
+
+#: Resamples drawn per chunk (fixed, so that results depend on the seed only).
+CHUNK = 64
+
+
+def paired_bootstrap(counts: list[np.ndarray], n_boot: int, seed: int = 0, block: int = 1,
+                     compat: str = "strict") -> list[dict[str, np.ndarray]]:
+    """Per-resample metrics of several methods on the same resampled frames.
+
+    ``counts[i]`` is method i's (n_frames, 5) count matrix on a common frame list. Resamples
+    are drawn in chunks of :data:`CHUNK` (bounded memory: CHUNK x n_frames weights at a time).
+    """
+    if not counts:
+        return []
+    n_frames = counts[0].shape[0]
+    stacked = np.hstack([np.asarray(c, np.float64) for c in counts])          # (F, 5 M)
+    tot = np.zeros((n_boot, stacked.shape[1]))
+    rng = np.random.default_rng(seed)
+    for lo in range(0, n_boot, CHUNK):
+        k = min(CHUNK, n_boot - lo)
+        w = _weights(rng, n_frames, k, block)
+        tot[lo:lo + k] = w @ stacked
+    out = []
+    for i in range(len(counts)):
+        t = tot[:, 5 * i:5 * i + 5]
+        out.append(clear_mod(t[:, 0], t[:, 1], t[:, 2], t[:, 3], t[:, 4], compat))
+    return out
+
+
+def _weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:
+    if n_frames == 0:
+        return np.zeros((k, 0))
+    block = max(1, min(int(block), n_frames))
+    if block == 1:
+        idx = rng.integers(0, n_frames, size=(k, n_frames))
+    else:
+        n_blocks = -(-n_frames // block)
+        starts = rng.integers(0, n_frames - block + 1, size=(k, n_blocks))
+        idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(k, -1)[:, :n_frames]
+    idx += (np.arange(k) * n_frames)[:, None]
+    return np.bincount(idx.ravel(), minlength=k * n_frames).reshape(k, n_frames).astype(np.float64)
 
 
 def resampled_metrics(counts: np.ndarray, weights: np.ndarray, compat: str = "strict") -> dict[str, np.ndarray]:

@@ -1,0 +1,125 @@
+"""Benchmark of `mvbench eval` on a large synthetic field-format pair (issue 3 targets).
+
+Generates 5 000 frames x 30 people on the Wildtrack grid (150 000 GT points) and ~150 000
+predictions (GT + 10 cm noise, 5 % missed, 5 % false positives) as `frame gx gy` text, then
+measures, best of ``--repeat`` runs:
+
+- in-process read of both files + strict scoring        (target < 0.3 s)
+- the whole `mvbench eval` command, interpreter included (target < 1.5 s)
+- 1 000 frame-bootstrap resamples on top                 (target < 1 s more)
+- `mvbench eval --help`                                  (target < 0.5 s)
+
+Usage: python tools/bench_eval.py [--frames 5000] [--people 30] [--repeat 5] [--keep DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def make_files(d: Path, n_frames: int, n_people: int, seed: int = 0) -> tuple[Path, Path]:
+    rng = np.random.default_rng(seed)
+    frames = np.repeat(np.arange(n_frames), n_people)
+    cells = rng.integers(0, [480, 1440], size=(frames.size, 2))
+    gt = d / "gt.txt"
+    np.savetxt(gt, np.column_stack([frames, cells]), fmt="%d")
+    keep = rng.random(frames.size) > 0.05
+    pc = np.rint(cells[keep] + rng.normal(0, 4, (keep.sum(), 2))).clip([0, 0], [479, 1439])
+    n_fp = int(0.05 * frames.size)
+    fpf = rng.integers(0, n_frames, n_fp)
+    fpc = rng.integers(0, [480, 1440], size=(n_fp, 2))
+    pf = np.concatenate([frames[keep], fpf])
+    pcs = np.vstack([pc, fpc])
+    order = np.argsort(pf, kind="stable")
+    pred = d / "pred.txt"
+    np.savetxt(pred, np.column_stack([pf[order], pcs[order]]).astype(np.int64), fmt="%d")
+    return gt, pred
+
+
+def best(ts):
+    return min(ts), statistics.median(ts)
+
+
+def time_cmd(args, repeat):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        r = subprocess.run(args, capture_output=True, text=True)
+        ts.append(time.perf_counter() - t)
+        if r.returncode != 0:
+            raise SystemExit(f"command failed: {' '.join(args)}\n{r.stderr}")
+    return best(ts)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=5000)
+    ap.add_argument("--people", type=int, default=30)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--keep", type=Path, default=None, help="write the files here and keep them")
+    a = ap.parse_args(argv)
+    tmp = None
+    if a.keep:
+        a.keep.mkdir(parents=True, exist_ok=True)
+        d = a.keep
+    else:
+        tmp = tempfile.TemporaryDirectory()
+        d = Path(tmp.name)
+    gt, pred = make_files(d, a.frames, a.people)
+    n_gt = sum(1 for _ in open(gt))
+    n_pr = sum(1 for _ in open(pred))
+    print(f"files: {n_gt} GT points, {n_pr} predictions, {a.frames} frames (field format, {d})")
+
+    import mvbench
+    from mvbench.evaluation.statistics import bootstrap_ci, resample_weights
+    from mvbench.formats import read_detections
+    from mvbench.grid import WILDTRACK_GRID
+
+    frames = list(range(a.frames))
+    read_detections(gt, grid=WILDTRACK_GRID)           # warm imports (pandas, scipy)
+    res = {}
+    for mode in ("strict", "pyeval", "matlab"):
+        ts = []
+        for _ in range(a.repeat if mode == "strict" else 1):
+            t = time.perf_counter()
+            g = read_detections(gt, grid=WILDTRACK_GRID)
+            p = read_detections(pred, grid=WILDTRACK_GRID)
+            r = mvbench.evaluate(g, p, compat=mode, frames=frames if mode == "strict" else None, grid=WILDTRACK_GRID)
+            ts.append(time.perf_counter() - t)
+        res[mode] = (best(ts), r)
+    (b, m), r = res["strict"]
+    print(f"in-process read + score (strict): best {b:.3f} s, median {m:.3f} s   [target < 0.3 s]   {r.summary()}")
+    for mode in ("pyeval", "matlab"):
+        (b, _), r = res[mode]
+        print(f"in-process read + score ({mode}): {b:.3f} s   {r.summary()}")
+    ts = []
+    for _ in range(a.repeat):
+        t = time.perf_counter()
+        w = resample_weights(len(r.per_frame), 1000, 0)
+        bootstrap_ci(res["strict"][1].counts_matrix(), w)
+        ts.append(time.perf_counter() - t)
+    b, m = best(ts)
+    print(f"in-process 1000 bootstrap resamples: best {b:.3f} s, median {m:.3f} s")
+
+    exe = [sys.executable, "-m", "mvbench"]
+    base = exe + ["eval", str(pred), "--gt", str(gt), "--quiet"]
+    b0, m0 = time_cmd(base + ["--bootstrap", "0"], a.repeat)
+    print(f"whole command, no bootstrap: best {b0:.3f} s, median {m0:.3f} s   [target < 1.5 s]")
+    b1, m1 = time_cmd(base + ["--bootstrap", "1000"], a.repeat)
+    print(f"whole command, 1000 resamples: best {b1:.3f} s, median {m1:.3f} s; bootstrap adds {b1 - b0:.3f} s "
+          f"[target < 1 s more]")
+    bh, mh = time_cmd(exe + ["eval", "--help"], a.repeat)
+    print(f"mvbench eval --help: best {bh:.3f} s, median {mh:.3f} s   [target < 0.5 s]")
+    if tmp is not None:
+        tmp.cleanup()
+
+
+if __name__ == "__main__":
+    main()
