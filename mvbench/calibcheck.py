@@ -27,22 +27,23 @@ from .grid import GroundGrid
 
 #: Verdict thresholds (see docs/calibration.md for how they were chosen from real data).
 THRESHOLDS: dict[str, float] = {
-    # median foot-point residual / box height: real Wildtrack 0.017-0.041, MultiviewX v1
-    # 0.026-0.040; HEAD MultiviewX calibrations on the v1 annotations 0.08-0.13
-    "rel_median_warn": 0.05,
-    "rel_median_fail": 0.08,
+    # median foot-point residual / box height under the 'axis' foot model: real Wildtrack
+    # 0.005-0.007, MultiviewX v1 0.006-0.009, mvbench synth (silhouette boxes) 0.009-0.021;
+    # injected faults 0.056-0.19; HEAD MultiviewX calibrations on the v1 annotations up to 2.6
+    "rel_median_warn": 0.025,
+    "rel_median_fail": 0.05,
     # a camera stands out from the rig: its relative median exceeds both this factor times and
-    # this margin above the median of the other cameras' (real Wildtrack: at most 1.3x, +0.01)
-    "outlier_factor": 2.0,
-    "outlier_margin": 0.02,
+    # this margin above the median of the other cameras' (real Wildtrack: at most 1.4x)
+    "outlier_factor": 2.5,
+    "outlier_margin": 0.01,
     # residuals below this many pixels never warn (tiny boxes make relative errors noisy)
-    "abs_floor_px": 3.0,
+    "abs_floor_px": 2.0,
     # systematic offset |mean (du, dv)| / median box height
     "rel_bias_warn": 0.04,
     # ignoring the calibration's distortion moves foot points by more than this (median, px)
     "distortion_shift_warn_px": 3.0,
     # ground plane: median distance (m) from a view's back-projected box bottom to the annotated
-    # position (real Wildtrack 0.07-0.12, MultiviewX v1 0.08-0.09; the eval radius is 0.5 m)
+    # position (real Wildtrack <= 0.06 m; the eval radius is 0.5 m)
     "ground_median_warn_m": 0.2,
     "ground_median_fail_m": 0.4,
     # sanity
@@ -53,6 +54,21 @@ THRESHOLDS: dict[str, float] = {
     "behind_fail": 0.01,          # fraction of annotated boxes whose ground point is behind the camera
     "min_observations": 10,       # fewer unclipped boxes than this: residual checks inconclusive
 }
+#: Overrides for the field's 'bottom-centre' foot model, whose residuals carry the image tilt of
+#: people's vertical axes (real Wildtrack 0.017-0.041 of box height, MultiviewX v1 0.026-0.040).
+BOTTOM_CENTRE_THRESHOLDS: dict[str, float] = {
+    "rel_median_warn": 0.05, "rel_median_fail": 0.08, "outlier_factor": 2.0, "outlier_margin": 0.02,
+    "abs_floor_px": 3.0,
+}
+
+
+def thresholds_for(model: str, overrides: dict | None = None) -> dict:
+    """The verdict thresholds of a foot model, with ``overrides`` applied."""
+    th = dict(THRESHOLDS)
+    if model == "bottom-centre":
+        th.update(BOTTOM_CENTRE_THRESHOLDS)
+    th.update(overrides or {})
+    return th
 
 
 @dataclass
@@ -111,18 +127,43 @@ def camera_sanity(cam: Camera, grid: GroundGrid) -> dict:
 
 
 # ---- reprojection ---------------------------------------------------------------------------
-def _residual_table(ds, cameras: list[Camera] | None = None, frames=None):
-    """foot_point_residuals with and without distortion side by side (one row per box)."""
+#: Foot models: what point of a box the annotated ground position should project to.
+#: 'bottom-centre' is the field's convention (the centre of the box's bottom edge). 'axis' also
+#: projects the person's head (``person_height`` above the position): a person's vertical axis is
+#: tilted in the image away from the principal point, and an upright box spans head and feet, so
+#: its bottom edge's centre sits halfway between the projected foot and head columns. On real
+#: Wildtrack this removes most of the residual (median 2.3-10.8 px -> 1.0-2.2 px).
+FOOT_MODELS = ("axis", "bottom-centre")
+PERSON_HEIGHT = 1.7  # metres, for the 'axis' model
+_PREFIX = {"axis": "a", "bottom-centre": ""}
+
+
+def _residual_table(ds, cameras: list[Camera] | None = None, frames=None, person_height: float = PERSON_HEIGHT):
+    """One row per box: foot_point_residuals with and without distortion side by side, plus the
+    'axis' model's columns (prefix ``a``: ``adu``, ``adv``, ``aerr``, ``arel``; suffix ``_nodist``)."""
     from .reprojection import foot_point_residuals
     view = _DatasetView(ds, cameras, frames)
     on = foot_point_residuals(view, distort=True)
     off = foot_point_residuals(view, distort=False)
-    on["u_nodist"], on["v_nodist"] = off["u"].to_numpy(), off["v"].to_numpy()
-    on["err_nodist"] = off["err"].to_numpy()
-    on["du_nodist"], on["dv_nodist"] = off["du"].to_numpy(), off["dv"].to_numpy()
+    for c in ("u", "v", "du", "dv", "err"):
+        on[c + "_nodist"] = off[c].to_numpy()
     on["rel"] = on["err"] / on["box_h"]
     on["rel_nodist"] = on["err_nodist"] / on["box_h"]
     on["dist_shift"] = np.hypot(on["u"] - on["u_nodist"], on["v"] - on["v_nodist"])
+    cams = view.cameras
+    views = on["view"].to_numpy()
+    head = np.c_[on["x"].to_numpy(), on["y"].to_numpy(), np.full(len(on), float(person_height))]
+    for suffix, distort in (("", True), ("_nodist", False)):
+        uh = np.full(len(on), np.nan)
+        for v, cam in enumerate(cams):
+            sel = views == v
+            if sel.any():
+                uh[sel] = cam.project(head[sel], distort=distort)[:, 0]
+        au = (on["u" + suffix].to_numpy() + uh) / 2
+        on["adu" + suffix] = au - on["bu"].to_numpy()
+        on["adv" + suffix] = on["dv" + suffix].to_numpy()
+        on["aerr" + suffix] = np.hypot(on["adu" + suffix], on["adv" + suffix])
+        on["arel" + suffix] = on["aerr" + suffix] / on["box_h"]
     return on
 
 
@@ -145,18 +186,34 @@ def _q(a, q) -> float:
     return float(np.quantile(a, q)) if a.size else float("nan")
 
 
-def residual_stats(df) -> dict:
-    """Per-camera summary of a residual table restricted to one view (unclipped, in front)."""
+def _model_stats(use, prefix: str, suffix: str) -> dict:
+    e, du, dv = use[prefix + "err" + suffix], use[prefix + "du" + suffix], use[prefix + "dv" + suffix]
+    rel = use[prefix + "rel" + suffix]
+    return {"median_px": _q(e, 0.5), "p90_px": _q(e, 0.9), "mean_px": float(e.mean()) if len(e) else float("nan"),
+            "bias_px": [float(du.mean()) if len(du) else float("nan"), float(dv.mean()) if len(dv) else float("nan")],
+            "rel_median": _q(rel, 0.5), "rel_p90": _q(rel, 0.9)}
+
+
+def residual_stats(df, model: str = "axis") -> dict:
+    """Per-camera summary of a residual table restricted to one view (unclipped, in front).
+
+    ``distortion`` / ``no_distortion`` hold the statistics of ``model`` (the verdict's);
+    ``models`` holds both foot models'.
+    """
+    if model not in FOOT_MODELS:
+        raise UsageError(f"unknown foot model {model!r}", hint="use " + " or ".join(FOOT_MODELS))
     use = df[~df["clipped"] & df["front"]]
     n_behind = int((~df["front"]).sum())
-    out = {"n": int(len(use)), "n_clipped": int(df["clipped"].sum()), "n_behind": n_behind,
+    out = {"model": model, "n": int(len(use)), "n_clipped": int(df["clipped"].sum()), "n_behind": n_behind,
            "behind_fraction": n_behind / len(df) if len(df) else 0.0,
-           "box_h_median": _q(use["box_h"], 0.5)}
-    for suffix, key in (("", "distortion"), ("_nodist", "no_distortion")):
-        e, du, dv = use["err" + suffix], use["du" + suffix], use["dv" + suffix]
-        out[key] = {"median_px": _q(e, 0.5), "p90_px": _q(e, 0.9), "mean_px": float(e.mean()) if len(e) else float("nan"),
-                    "bias_px": [float(du.mean()) if len(du) else float("nan"), float(dv.mean()) if len(dv) else float("nan")],
-                    "rel_median": _q(use["rel" + suffix], 0.5), "rel_p90": _q(use["rel" + suffix], 0.9)}
+           "box_h_median": _q(use["box_h"], 0.5), "models": {}}
+    for m in FOOT_MODELS:
+        if _PREFIX[m] + "err" not in use:
+            continue
+        out["models"][m] = {"distortion": _model_stats(use, _PREFIX[m], ""),
+                            "no_distortion": _model_stats(use, _PREFIX[m], "_nodist")}
+    out["distortion"] = out["models"][model]["distortion"]
+    out["no_distortion"] = out["models"][model]["no_distortion"]
     out["distortion_shift_px"] = _q(use["dist_shift"], 0.5)
     return out
 
@@ -189,17 +246,18 @@ def bev_residual_map(df, grid: GroundGrid, cell: float = 1.0, min_count: int = 3
             "column": column}
 
 
-def edge_profile(df, grid: GroundGrid, bands=(0.0, 1.0, 2.0, 4.0, np.inf)) -> list[dict]:
-    """Median relative residual by distance (m) of the annotated position to the area's border."""
+def edge_profile(df, grid: GroundGrid, bands=(0.0, 1.0, 2.0, 4.0, np.inf), model: str = "axis") -> list[dict]:
+    """Median relative residual (of ``model``) by distance (m) of the annotated position to the area's border."""
     use = df[~df["clipped"] & df["front"]]
+    pre = _PREFIX[model]
     x0, x1, y0, y1 = grid.extent
     x, y = use["x"].to_numpy(), use["y"].to_numpy()
     d = np.minimum.reduce([x - x0, x1 - x, y - y0, y1 - y])
     out = []
     for lo, hi in zip(bands[:-1], bands[1:]):
         sel = (d >= lo) & (d < hi)
-        r = use["rel"].to_numpy()[sel]
-        e = use["err"].to_numpy()[sel]
+        r = use[pre + "rel"].to_numpy()[sel]
+        e = use[pre + "err"].to_numpy()[sel]
         out.append({"from_m": float(lo), "to_m": float(hi), "n": int(sel.sum()),
                     "median_px": _q(e, 0.5), "rel_median": _q(r, 0.5), "rel_p90": _q(r, 0.9)})
     return out
@@ -216,13 +274,35 @@ def hot_spots(bev: dict, top: int = 5, min_count: int = 10) -> list[dict]:
     c = bev["cell"]
     ny = med.shape[1]
     return [{"x_m": [x0 + (k // ny) * c, x0 + (k // ny + 1) * c], "y_m": [y0 + (k % ny) * c, y0 + (k % ny + 1) * c],
-             "n": int(bev["count"].flat[k]), bev["column"] + "_median": float(med.flat[k])} for k in order]
+             "n": int(bev["count"].flat[k]), "rel_median": float(med.flat[k])} for k in order]
 
 
 # ---- cross-view ---------------------------------------------------------------------------
-def cross_view_table(df, cameras: list[Camera]):
-    """Back-project unclipped box bottoms to the ground, per box: gx, gy (m), distance to the
-    annotated position ``d_annot`` and to the median of the person's other views ``d_loo`` (m)."""
+def box_foot_points(cam: Camera, pix: np.ndarray, model: str = "axis", person_height: float = PERSON_HEIGHT,
+                    iterations: int = 3) -> np.ndarray:
+    """Ground points (N, 3) m of box bottom centres ``pix`` (N, 2) under a foot model, without
+    using any annotated position. 'axis': the foot pixel is the bottom centre shifted by half the
+    head-foot column offset of the point it meets the ground at (fixed-point iteration)."""
+    P = cam.ground_points(pix, distort=True)
+    if model == "bottom-centre":
+        return P
+    foot = pix.copy()
+    for _ in range(iterations):
+        ok = np.isfinite(P[:, 0])
+        if not ok.any():
+            break
+        uf = cam.project(P[ok], distort=True)[:, 0]
+        uh = cam.project(np.c_[P[ok, :2], np.full(ok.sum(), person_height)], distort=True)[:, 0]
+        foot[ok, 0] = pix[ok, 0] - (uh - uf) / 2
+        Q = cam.ground_points(foot, distort=True)
+        P = np.where(np.isfinite(Q[:, :1]), Q, P)
+    return P
+
+
+def cross_view_table(df, cameras: list[Camera], model: str = "axis"):
+    """Back-project unclipped box bottoms to the ground (under ``model``), per box: gx, gy (m),
+    distance to the annotated position ``d_annot`` and to the median of the person's other
+    views ``d_loo`` (m)."""
     import pandas as pd
     use = df[~df["clipped"]].copy()
     gx = np.full(len(use), np.nan)
@@ -232,7 +312,7 @@ def cross_view_table(df, cameras: list[Camera]):
     for v, cam in enumerate(cameras):
         sel = views == v
         if sel.any():
-            P = cam.ground_points(pix[sel], distort=True)
+            P = box_foot_points(cam, pix[sel], model)
             gx[sel], gy[sel] = P[:, 0], P[:, 1]
     use["gx"], use["gy"] = gx, gy
     use = use[np.isfinite(gx) & np.isfinite(gy)]
@@ -360,6 +440,8 @@ class CalibReport:
     cross: "object" = None          # the per-box cross-view DataFrame (not in the JSON)
     bev: dict | None = None
     bev_cameras: list[dict] | None = None
+    model: str = "axis"
+    person_height: float = PERSON_HEIGHT
 
     @property
     def status(self) -> str:
@@ -390,6 +472,7 @@ class CalibReport:
                    "index": "[ix, iy] along world X, Y", "count": self.bev["count"].tolist(),
                    "median": [[None if not np.isfinite(x) else round(float(x), 5) for x in row] for row in self.bev["median"]]}
         return clean({"root": self.root, "kind": self.kind, "calib_from": self.calib_from,
+                      "foot_model": self.model, "person_height_m": self.person_height,
                       "frames": {"count": len(self.frames), "first": self.frames[0] if self.frames else None,
                                  "last": self.frames[-1] if self.frames else None},
                       "status": self.status, "cameras": self.cameras,
@@ -399,24 +482,29 @@ class CalibReport:
 
     def table(self) -> str:
         """The terminal table: one row per camera, then reasons, edge profile and hot spots."""
+        other = "bottom-centre" if self.model == "axis" else "axis"
+        what = ("box bottom centre, shifted to the image axis of the person (foot model 'axis', "
+                f"head at {self.person_height:g} m)" if self.model == "axis" else "box bottom centre (foot model 'bottom-centre')")
         lines = [f"dataset {self.root} ({self.kind})" + (f", calibrations from {self.calib_from}" if self.calib_from else ""),
-                 f"{len(self.frames)} frames; residuals: annotated ground position projected vs box bottom centre, "
+                 f"{len(self.frames)} frames; residual = annotated ground position projected - {what}; "
                  "clipped boxes ignored", ""]
         hdr = (f"{'camera':<9}{'status':<7}{'n':>6}{'med px':>7}{'p90 px':>7}{'med %h':>7}{'bias dx,dy':>13}"
-               f"{'no-dist: med':>13}{'bias dx,dy':>13}{'shift':>6}{'gnd m':>7}{'loo m':>6}{'cover':>6}")
+               f"{'no-dist: med':>13}{'bias dx,dy':>13}{'shift':>6}{'gnd m':>7}{'loo m':>6}{'cover':>6}"
+               f"{'  ' + other + ': med px, %h':>28}")
         lines += [hdr, "-" * len(hdr)]
         for c, v in zip(self.cameras, self.verdicts):
             r, d = c["residuals"], c["residuals"]["distortion"]
             nd = r["no_distortion"]
+            o = r["models"].get(other, {}).get("distortion", {"median_px": float("nan"), "rel_median": float("nan")})
             x = c["cross_view"]
             lines.append(f"{c['name']:<9}{v.status:<7}{r['n']:>6}{d['median_px']:>7.1f}{d['p90_px']:>7.1f}"
                          f"{100 * d['rel_median']:>7.1f}{d['bias_px'][0]:>+7.1f},{d['bias_px'][1]:>+5.1f}"
                          f"{nd['median_px']:>13.1f}{nd['bias_px'][0]:>+7.1f},{nd['bias_px'][1]:>+5.1f}"
                          f"{r['distortion_shift_px']:>6.1f}{x['annot_median_m']:>7.2f}{x['loo_median_m']:>6.2f}"
-                         f"{100 * c['sanity']['coverage']:>5.0f}%")
+                         f"{100 * c['sanity']['coverage']:>5.0f}%{o['median_px']:>20.1f}{100 * o['rel_median']:>8.1f}")
         lines.append("(med/p90: pixels; %h: of box height; bias: mean (du, dv) projected - box; no-dist: distortion "
-                     "ignored; shift: median px moved by ignoring it; gnd: median m from box bottom on the ground to "
-                     "the annotated position; loo: to the median of the other views; cover: area seen)")
+                     "ignored; shift: median px moved by ignoring it; gnd: median m from where the box's foot meets the "
+                     "ground to the annotated position; loo: to the median of the other views; cover: area seen)")
         lines.append("")
         for v in self.verdicts:
             for s in v.reasons + [f"note: {n}" for n in v.notes]:
@@ -461,15 +549,22 @@ def load_cameras_from(calib_root, ds, intrinsics: str | None = None, distortion:
 def check_calibration(root, kind: str | None = None, intrinsics: str | None = None, calib_from=None,
                       distortion: bool | None = None,
                       split: str = "all", bev_cell: float = 1.0, thresholds: dict | None = None,
-                      dataset=None, cameras: list[Camera] | None = None) -> CalibReport:
+                      dataset=None, cameras: list[Camera] | None = None, model: str = "axis",
+                      person_height: float = PERSON_HEIGHT) -> CalibReport:
     """Run every check on a dataset folder (or a loaded ``dataset``); see the module docstring.
 
     ``calib_from``: read the cameras from this folder's calibrations/ instead; ``distortion=False``
     ignores the distortion coefficients, as most loaders do; ``cameras``: use
     these Camera objects instead (Python API). ``split``: which frames' annotations to use.
+    ``model``: the foot model of the verdicts ('axis' or the field's 'bottom-centre'; both are
+    reported); ``person_height`` (m): the head height the 'axis' model projects.
     """
     from .datasets import load_dataset
-    th = {**THRESHOLDS, **(thresholds or {})}
+    if model not in FOOT_MODELS:
+        raise UsageError(f"unknown foot model {model!r}", hint="use " + " or ".join(FOOT_MODELS))
+    if not person_height > 0:
+        raise UsageError(f"person height must be positive, got {person_height}")
+    th = thresholds_for(model, thresholds)
     ds = dataset if dataset is not None else load_dataset(root, kind=kind, intrinsics=intrinsics, distortion=distortion)
     if calib_from is not None and cameras is not None:
         raise UsageError("give calib_from or cameras, not both")
@@ -478,12 +573,12 @@ def check_calibration(root, kind: str | None = None, intrinsics: str | None = No
     if len(cams) != ds.n_views:
         raise UsageError(f"{len(cams)} cameras for a dataset with {ds.n_views} views")
     frames = ds.split(split)
-    df = _residual_table(ds, cams, frames)
-    cv = cross_view_table(df, cams)
+    df = _residual_table(ds, cams, frames, person_height)
+    cv = cross_view_table(df, cams, model)
     cam_rows = []
     for v, cam in enumerate(cams):
         sanity = camera_sanity(cam, ds.grid)
-        res = residual_stats(df[df["view"] == v])
+        res = residual_stats(df[df["view"] == v], model)
         c = cv[cv["view"] == v]
         cross = {"n": int(len(c)), "annot_median_m": _q(c["d_annot"], 0.5), "annot_p90_m": _q(c["d_annot"], 0.9),
                  "loo_median_m": _q(c["d_loo"], 0.5), "loo_p90_m": _q(c["d_loo"], 0.9)}
@@ -496,9 +591,11 @@ def check_calibration(root, kind: str | None = None, intrinsics: str | None = No
         others = others[np.isfinite(others)]
         rig = float(np.median(others)) if len(others) >= 2 else float("nan")
         verdicts.append(camera_verdict(row["name"], row["sanity"], row["residuals"], row["cross_view"], th, rig))
-    bev = bev_residual_map(df, ds.grid, bev_cell)
-    bev_cams = [bev_residual_map(df[df["view"] == v], ds.grid, bev_cell) for v in range(len(cams))]
+    col = _PREFIX[model] + "rel"
+    bev = bev_residual_map(df, ds.grid, bev_cell, column=col)
+    bev_cams = [bev_residual_map(df[df["view"] == v], ds.grid, bev_cell, column=col) for v in range(len(cams))]
     return CalibReport(root=str(ds.root), kind=ds.kind, calib_from=None if calib_from is None else str(calib_from),
                        frames=frames, cameras=cam_rows, verdicts=verdicts, cross_view=cross_view_people(cv),
-                       edge=edge_profile(df, ds.grid), hot_spots=hot_spots(bev), thresholds=th,
-                       residuals=df, cross=cv, bev=bev, bev_cameras=bev_cams)
+                       edge=edge_profile(df, ds.grid, model=model), hot_spots=hot_spots(bev), thresholds=th,
+                       residuals=df, cross=cv, bev=bev, bev_cameras=bev_cams, model=model,
+                       person_height=float(person_height))

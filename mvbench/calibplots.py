@@ -40,18 +40,20 @@ def residual_histograms(report, path, force: bool = False) -> Path:
     plt = _plt()
     df = report.residuals
     df = df[~df["clipped"] & df["front"]]
+    pre = "a" if report.model == "axis" else ""
     n = len(report.cameras)
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
-    hi = float(np.nanquantile(df["err"], 0.99)) if len(df) else 1.0
+    hi = float(np.nanquantile(df[pre + "err"], 0.99)) if len(df) else 1.0
     bins = np.linspace(0, max(hi, 1.0), 40)
     for k, (c, v) in enumerate(zip(report.cameras, report.verdicts)):
         ax = axes.flat[k]
         d = df[df["view"] == c["view"]]
-        ax.hist(np.clip(d["err"], 0, bins[-1]), bins, color="C0", alpha=0.7, label="as calibrated")
+        ax.hist(np.clip(d[pre + "err"], 0, bins[-1]), bins, color="C0", alpha=0.7, label="as calibrated")
         if c["sanity"]["has_distortion"]:
-            ax.hist(np.clip(d["err_nodist"], 0, bins[-1]), bins, histtype="step", color="C3", label="distortion ignored")
+            ax.hist(np.clip(d[pre + "err_nodist"], 0, bins[-1]), bins, histtype="step", color="C3",
+                    label="distortion ignored")
             ax.legend(fontsize=6)
         med = c["residuals"]["distortion"]["median_px"]
         ax.axvline(med, color="k", lw=0.8)
@@ -60,12 +62,13 @@ def residual_histograms(report, path, force: bool = False) -> Path:
         ax.set_xlabel("residual (px)", fontsize=7)
     for ax in axes.flat[n:]:
         ax.axis("off")
-    fig.suptitle("foot-point residuals (unclipped boxes)", fontsize=9)
+    fig.suptitle(f"foot-point residuals, foot model '{report.model}' (unclipped boxes; values above the "
+                 "99th percentile in the last bin)", fontsize=8)
     fig.tight_layout()
     return _save(fig, path, force)
 
 
-def bev_residual_map(report, grid, path, force: bool = False, vmax: float = 0.10) -> Path:
+def bev_residual_map(report, grid, path, force: bool = False, vmax: float | None = None) -> Path:
     """Median relative residual over the ground, pooled and per camera (1 m bins by default)."""
     plt = _plt()
     maps = [("all cameras", report.bev)] + [(c["name"], b) for c, b in zip(report.cameras, report.bev_cameras)]
@@ -76,6 +79,8 @@ def bev_residual_map(report, grid, path, force: bool = False, vmax: float = 0.10
     aspect = (y1 - y0) / max(x1 - x0, 1e-9)
     w = 2.6 if aspect > 1.5 else 3.6
     fig, axes = plt.subplots(rows, cols, figsize=(w * cols, w * min(aspect, 2.5) * rows * 0.55 + 0.6), squeeze=False)
+    if vmax is None:  # twice the verdict's warning level
+        vmax = 2 * report.thresholds["rel_median_warn"]
     im = None
     for k, (title, b) in enumerate(maps):
         ax = axes.flat[k]
@@ -91,8 +96,8 @@ def bev_residual_map(report, grid, path, force: bool = False, vmax: float = 0.10
         cb = fig.colorbar(im, ax=list(axes.flat[:n]), shrink=0.8)
         cb.set_label("median residual / box height", fontsize=7)
         cb.ax.tick_params(labelsize=6)
-    fig.suptitle(f"where the foot-point residuals lie (world X right, Y up, {report.bev['cell']:g} m bins, "
-                 "blank: < 3 boxes)", fontsize=8)
+    fig.suptitle(f"where the foot-point residuals lie, foot model '{report.model}' (world X right, Y up, "
+                 f"{report.bev['cell']:g} m bins, blank: < 3 boxes)", fontsize=8)
     return _save(fig, path, force)
 
 

@@ -7,7 +7,8 @@ import shutil
 import numpy as np
 import pytest
 
-from mvbench.calibcheck import THRESHOLDS, camera_sanity, camera_verdict, check_calibration, residual_stats
+from mvbench.calibcheck import (THRESHOLDS, camera_sanity, camera_verdict, check_calibration, residual_stats,
+                                thresholds_for)
 from mvbench.errors import CalibrationError
 
 from test_calibcheck_synth import GRID, rig, write_calibrations, write_rig
@@ -63,7 +64,7 @@ def test_residual_stats_ignore_clipped_boxes_and_count_points_behind():
     err = np.array([1.0, 2.0, 3.0, 500.0, 700.0])
     clipped = np.array([False, False, False, True, False])
     front = np.array([True, True, True, True, False])
-    s = residual_stats(_residual_frame(err, clipped, front))
+    s = residual_stats(_residual_frame(err, clipped, front), "bottom-centre")
     assert s["n"] == 3 and s["n_clipped"] == 1 and s["n_behind"] == 1
     assert s["distortion"]["median_px"] == 2.0 and s["distortion"]["bias_px"][0] == 2.0
 
@@ -71,15 +72,19 @@ def test_residual_stats_ignore_clipped_boxes_and_count_points_behind():
 def test_relative_thresholds_decide_the_verdict():
     sane = camera_sanity(rig()[0], GRID)
     cross = {"n": 0}
-    for px, expect in ((3.5, "ok"), (6.0, "warn"), (9.0, "fail")):
-        res = residual_stats(_residual_frame(np.full(50, px), box_h=100.0))
+    for model, cases in (("axis", ((2.2, "ok"), (3.5, "warn"), (6.0, "fail"))),
+                         ("bottom-centre", ((3.5, "ok"), (6.0, "warn"), (9.0, "fail")))):
+        th = thresholds_for(model)
+        for px, expect in cases:
+            res = residual_stats(_residual_frame(np.full(50, px), box_h=100.0), "bottom-centre")
+            res["distortion"]["bias_px"] = [0.0, 0.0]
+            assert camera_verdict("c", sane, res, cross, th).status == expect, (model, px)
+        # below the absolute floor nothing warns, however small the boxes
+        res = residual_stats(_residual_frame(np.full(50, th["abs_floor_px"] - 0.5), box_h=10.0), "bottom-centre")
         res["distortion"]["bias_px"] = [0.0, 0.0]
-        assert camera_verdict("c", sane, res, cross).status == expect, px
-    # below the absolute floor nothing warns, however small the boxes
-    res = residual_stats(_residual_frame(np.full(50, 2.0), box_h=10.0))
-    res["distortion"]["bias_px"] = [0.0, 0.0]
-    assert camera_verdict("c", sane, res, cross).status == "ok"
-    assert THRESHOLDS["rel_median_warn"] < THRESHOLDS["rel_median_fail"]
+        assert camera_verdict("c", sane, res, cross, th).status == "ok"
+        assert th["rel_median_warn"] < th["rel_median_fail"]
+    assert thresholds_for("axis")["rel_median_warn"] < thresholds_for("bottom-centre")["rel_median_warn"]
 
 
 def test_clipped_boxes_do_not_enter_the_check(tmp_path):

@@ -30,35 +30,44 @@ def mvx_head_on_v1():
 
 
 def test_wildtrack_per_camera_medians_and_no_failures(wildtrack):
-    meds = {c["name"]: c["residuals"]["distortion"]["median_px"] for c in wildtrack.cameras}
-    assert list(meds) == ["CVLab1", "CVLab2", "CVLab3", "CVLab4", "IDIAP1", "IDIAP2", "IDIAP3"]
-    # SOURCES.md measured 2.5-13.5 px per camera (clipped boxes included); unclipped here
-    assert all(1.5 < m < 13.5 for m in meds.values()), meds
-    assert min(meds, key=meds.get) == "IDIAP2"
-    assert all(v.status != "fail" for v in wildtrack.verdicts), wildtrack.table()
-    # clipped boxes are left out, and there are some in every camera that sees the border
+    bc = {c["name"]: c["residuals"]["models"]["bottom-centre"]["distortion"]["median_px"] for c in wildtrack.cameras}
+    axis = {c["name"]: c["residuals"]["distortion"]["median_px"] for c in wildtrack.cameras}
+    assert list(bc) == ["CVLab1", "CVLab2", "CVLab3", "CVLab4", "IDIAP1", "IDIAP2", "IDIAP3"]
+    # SOURCES.md measured 2.5-13.5 px per camera at the box bottom centre (clipped boxes included)
+    assert all(1.5 < m < 13.5 for m in bc.values()), bc
+    assert min(bc, key=bc.get) == "IDIAP2"
+    # modelling the tilt of people's axes leaves about a pixel: the boxes agree with the calibration
+    assert all(m < 3.0 for m in axis.values()) and np.median(list(axis.values())) < 0.4 * np.median(list(bc.values()))
+    assert all(v.status == "ok" for v in wildtrack.verdicts), wildtrack.table()
+    # clipped boxes are left out, and there are some in every camera
     assert all(c["residuals"]["n_clipped"] > 0 for c in wildtrack.cameras)
+
+
+def test_wildtrack_large_residuals_lie_near_the_area_border_at_the_bottom_centre(wildtrack):
+    """At the box bottom centre (the field's convention) the residuals grow towards the border
+    of the area, where people stand near the image edges and their axes tilt most; with the
+    tilt modelled the profile is flat."""
+    from mvbench.calibcheck import bev_residual_map, edge_profile, hot_spots
+    from mvbench.grid import WILDTRACK_GRID
     df = wildtrack.residuals
-    assert (df["clipped"] & (df["box_h"] > 0)).sum() == sum(c["residuals"]["n_clipped"] for c in wildtrack.cameras)
-
-
-def test_wildtrack_large_residuals_lie_near_the_area_border(wildtrack):
-    band = {(b["from_m"], b["to_m"]): b for b in wildtrack.edge}
+    band = {(b["from_m"], b["to_m"]): b for b in edge_profile(df, WILDTRACK_GRID, model="bottom-centre")}
     outer, inner = band[(0.0, 1.0)], band[(4.0, np.inf)]
     assert outer["rel_median"] > 1.25 * inner["rel_median"]
     assert outer["rel_p90"] > 1.4 * inner["rel_p90"]
-    x0, x1, y0, y1 = (-3.0, 9.0, -9.0, 27.0)
-    for h in wildtrack.hot_spots[:3]:
+    x0, x1, y0, y1 = WILDTRACK_GRID.extent
+    for h in hot_spots(bev_residual_map(df, WILDTRACK_GRID, 1.0, column="rel"))[:3]:
         cx, cy = np.mean(h["x_m"]), np.mean(h["y_m"])
         assert min(cx - x0, x1 - cx, cy - y0, y1 - cy) < 2.0, h
-    # the BEV map covers the area, in 1 m bins
-    assert wildtrack.bev["median"].shape == (12, 36)
+    flat = {(b["from_m"], b["to_m"]): b for b in wildtrack.edge}  # the axis model's
+    assert flat[(0.0, 1.0)]["rel_median"] < 1.15 * flat[(4.0, np.inf)]["rel_median"]
+    assert wildtrack.bev["median"].shape == (12, 36)  # the BEV map covers the area in 1 m bins
 
 
 def test_wildtrack_cross_view_back_projection_agrees_within_decimetres(wildtrack):
     cv = wildtrack.cross_view
     assert cv["people"] > 9000
-    assert cv["spread_median_m"] < 0.15 and cv["centroid_error_median_m"] < 0.15
+    assert cv["spread_median_m"] < 0.1 and cv["centroid_error_median_m"] < 0.1
+    assert all(c["cross_view"]["annot_median_m"] < 0.15 for c in wildtrack.cameras)
 
 
 def test_multiviewx_v1_calibration_passes_its_own_annotations(mvx_v1):
@@ -87,10 +96,12 @@ def test_multiviewx_cameras_1_and_4_stand_out_when_distortion_is_ignored():
     assert shift[0] > 3 and shift[3] > 3 and max(shift[1:3] + shift[4:]) < 0.5, shift
     flagged = [v.name for v in without.verdicts if v.status != "ok"]
     assert flagged == ["Camera1", "Camera4"], without.table()
-    bias = [abs(c["residuals"]["distortion"]["bias_px"][0]) for c in without.cameras]
-    assert bias[0] > 6 and bias[3] > 9  # MvCHM's notes: 7.7 and 10.2 px systematic offsets
-    # with distortion, camera 4's residual falls back in line
-    assert with_d.cameras[3]["residuals"]["distortion"]["median_px"] < 0.6 * without.cameras[3]["residuals"]["distortion"]["median_px"]
+    bias = [abs(c["residuals"]["models"]["bottom-centre"]["distortion"]["bias_px"][0]) for c in without.cameras]
+    assert bias[0] > 6 and bias[3] > 9  # MvCHM's notes: 7.7 and 10.2 px systematic offsets at the bottom centre
+    # with distortion, cameras 1 and 4 fall back in line with the others
+    for v in (0, 3):
+        assert with_d.cameras[v]["residuals"]["distortion"]["median_px"] < 0.4 * without.cameras[v]["residuals"]["distortion"]["median_px"]
+        assert with_d.cameras[v]["residuals"]["distortion"]["median_px"] < 2.0
 
 
 def test_cli_strict_exit_status_json_and_plots(tmp_path):

@@ -15,7 +15,7 @@ from mvbench.grid import GroundGrid
 
 GRID = GroundGrid((0.0, 0.0), 0.025, (480, 640), "synthetic-test")  # 12 m x 16 m
 SIZE = (1920, 1080)
-HEIGHT = 1.75  # person height, m
+HEIGHT = 1.7  # person height, m (the axis model's default)
 
 
 def look_at(centre, target, f=1000.0, name="") -> Camera:
@@ -39,13 +39,16 @@ def rig() -> list[Camera]:
 
 
 def person_boxes(cams, xy) -> list[dict]:
-    """Exact boxes: bottom centre = the projected foot, top at the projected head height."""
+    """Exact boxes of an upright person drawn as a band around its projected vertical axis: the
+    box spans the foot and head columns (so its bottom centre sits halfway between them, as a
+    real silhouette's does), bottom at the projected foot, top at the projected head."""
     views = []
     for v, cam in enumerate(cams):
         foot = cam.project(np.array([[xy[0], xy[1], 0.0]]))[0]
         head = cam.project(np.array([[xy[0], xy[1], HEIGHT]]))[0]
         h = foot[1] - head[1]
-        box = [foot[0] - 0.2 * h, foot[1] - h, foot[0] + 0.2 * h, foot[1]]
+        lo, hi = min(foot[0], head[0]), max(foot[0], head[0])
+        box = [lo - 0.2 * h, foot[1] - h, hi + 0.2 * h, foot[1]]
         inside = np.all(np.isfinite(box)) and h > 10 and box[0] > 2 and box[1] > 2 \
             and box[2] < SIZE[0] - 3 and box[3] < SIZE[1] - 3
         views.append({"viewNum": v, **dict(zip(("xmin", "ymin", "xmax", "ymax"),
@@ -138,3 +141,20 @@ def test_injected_fault_is_flagged_on_its_camera_only(clean_root, tmp_path, faul
     assert status[view] in ("warn", "fail"), f"{fault} not flagged:\n{rep.table()}"
     assert all(s == "ok" for i, s in enumerate(status) if i != view), f"{fault} spilled over:\n{rep.table()}"
     assert rep.verdicts[view].reasons  # says why
+
+
+def test_the_bottom_centre_convention_false_alarms_where_the_axis_model_does_not(clean_root):
+    """People's vertical axes tilt in the image; the box's bottom centre is not above the foot."""
+    axis = check_calibration(clean_root)
+    field = check_calibration(clean_root, model="bottom-centre")
+    assert all(c["residuals"]["distortion"]["median_px"] < 0.01 for c in axis.cameras)
+    bc = [c["residuals"]["distortion"]["median_px"] for c in field.cameras]
+    assert min(bc) > 2.0  # the tilt artefact, in pixels, on a perfect rig
+    assert bc == [c["residuals"]["models"]["bottom-centre"]["distortion"]["median_px"] for c in axis.cameras]
+
+
+def test_axis_back_projection_recovers_the_positions(clean_root):
+    rep = check_calibration(clean_root)
+    assert rep.cross["d_annot"].max() < 0.02  # metres, without using the annotated positions
+    field = check_calibration(clean_root, model="bottom-centre")
+    assert field.cross["d_annot"].median() > 0.05

@@ -9,7 +9,8 @@ import click
 
 
 def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distortion=False, split="all",
-                json_out=None, plots=None, images=False, frame=None, bev_cell=1.0, force=False):
+                json_out=None, plots=None, images=False, frame=None, bev_cell=1.0, force=False,
+                foot_model="axis", person_height=1.7):
     """Run the calibration checks (mvbench.calibcheck) and write the requested outputs.
 
     Returns the CalibReport. ``json_out``: a path ('-' = return only); ``plots``: a folder for
@@ -51,7 +52,7 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
         check_writable(p, force)
     rep = check_calibration(root, calib_from=calib_from, intrinsics=intrinsics,
                             distortion=False if ignore_distortion else None, split=split, bev_cell=bev_cell,
-                            dataset=ds)
+                            dataset=ds, model=foot_model, person_height=person_height)
     if json_out and json_out != "-":
         write_json(json_out, rep.to_dict(), force)
     if plots:
@@ -93,17 +94,22 @@ def _cameras(rep, ds, calib_from, intrinsics, ignore_distortion):
 @click.option("--plots", default=None, metavar="DIR", help="Write residual_hist.png and bev_residuals.png to DIR.")
 @click.option("--images", is_flag=True, help="Also draw the projected grid, area outline, feet and box bottoms over a frame.")
 @click.option("--frame", type=int, default=None, help="Frame for --images (default: the first with images).")
+@click.option("--foot-model", type=click.Choice(["axis", "bottom-centre"]), default="axis", show_default=True,
+              help="Where in a box the ground position should project for the verdicts: 'axis' models the image "
+                   "tilt of an upright person (box bottom edge, halfway between foot and head columns); "
+                   "'bottom-centre' is the field's convention. Both are reported.")
+@click.option("--person-height", type=float, default=1.7, show_default=True, help="Head height (m) for --foot-model axis.")
 @click.option("--bev-cell", type=float, default=1.0, show_default=True, help="BEV residual map bin size in metres.")
 @click.option("--strict", is_flag=True, help="Exit with status 1 when any camera fails.")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.pass_context
 def check_calib_cmd(ctx, root, kind, intrinsics, calib_from, ignore_distortion, split, json_out, plots, images,
-                    frame, bev_cell, strict, force):
+                    frame, foot_model, person_height, bev_cell, strict, force):
     """Check a rig's calibration: sanity per camera, foot-point residuals against the annotations
     (pixels and % of box height, with and without distortion, over the ground), cross-view
     back-projection in metres, and a verdict per camera (ok / warn / fail with reasons)."""
     rep = check_calib(root, kind, intrinsics, calib_from, ignore_distortion, split, json_out, plots, images, frame,
-                      bev_cell, force)
+                      bev_cell, force, foot_model, person_height)
     if json_out == "-":
         click.echo(json.dumps(rep.to_dict(), indent=2, sort_keys=True))
     else:
