@@ -260,3 +260,30 @@ def test_self_hash_of_a_result_is_verified(board, wt_results, tmp_path):
     doc["methods"][0]["metrics"]["MODP"] += 0.5
     with pytest.raises(FormatError, match="its sha256 field records"):
         add(_write(tmp_path, doc, "edited.json"), board, name="edited")
+
+
+def test_mode_and_radius_must_be_the_boards(board, wt_results, tmp_path):
+    # a board that accepts only the MATLAB devkit's mode refuses a strict run
+    cfg = json.loads((board / "boards.json").read_text())
+    for b in cfg["boards"]:
+        b["modes"] = ["matlab"]
+    (board / "boards.json").write_text(json.dumps(cfg))
+    with pytest.raises(UsageError, match="mode is 'strict', the board accepts matlab"):
+        add(wt_results["strict"], board, board="wildtrack-nomask")
+    [p] = add(wt_results["matlab"], board)
+    assert load_run(p).settings["compat"] == "matlab"
+    doc = _eval([need_data("predictions", "mvdet_wildtrack", "test-demo.txt")], root=str(need_data("wildtrack")),
+                compat="matlab", radius=1.0)
+    with pytest.raises(UsageError, match="radius is 1.0 m, the board's is 0.5 m"):
+        add(_write(tmp_path, doc), board, board="wildtrack-nomask")
+
+
+def test_run_hash_ignores_formatting_but_not_content(board, wt_results):
+    [p] = add(wt_results["strict"], board)
+    rec = json.loads(p.read_text())
+    p.write_text(json.dumps(dict(reversed(list(rec.items()))), indent=None, separators=(", ", ": ")))
+    assert load_run(p).record == rec              # re-indented, keys reordered: still verifies
+    rec["result"]["methods"][0]["ci"]["MODA"][0] -= 1e-9
+    p.write_text(json.dumps(rec))
+    with pytest.raises(FormatError, match="hash mismatch"):
+        load_run(p)
