@@ -114,7 +114,7 @@ def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=No
 
     ``boxes`` (B, 4) xmin, ymin, xmax, ymax pixels; ``views`` (B,) 0-based camera index;
     ``standing`` (B, 2) standing-point pixels; ``images`` optional list (per view) of RGB uint8
-    arrays at the cameras' resolution. ``rate`` in (0, 1]: fraction of box pixels kept, by
+    arrays (at the cameras' resolution, or a resized copy: lookups are scaled). ``rate`` in (0, 1]: fraction of box pixels kept, by
     jittered stratified sampling (each point its own stratum of 1/rate pixels: no duplicates,
     uniform). ``height``: 'box' (the head is where the box-top ray meets the vertical plane) or
     'fixed:<m>' / metres (the box-top row is given the depth of a head that high above the foot).
@@ -245,6 +245,13 @@ def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=No
                 continue
             lo, hi = int(bounds[q]), int(bounds[q + 1])
             h_, w_ = img.shape[:2]
-            flat = np.minimum(vi[lo:hi], h_ - 1) * w_ + np.minimum(ui[lo:hi], w_ - 1)
+            cw, ch = cameras[int(v)].image_size
+            if (w_, h_) == (cw, ch):
+                flat = np.minimum(vi[lo:hi], h_ - 1) * w_ + np.minimum(ui[lo:hi], w_ - 1)
+            else:  # a resized copy of the image (e.g. cached at 1 / pitch): scale the lookup
+                sx, sy = np.float32(w_ / cw), np.float32(h_ / ch)
+                ur = (u[lo:hi] * sx).astype(idx_t)
+                vr = (np.take(v_row.astype(np.float32), g[lo:hi]) * sy).astype(idx_t)
+                flat = np.minimum(vr, h_ - 1) * w_ + np.minimum(ur, w_ - 1)
             rgb[lo:hi] = np.take(img.reshape(-1, img.shape[2])[:, :3], flat, axis=0)
     return Cardboards(xyz, rgb, ok, foot, head, g, sel[row_box].astype(np.int32))

@@ -1,0 +1,98 @@
+"""The MvCHM aggregation network (torch): PointNet over pillars, a BEV backbone and a heatmap head.
+
+Layout as in the authors' code (notes/mvchm-reference.md): PointNet Linear(D -> C, no bias) +
+BN + ReLU, max over each pillar's points, scattered to a BEV image; three backbone blocks of
+3, 5, 5 3x3 convs (the first of each with stride 2) with ``blocks`` channels; each block's
+output upsampled back to the pillar resolution (x2, x4, x8) to ``up`` channels and concatenated;
+head: 3x3 conv + ReLU, dilated 3x3 (d = 2) + BN + ReLU, dilated 3x3 (d = 4) -> one logit per
+pillar. The BEV is zero-padded to a multiple of 8 and cropped back, so any grid works.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import torch
+from torch import nn
+
+# index_reduce is marked beta in torch 2.x; its semantics (amax with include_self) are what we need
+warnings.filterwarnings("ignore", message=r"index_reduce\(\) is in beta")
+
+
+class PillarNet(nn.Module):
+    """PointNet over pillars: Linear(D, C, no bias) + BN + ReLU, max per pillar, BEV scatter."""
+
+    def __init__(self, in_dim: int, channels: int, shape: tuple[int, int]):
+        super().__init__()
+        self.linear = nn.Linear(in_dim, channels, bias=False)
+        self.norm = nn.BatchNorm1d(channels, eps=1e-3, momentum=0.1)
+        self.channels = channels
+        self.shape = (int(shape[0]), int(shape[1]))
+
+    def forward(self, features: torch.Tensor, index: torch.Tensor, batch_size: int) -> torch.Tensor:
+        """``features`` (M, D); ``index`` (M,) = b * nx * ny + gx * ny + gy -> (B, C, nx, ny)."""
+        nx, ny = self.shape
+        x = self.linear(features)
+        if x.shape[0] > 1 or not self.training:
+            x = self.norm(x)
+        x = torch.relu(x)
+        bev = x.new_zeros(batch_size * nx * ny, self.channels)
+        if len(index):
+            # after ReLU every value is >= 0, so the zero background is neutral for the max
+            bev = bev.index_reduce(0, index, x, "amax", include_self=True)
+        return bev.view(batch_size, nx, ny, self.channels).permute(0, 3, 1, 2).contiguous()
+
+
+def _conv(cin, cout, stride=1, dilation=1, bn=True, relu=True):
+    layers = [nn.Conv2d(cin, cout, 3, stride=stride, padding=dilation, dilation=dilation, bias=not bn)]
+    if bn:
+        layers.append(nn.BatchNorm2d(cout, eps=1e-3, momentum=0.1))
+    if relu:
+        layers.append(nn.ReLU(inplace=True))
+    return layers
+
+
+class MvCHMNet(nn.Module):
+    """Pillar features -> BEV logits (B, nx, ny)."""
+
+    def __init__(self, in_dim: int, shape: tuple[int, int], pfn: int = 64,
+                 blocks=(64, 128, 256), layers=(3, 5, 5), up: int = 128, head: int = 128):
+        super().__init__()
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.pfn = PillarNet(in_dim, pfn, self.shape)
+        self.blocks = nn.ModuleList()
+        self.ups = nn.ModuleList()
+        cin = pfn
+        for i, (c, n) in enumerate(zip(blocks, layers)):
+            mods = _conv(cin, c, stride=2)
+            for _ in range(n - 1):
+                mods += _conv(c, c)
+            self.blocks.append(nn.Sequential(*mods))
+            s = 2 ** (i + 1)
+            self.ups.append(nn.Sequential(nn.ConvTranspose2d(c, up, s, stride=s, bias=False),
+                                          nn.BatchNorm2d(up, eps=1e-3, momentum=0.1), nn.ReLU(inplace=True)))
+            cin = c
+        self.head = nn.Sequential(*_conv(up * len(blocks), head, bn=False), *_conv(head, head, dilation=2),
+                                  *_conv(head, 1, dilation=4, bn=False, relu=False))
+        # CenterNet's prior: start at sigmoid = 0.1 everywhere so the focal loss is stable
+        nn.init.constant_(self.head[-1].bias, -math.log((1 - 0.1) / 0.1))
+        self.stride = 2 ** len(blocks)
+
+    def forward(self, features, index, batch_size: int) -> torch.Tensor:
+        x = self.pfn(features, index, batch_size)
+        nx, ny = self.shape
+        px, py = (-nx) % self.stride, (-ny) % self.stride
+        if px or py:
+            x = nn.functional.pad(x, (0, py, 0, px))
+        outs = []
+        for block, up in zip(self.blocks, self.ups):
+            x = block(x)
+            outs.append(up(x))
+        y = self.head(torch.cat(outs, dim=1))
+        return y[:, 0, :nx, :ny]
+
+
+def build_model(config: dict, in_dim: int, shape) -> MvCHMNet:
+    """The network of a training config (see :data:`mvbench.baseline.train.CONFIGS`)."""
+    return MvCHMNet(in_dim, shape, pfn=config["pfn"], blocks=tuple(config["blocks"]),
+                    layers=tuple(config["layers"]), up=config["up"], head=config["head"])
