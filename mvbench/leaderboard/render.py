@@ -211,6 +211,8 @@ div.ci::before{left:0}div.ci::after{right:0}
 small.note{color:#6b7385}
 ol.refs li{margin:.2em 0}
 code{font-size:.92em}
+details.runs{margin:.2em 0 1em;color:#38404f}details.runs summary{cursor:pointer}details.runs li{margin:.35em 0}
+details.runs code{font-size:.82em;word-break:break-all}
 a.run{font-family:ui-monospace,"DejaVu Sans Mono",monospace;font-size:.8em;white-space:nowrap}
 """
 
@@ -338,6 +340,23 @@ def render_html(boards: BoardSet, entries: list[Entry], metric: str, selected: l
                      + f'<td><span class="tag {e.provenance}">{e.provenance}</span></td>'
                      + f"<td>{_e(e.mode)}</td><td>{src}</td></tr>")
         P += ["</tbody>", "</table>"]
+        runs = [e for e in es if e.run is not None]
+        if runs:
+            P.append(f'<details class="runs"><summary>{len(runs)} computed run(s): commands, counts, hashes</summary><ul>')
+            for e in runs:
+                r, m, st = e.run, e.run.method, e.run.settings
+                c = e.counts
+                ci = (f"{_e(_ci_level(e))} CI from {_e(st.get('bootstrap', '?'))} bootstrap resamples (seed "
+                      f"{_e(st.get('seed', '?'))})" if e.ci else "no CI")
+                notes = "".join(f"<br><small class=\"note\">eval note: {_e(n)}</small>" for n in m.get("notes") or [])
+                P.append(f'<li><a href="{_e(link_root + e.source)}"><code>{_e(e.source)}</code></a>: {_e(e.method)}, '
+                         f"mode {_e(e.mode)}, mask {_e(e.mask or 'none')}"
+                         + (f" ({_e(st.get('mask_mode'))})" if e.mask else "")
+                         + f"; {e.frames} frames; TP {c['TP']}, FP {c['FP']}, FN {c['FN']}, N_gt {c['N_gt']}; {ci}; "
+                         f"predictions {_e(_basename(m['file']))} sha256 <code>{_e(_short(m['sha256']))}</code>, GT sha256 "
+                         f"<code>{_e(_short(r.result['gt']['sha256']))}</code>; mvbench {_e(r.result['mvbench_version'])}"
+                         f"<br><code>{_e(_command(r))}</code>{notes}</li>")
+            P.append("</ul></details>")
     if refs:
         P += ["<h2>References</h2>", '<ol class="refs">']
         P += [f'<li id="ref-{i}">{_e(c)}</li>' for i, c in enumerate(refs.values(), 1)]
