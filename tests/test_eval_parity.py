@@ -218,3 +218,35 @@ def test_matlab_on_integer_grid_ties_is_an_optimum_of_the_model():
         r, c, _ = hungarian_m(np.where(d > TD, np.inf, d))
         assert len(set(r)) == len(r) and len(set(c)) == len(c) and (d[r, c] <= TD).all()
         _check_matlab_frame(len(r), sum(1 - d[i, j] / TD for i, j in zip(r, c) if d[i, j] < TD), g, p)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_small_assignment_solver_is_optimal(seed):
+    from scipy.optimize import linear_sum_assignment
+    from mvbench.evaluation.matching import min_cost_assignment
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        n, m = rng.integers(1, 9, 2)
+        c = np.round(rng.uniform(0, 5, (n, m)), int(rng.integers(0, 3)))      # with ties
+        r, cc = min_cost_assignment(c)
+        assert len(r) == min(n, m) and len(set(r)) == len(r) and len(set(cc)) == len(cc)
+        r2, c2 = linear_sum_assignment(c)
+        assert c[r, cc].sum() == pytest.approx(c[r2, c2].sum(), abs=1e-9)
+
+
+def test_connected_components_labels():
+    from mvbench.evaluation.matching import connected_components
+    lab = connected_components(np.array([0, 1, 3, 5]), np.array([1, 2, 4, 6]), 8)
+    groups = {tuple(np.flatnonzero(lab == k)) for k in np.unique(lab)}
+    assert groups == {(0, 1, 2), (3, 4), (5, 6), (7,)}
+
+
+def test_spatial_hash_pairs_equal_kdtree_pairs():
+    from scipy.spatial import cKDTree
+    from mvbench.evaluation.matching import candidate_pairs
+    rng = np.random.default_rng(3)
+    gf, pf = rng.integers(0, 50, 3000), rng.integers(0, 50, 3000)
+    g, p = rng.uniform(-3, 9, (3000, 2)), rng.uniform(-3, 9, (3000, 2))
+    gi, pj, d = candidate_pairs(gf, g, pf, p, 0.5)
+    m = cKDTree(np.c_[g, gf * 10.0]).sparse_distance_matrix(cKDTree(np.c_[p, pf * 10.0]), 0.5, output_type="ndarray")
+    assert set(zip(gi.tolist(), pj.tolist())) == set(zip(m["i"].tolist(), m["j"].tolist())) and len(gi) > 500

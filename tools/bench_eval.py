@@ -14,6 +14,7 @@ Usage: python tools/bench_eval.py [--frames 5000] [--people 30] [--repeat 5] [--
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -48,14 +49,20 @@ def best(ts):
 
 
 def time_cmd(args, repeat):
-    ts = []
+    """Best and median wall time, and best CPU time (user + sys) of a subprocess."""
+    import resource
+
+    ts, cs = [], []
     for _ in range(repeat):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
         r = subprocess.run(args, capture_output=True, text=True)
         ts.append(time.perf_counter() - t)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cs.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
         if r.returncode != 0:
             raise SystemExit(f"command failed: {' '.join(args)}\n{r.stderr}")
-    return best(ts)
+    return (*best(ts), min(cs))
 
 
 def main(argv=None):
@@ -78,45 +85,51 @@ def main(argv=None):
     print(f"files: {n_gt} GT points, {n_pr} predictions, {a.frames} frames (field format, {d})")
 
     import mvbench
-    from mvbench.evaluation.statistics import bootstrap_ci, resample_weights
+    from mvbench.evaluation.statistics import paired_bootstrap
     from mvbench.formats import read_detections
     from mvbench.grid import WILDTRACK_GRID
 
     frames = list(range(a.frames))
-    read_detections(gt, grid=WILDTRACK_GRID)           # warm imports (pandas, scipy)
+    mvbench.evaluate(read_detections(gt, grid=WILDTRACK_GRID).head(100),
+                     read_detections(pred, grid=WILDTRACK_GRID).head(100))     # warm imports
     res = {}
     for mode in ("strict", "pyeval", "matlab"):
-        ts = []
+        ts, cs = [], []
         for _ in range(a.repeat if mode == "strict" else 1):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             g = read_detections(gt, grid=WILDTRACK_GRID)
             p = read_detections(pred, grid=WILDTRACK_GRID)
             r = mvbench.evaluate(g, p, compat=mode, frames=frames if mode == "strict" else None, grid=WILDTRACK_GRID)
             ts.append(time.perf_counter() - t)
-        res[mode] = (best(ts), r)
-    (b, m), r = res["strict"]
-    print(f"in-process read + score (strict): best {b:.3f} s, median {m:.3f} s   [target < 0.3 s]   {r.summary()}")
+            cs.append(time.process_time() - c)
+        res[mode] = (best(ts), min(cs), r)
+    (b, m), c, r = res["strict"]
+    print(f"in-process read + score (strict): best {b:.3f} s, median {m:.3f} s, cpu {c:.3f} s   "
+          f"[target < 0.3 s]   {r.summary()}")
     for mode in ("pyeval", "matlab"):
-        (b, _), r = res[mode]
-        print(f"in-process read + score ({mode}): {b:.3f} s   {r.summary()}")
-    ts = []
+        (b, _), c, r = res[mode]
+        print(f"in-process read + score ({mode}): {b:.3f} s, cpu {c:.3f} s   {r.summary()}")
+    ts, cs = [], []
+    counts = res["strict"][2].counts_matrix()
     for _ in range(a.repeat):
-        t = time.perf_counter()
-        w = resample_weights(len(r.per_frame), 1000, 0)
-        bootstrap_ci(res["strict"][1].counts_matrix(), w)
+        t, c = time.perf_counter(), time.process_time()
+        paired_bootstrap([counts], 1000, 0)
         ts.append(time.perf_counter() - t)
+        cs.append(time.process_time() - c)
     b, m = best(ts)
-    print(f"in-process 1000 bootstrap resamples: best {b:.3f} s, median {m:.3f} s")
+    print(f"in-process 1000 bootstrap resamples: best {b:.3f} s, median {m:.3f} s, cpu {min(cs):.3f} s")
 
     exe = [sys.executable, "-m", "mvbench"]
     base = exe + ["eval", str(pred), "--gt", str(gt), "--quiet"]
-    b0, m0 = time_cmd(base + ["--bootstrap", "0"], a.repeat)
-    print(f"whole command, no bootstrap: best {b0:.3f} s, median {m0:.3f} s   [target < 1.5 s]")
-    b1, m1 = time_cmd(base + ["--bootstrap", "1000"], a.repeat)
-    print(f"whole command, 1000 resamples: best {b1:.3f} s, median {m1:.3f} s; bootstrap adds {b1 - b0:.3f} s "
-          f"[target < 1 s more]")
-    bh, mh = time_cmd(exe + ["eval", "--help"], a.repeat)
-    print(f"mvbench eval --help: best {bh:.3f} s, median {mh:.3f} s   [target < 0.5 s]")
+    b0, m0, c0 = time_cmd(base + ["--bootstrap", "0"], a.repeat)
+    print(f"whole command, no bootstrap: best {b0:.3f} s, median {m0:.3f} s, cpu {c0:.3f} s   [target < 1.5 s]")
+    b1, m1, c1 = time_cmd(base + ["--bootstrap", "1000"], a.repeat)
+    print(f"whole command, 1000 resamples: best {b1:.3f} s, median {m1:.3f} s, cpu {c1:.3f} s; bootstrap adds "
+          f"{b1 - b0:.3f} s wall, {c1 - c0:.3f} s cpu   [target < 1 s more]")
+    bh, mh, ch = time_cmd(exe + ["eval", "--help"], a.repeat)
+    print(f"mvbench eval --help: best {bh:.3f} s, median {mh:.3f} s, cpu {ch:.3f} s   [target < 0.5 s]")
+    print(f"(load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: wall times inflate with load, "
+          "cpu times much less)")
     if tmp is not None:
         tmp.cleanup()
 
