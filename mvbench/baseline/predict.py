@@ -93,8 +93,6 @@ def predict(root, ckpt, split: str = "test", out=None, threshold: float | None =
     ds = load_dataset(root)
     pred = Predictor.from_checkpoint(ckpt, device, **overrides)
     frames = ds.split(split) if frames is None else [int(f) for f in frames]
-    if split == "test" and frames is None:
-        pass
     overlap = set(frames) & set(pred.ckpt.get("fit_frames", []))
     xys, scores = [], []
     t0 = time.perf_counter()
