@@ -614,7 +614,8 @@ def check_area(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str = 
     area = f"the {grid.name or 'grid'} area (x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m)"
     if ins < 0.5:
         alts = suggest_layouts(raw, layout, grid, split_frames=split_frames)
-        hint = (f"read with {alts[0][0]}, {alts[0][1]:.0%} are inside; pass {alts[0][0]}"
+        hint = (f"read with {alts[0][0]}, {alts[0][1]:.0%} are inside; pass {alts[0][0]} (for one file "
+                "of several: PATH@FORMAT)"
                 + (f" (or a preset: {', '.join(_presets_matching(layout, alts[0][0]))})" if _presets_matching(layout, alts[0][0]) else "")
                 if alts else "check --format/--axes/--unit and --dataset")
         raise FormatError(f"{n_out} of {len(df)} {what} ({1 - ins:.0%}) lie outside {area} when read as "

@@ -10,7 +10,7 @@ def plot_frame(report, path: str | Path, frame: int | None = None, force: bool =
     """Write a PNG with one panel per method for ``frame`` (default: the first scored frame).
 
     GT points are circles (green = matched, red = missed), predictions dots (blue = TP,
-    red cross = FP, grey = don't-care), a line joins each match; the mask, if any, is shaded.
+    red cross = not matched), a line joins each match; outside the mask, if any, is shaded.
     """
     import matplotlib
 
@@ -59,7 +59,7 @@ def plot_frame(report, path: str | Path, frame: int | None = None, force: bool =
         pf = m.result.per_frame
         pf = pf[pf["frame"] == frame]
         c = pf.iloc[0] if len(pf) else None
-        ax.set_title(f"{m.name}\nframe {frame}" + (f": TP {c.tp}, FP {c.fp}, FN {c.fn}" if c is not None else ""),
+        ax.set_title(f"{m.name}\nframe {frame}" + (f": TP {int(c.tp)}, FP {int(c.fp)}, FN {int(c.fn)}" if c is not None else ""),
                      fontsize=9)
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")

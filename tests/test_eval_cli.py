@@ -170,3 +170,22 @@ def test_help_is_fast_and_light():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "--compat" in r.stdout and "--mask-mode" in r.stdout
+
+
+def test_per_file_format_compares_layouts_in_one_run(tmp_path, capsys, P):
+    out = tmp_path / "o.json"
+    code, _, err = run(["eval", f"MVDet={P / 'mvdet_wildtrack' / 'test-demo.txt'}",
+                        f"MvCHM={P / 'mvchm_wildtrack' / 'all_res.txt'}@mvchm",
+                        f"{P / 'mvrpn_wildtrack'}@mvrpn", "--gt", str(P / "mvdet_wildtrack" / "gt-demo.txt"),
+                        "--dataset", "wildtrack", "--bootstrap", "100", "--json", str(out)], capsys)
+    assert code == 2 and "gtall" in err          # the folder's gtall.txt has 4 columns: not a method
+    shutil.copytree(P / "mvrpn_wildtrack", tmp_path / "rpn", ignore=shutil.ignore_patterns("gtall.txt"))
+    code, _, err = run(["eval", f"MVDet={P / 'mvdet_wildtrack' / 'test-demo.txt'}",
+                        f"MvCHM={P / 'mvchm_wildtrack' / 'all_res.txt'}@mvchm", f"{tmp_path / 'rpn'}@mvrpn",
+                        "--gt", str(P / "mvdet_wildtrack" / "gt-demo.txt"), "--dataset", "wildtrack",
+                        "--bootstrap", "100", "--json", str(out)], capsys)
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    moda = {m["name"]: round(m["metrics"]["MODA"], 1) for m in doc["methods"]}
+    assert moda["MVDet"] == 88.4 and moda["MvCHM"] == 81.1 and moda["all_res_f6feb45e"] == 83.0
+    assert len(doc["comparisons"]) == 9 * 8 // 2

@@ -98,12 +98,14 @@ def eval_cmd(preds, dataset, root, gt, gt_format, split, fmt, axes, unit, frames
              plot_frame, sweep, allow_extra_frames, no_check, force, quiet):
     """Score prediction files (or folders with one file per method) against ground truth.
 
-    Prints MODA, MODP, precision and recall (percent) with bootstrap CIs, one row per method
-    sorted by MODA. Examples:
+    PRED is a file, a folder (one file per method) or NAME=PATH; PATH@FORMAT reads that file
+    (or folder) with its own --format. Prints MODA, MODP, precision and recall (percent) with
+    bootstrap CIs, one row per method sorted by MODA. Examples:
 
     \b
       mvbench eval preds/ --dataset wildtrack --mask
       mvbench eval det.txt --gt gt.txt --dataset wildtrack --compat matlab --json out.json
+      mvbench eval MVDet=test-demo.txt MvCHM=all_res.txt@mvchm --root data/Wildtrack
       mvbench eval all_res.txt --format mvchm --dataset wildtrack --mask n_mask.npy --mask-grid mvchm-wildtrack
     """
     from ..fileio import check_writable, write_json, write_text

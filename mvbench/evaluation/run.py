@@ -85,40 +85,47 @@ def _num(v):
 
 
 # ---------------------------------------------------------------------------------------------
-def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = ()) -> list[tuple[str, Path]]:
-    """PRED arguments -> [(method name, file)]: a directory holds one file per method.
+def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = ()) -> list[tuple[str, Path, str | None]]:
+    """PRED arguments -> [(method name, file, format or None)]: a folder holds one file per method.
 
-    ``NAME=PATH`` names a method explicitly; otherwise the file stem is the name (prefixed by
-    its folder when two files share a stem).
+    ``[NAME=]PATH[@FORMAT]``: ``NAME=`` names a method (default: the file stem, prefixed by its
+    folder when two files share a stem); ``@FORMAT`` (a --format name) reads this file, or
+    every file of this folder, with its own layout.
     """
+    from ..formats import ALIASES, PRESETS
+
     excl = {p.resolve() for p in exclude}
-    items: list[tuple[str | None, Path]] = []
+    items: list[tuple[str | None, Path, str | None]] = []
     for arg in preds:
-        name = None
+        name, fmt = None, None
         s = str(arg)
         if "=" in s and not Path(s).exists():
             name, s = s.split("=", 1)
+        if "@" in s and not Path(s).exists():
+            head, tail = s.rsplit("@", 1)
+            if tail.lower() in PRESETS or tail.lower() in ALIASES or tail.lower() == "auto":
+                s, fmt = head, tail.lower()
         p = Path(s)
         if p.is_dir():
             files = sorted(q for q in p.iterdir() if q.is_file() and not q.name.startswith(".")
                            and q.suffix.lower() in PRED_SUFFIXES and q.resolve() not in excl)
             if not files:
                 raise UsageError(f"no prediction files ({', '.join(PRED_SUFFIXES)}) in the folder", p)
-            items += [(None, q) for q in files]
+            items += [(None, q, fmt) for q in files]
         elif p.exists():
-            items.append((name, p))
+            items.append((name, p, fmt))
         else:
             raise UsageError("prediction file not found", p)
     stems: dict[str, int] = {}
-    for n, p in items:
+    for n, p, _ in items:
         stems[p.stem] = stems.get(p.stem, 0) + 1
     out, seen = [], set()
-    for n, p in items:
+    for n, p, f in items:
         nm = n or (p.stem if stems[p.stem] == 1 else f"{p.parent.name}/{p.stem}")
         if nm in seen:
             raise UsageError(f"two predictions are both named {nm!r}", p, hint="use NAME=PATH to name them")
         seen.add(nm)
-        out.append((nm, p))
+        out.append((nm, p, f))
     return out
 
 
@@ -245,8 +252,8 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     items = expand_preds(preds, exclude=[Path(gt)] if gt else [])
     methods: list[MethodResult] = []
     split_frames = G.split_frames
-    for name, path in items:
-        lay = resolve_layout(format, path, axes=axes, unit=unit, frames=frames, origin=origin)
+    for name, path, own_fmt in items:
+        lay = resolve_layout(own_fmt or format, path, axes=axes, unit=unit, frames=frames, origin=origin)
         raw = read_raw(path, lay)
         pdf = to_metres(raw, lay, G.grid, split_frames)
         mw: list[str] = []
