@@ -250,3 +250,45 @@ def test_spatial_hash_pairs_equal_kdtree_pairs():
     gi, pj, d = candidate_pairs(gf, g, pf, p, 0.5)
     m = cKDTree(np.c_[g, gf * 10.0]).sparse_distance_matrix(cKDTree(np.c_[p, pf * 10.0]), 0.5, output_type="ndarray")
     assert set(zip(gi.tolist(), pj.tolist())) == set(zip(m["i"].tolist(), m["j"].tolist())) and len(gi) > 500
+
+
+def test_against_original_hungarian_m_under_octave(tmp_path):
+    """Optional: MVBENCH_MVDET_DEVKIT=<folder holding MVDet's utils/Hungarian.m> and octave-cli."""
+    import os
+    import shutil
+    import subprocess
+    devkit = os.environ.get("MVBENCH_MVDET_DEVKIT")
+    if not devkit or not shutil.which("octave-cli"):
+        pytest.skip("set MVBENCH_MVDET_DEVKIT to MVDet's motchallenge-devkit/utils and install octave")
+    rng = np.random.default_rng(11)
+    cases = []
+    for _ in range(400):
+        ng, npr = rng.integers(1, 9, 2)
+        g = rng.integers(0, rng.integers(10, 60), (ng, 2)).astype(float)
+        p = rng.integers(0, 60, (npr, 2)).astype(float)
+        d = np.hypot(g[:, None, 0] - p[None, :, 0], g[:, None, 1] - p[None, :, 1])
+        cases.append(np.where(d > TD, np.inf, d))
+    width = max(c.size for c in cases) + 3
+    lines = []
+    for i, c in enumerate(cases):
+        v = np.where(np.isinf(c), -1.0, c).ravel().tolist()
+        lines.append(" ".join(repr(float(x)) for x in [i, *c.shape, *v] + [0.0] * (width - c.size - 3)))
+    (tmp_path / "cases.txt").write_text("\n".join(lines) + "\n")
+    script = ("addpath('%s'); data = load('cases.txt'); fid = fopen('out.txt', 'w');"
+              "for k = 1:rows(data); n = data(k,2); m = data(k,3); A = reshape(data(k,4:3+n*m), m, n)';"
+              "A(A<0) = Inf; [Mt, ~] = Hungarian(A); [u, v] = find(Mt); fprintf(fid, '%%d', data(k,1));"
+              "fprintf(fid, ' %%d %%d', [u'-1; v'-1]); fprintf(fid, '\\n'); end; fclose(fid);") % devkit
+    subprocess.run(["octave-cli", "-q", "--eval", script], cwd=tmp_path, check=True, capture_output=True)
+    n_slow = 0
+    for line in (tmp_path / "out.txt").read_text().splitlines():
+        t = list(map(int, line.split()))
+        c = cases[t[0]]
+        ref = sorted(zip(t[1::2], t[2::2]))
+        r, cc, slow = hungarian_m(c)
+        mine = sorted(zip(r.tolist(), cc.tolist()))
+        assert len(mine) == len(ref)
+        assert sum(c[i, j] for i, j in mine) == pytest.approx(sum(c[i, j] for i, j in ref), abs=1e-9)
+        if slow:                       # the Munkres port must pick the very same pairs
+            n_slow += 1
+            assert mine == ref
+    assert n_slow > 0
