@@ -28,9 +28,10 @@ from .grid import GroundGrid
 #: Verdict thresholds (see docs/calibration.md for how they were chosen from real data).
 THRESHOLDS: dict[str, float] = {
     # median foot-point residual / box height under the 'axis' foot model: real Wildtrack
-    # 0.005-0.007, MultiviewX v1 0.006-0.009, mvbench synth (silhouette boxes) 0.009-0.021;
-    # injected faults 0.056-0.19; HEAD MultiviewX calibrations on the v1 annotations up to 2.6
-    "rel_median_warn": 0.025,
+    # 0.005-0.007, MultiviewX v1 0.006-0.009, mvbench synth scenes (silhouette boxes, images at
+    # 0.25-0.5 scale) 0.009-0.026; injected faults 0.056-0.35; MultiviewX cameras 1 and 4 with
+    # their distortion ignored 0.031 and 0.042; HEAD MultiviewX calibrations on v1 labels up to 2.6
+    "rel_median_warn": 0.03,
     "rel_median_fail": 0.05,
     # a camera stands out from the rig: its relative median exceeds both this factor times and
     # this margin above the median of the other cameras' (real Wildtrack: at most 1.4x)
@@ -42,10 +43,11 @@ THRESHOLDS: dict[str, float] = {
     "rel_bias_warn": 0.04,
     # ignoring the calibration's distortion moves foot points by more than this (median, px)
     "distortion_shift_warn_px": 3.0,
-    # ground plane: median distance (m) from a view's back-projected box bottom to the annotated
-    # position (real Wildtrack <= 0.06 m; the eval radius is 0.5 m)
-    "ground_median_warn_m": 0.2,
-    "ground_median_fail_m": 0.4,
+    # ground plane: median distance (m) from where a view's box foot meets the ground to the
+    # annotated position (real Wildtrack <= 0.10 m, synth scenes at 0.25 scale <= 0.21 m); the
+    # fail level is the evaluation's matching radius
+    "ground_median_warn_m": 0.3,
+    "ground_median_fail_m": 0.5,
     # sanity
     "orthonormal_tol": 1e-6,
     "aspect_warn": 0.05,          # |fx/fy - 1|

@@ -158,3 +158,34 @@ def test_axis_back_projection_recovers_the_positions(clean_root):
     assert rep.cross["d_annot"].max() < 0.02  # metres, without using the annotated positions
     field = check_calibration(clean_root, model="bottom-centre")
     assert field.cross["d_annot"].median() > 0.05
+
+
+# ---- with mvbench.synth's rendered scenes (silhouette boxes, real-like noise) -------------------
+@pytest.fixture(scope="module")
+def synth_root(tmp_path_factory) -> Path:
+    synth = pytest.importorskip("mvbench.synth")
+    out = tmp_path_factory.mktemp("synth") / "wt"
+    synth.synth(out, rig="wildtrack", frames=6, people=16, outside=0, scale=0.25, seed=3)
+    return out
+
+
+def test_synth_scene_clean_passes_and_faults_are_flagged_on_their_camera(synth_root, tmp_path):
+    from mvbench.datasets import load_dataset
+    ds = load_dataset(synth_root)
+    clean = check_calibration(synth_root)
+    assert [v.status for v in clean.verdicts] == ["ok"] * ds.n_views, clean.table()
+    # put each fault on a different camera among the best observed ones
+    n = [c["residuals"]["n"] for c in clean.cameras]
+    order = [int(v) for v in np.argsort(n, kind="stable")[::-1]]
+    for k, fault in enumerate(sorted(FAULTS)):
+        view = order[k]
+        assert n[view] >= 10
+        cams = list(ds.cameras)
+        cams[view] = FAULTS[fault][1](cams[view])
+        root = tmp_path / f"f{k}"
+        for cam in cams:
+            write_camera(root / "calibrations", cam, ("intrinsic_zero",), unit=0.01, extrinsic_style="bare")
+        rep = check_calibration(synth_root, calib_from=root)
+        status = [v.status for v in rep.verdicts]
+        assert status[view] in ("warn", "fail"), f"{fault} on {cams[view].name}:\n{rep.table()}"
+        assert all(s == "ok" for i, s in enumerate(status) if i != view), f"{fault}:\n{rep.table()}"
