@@ -189,3 +189,14 @@ def test_per_file_format_compares_layouts_in_one_run(tmp_path, capsys, P):
     moda = {m["name"]: round(m["metrics"]["MODA"], 1) for m in doc["methods"]}
     assert moda["MVDet"] == 88.4 and moda["MvCHM"] == 81.1 and moda["all_res_f6feb45e"] == 83.0
     assert len(doc["comparisons"]) == 9 * 8 // 2
+
+
+def test_duplicate_rows_are_scored_with_a_warning(tmp_path, capsys, P):
+    src = (P / "mvdet_wildtrack" / "test-demo.txt").read_text().splitlines()
+    p = tmp_path / "dup.txt"
+    p.write_text("\n".join(src + src[:3]) + "\n")
+    code, out, err = run(["eval", str(p), "--gt", str(P / "mvdet_wildtrack" / "gt-demo.txt"), "--dataset",
+                          "wildtrack", "--bootstrap", "0", "--csv", str(tmp_path / "o.csv")], capsys)
+    assert code == 0 and "3 duplicate row(s)" in err
+    row = (tmp_path / "o.csv").read_text().splitlines()[1].split(",")
+    assert row[14:17] == ["904", "65", "48"]       # TP unchanged, each duplicate one more FP

@@ -242,6 +242,9 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     G = load_ground_truth(dataset, root, gt, split, gt_format, compat, _warn)
     if compat != "strict":
         G.info["split"] = "the frames of each prediction file (as the reference does)"
+        if split is not None:
+            _warn(f"--split {split} only numbers frames (--frames split-index/offset) in {compat} mode: "
+                  "the reference scores every predicted frame against the whole GT")
     if G.kind is not None and G.df is not None:
         nd = duplicate_rows(G.df)
         if nd:
