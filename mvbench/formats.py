@@ -72,11 +72,6 @@ class Layout:
     def unit_str(self) -> str:
         return f"cell={self.unit:g}" if isinstance(self.unit, float) else str(self.unit)
 
-    def options(self) -> str:
-        """The CLI options that select this layout on top of its preset."""
-        parts = [f"--format {self.name}"] if self.name not in ("custom",) else []
-        return " ".join(parts)
-
 
 PRESETS: dict[str, Layout] = {
     "mvdet": Layout("mvdet", description="hou-yz/MVDet field format: 'frame gx gy', 2.5 cm grid "

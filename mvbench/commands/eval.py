@@ -5,7 +5,6 @@ Only click is imported at module level so that ``mvbench eval --help`` stays fas
 from __future__ import annotations
 
 import shlex
-import sys
 
 import click
 
@@ -45,11 +44,31 @@ def _parse_origin(text: str | None):
     return (x, y)
 
 
+_OUTPUT_ONLY = {"json_out", "csv_out", "per_frame", "plot", "force", "quiet"}
+
+
 def _command_line() -> str:
-    argv = sys.argv[1:]
-    if "eval" in argv:
-        argv = argv[argv.index("eval") + 1:]
-    return "mvbench eval " + " ".join(shlex.quote(a) for a in argv)
+    """The command as a canonical string: arguments, then non-default options in --help order.
+
+    Output-only options (--json, --csv, --per-frame, --plot, --force, --quiet) are left out, so
+    the JSON document depends only on the inputs and settings.
+    """
+    ctx = click.get_current_context()
+    parts = ["mvbench", "eval"] + [shlex.quote(p) for p in ctx.params["preds"]]
+    for p in ctx.command.params:
+        if not isinstance(p, click.Option) or p.name in _OUTPUT_ONLY:
+            continue
+        v = ctx.params.get(p.name)
+        if v is None or v == p.default or (p.is_flag and not v):
+            continue
+        flag = max(p.opts, key=len)
+        if p.is_flag:
+            parts.append(flag)
+        elif p.name == "mask" and v == "default":
+            parts.append(flag)
+        else:
+            parts.append(f"{flag} {shlex.quote(str(v))}")
+    return " ".join(parts)
 
 
 @click.command("eval", context_settings={"help_option_names": ["-h", "--help"]})

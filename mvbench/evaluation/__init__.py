@@ -214,9 +214,7 @@ def _result(compat, radius, fr, n_gt, n_pr, tp, sim, mg, mp, md, gt_f, notes, ma
                               "ignored": np.zeros(len(fr), np.int64) if ign is None else np.asarray(ign, np.int64)})
     TP, FP, FN, N = int(tp.sum()), int((n_pr - tp).sum()), int((n_gt - tp).sum()), int(n_gt.sum())
     vals = clear_mod(TP, FP, FN, N, float(np.sum(sim)), compat)
-    metrics = {k: float(vals[k]) for k in METRICS}
-    if compat == "pyeval" and (not len(fr) or crashed and N == 0):
-        metrics = {k: 0.0 for k in METRICS}
+    metrics = {k: float(vals[k]) for k in METRICS}       # pyeval: empty/crash cases clamp to 0
     counts = {"TP": TP, "FP": FP, "FN": FN, "N_gt": N, "N_pred": int(n_pr.sum())}
     matches = pd.DataFrame({"frame": gt_f[mg] if len(mg) else np.zeros(0, np.int64),
                             "gt": np.asarray(mg, np.int64), "pred": np.asarray(mp, np.int64),
