@@ -6,13 +6,15 @@ Three families of checks, each per camera, then a verdict (ok / warn / fail with
   image), camera centre above the ground, depth-sign convention, the fraction of the detection
   area the camera sees;
 - *reprojection*: each annotated ground position projected into each view where the person has
-  a box, against the box's bottom centre (pixels, and relative to the box height), with the
-  calibration's distortion and with distortion ignored; binned over the ground (BEV map);
-- *cross-view*: box bottoms of the same person back-projected to the ground from every view;
-  spread in metres and distance to the annotated position.
+  a box, against the box (pixels, and relative to the box height) under two foot models — the
+  field's box bottom centre and the 'axis' model that accounts for the image tilt of an upright
+  person (see FOOT_MODELS) — with the calibration's distortion and with distortion ignored;
+  binned over the ground (BEV map) and by distance to the area's border;
+- *cross-view*: box feet of the same person back-projected to the ground from every view;
+  spread in metres, distance to the annotated position and to the other views' points.
 
-Boxes clipped at the image border are ignored (their bottom centre is not the foot). All
-world quantities are metres; image quantities are pixels.
+Boxes clipped at the image border are ignored (their bottom is not the foot). All world
+quantities are metres; image quantities are pixels.
 """
 from __future__ import annotations
 
@@ -417,9 +419,9 @@ def camera_verdict(name: str, sanity: dict, res: dict, cross: dict, th: dict = T
     gm = cross.get("annot_median_m", float("nan"))
     if cross.get("n", 0) >= th["min_observations"] and np.isfinite(gm):
         if gm >= th["ground_median_fail_m"]:
-            v.flag("fail", f"box bottoms meet the ground {gm:.2f} m (median) from the annotated positions")
+            v.flag("fail", f"box feet meet the ground {gm:.2f} m (median) from the annotated positions")
         elif gm >= th["ground_median_warn_m"]:
-            v.flag("warn", f"box bottoms meet the ground {gm:.2f} m (median) from the annotated positions")
+            v.flag("warn", f"box feet meet the ground {gm:.2f} m (median) from the annotated positions")
     return v
 
 
