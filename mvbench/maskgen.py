@@ -323,8 +323,15 @@ class MaskResult:
                 lines.append(f"{name:<9} GT inside {t['inside']} / {t['points']} = {100 * t['fraction_inside']:.1f} %"
                              + (f"; edge distance min {t['edge_distance_min_m']:.2f} m, p5 {t['edge_distance_p05_m']:.2f} m"
                                 if t["edge_distance_min_m"] is not None else ""))
-        lines.append(f"labels    {'TRAIN AND TEST (--use-test-labels)' if r['use_test_labels'] else 'train split only'}"
-                     if "density" in r["methods"] else "labels    none used to make the mask")
+        if "density" in r["methods"]:
+            lines.append(f"labels    {'TRAIN AND TEST (--use-test-labels)' if r['use_test_labels'] else 'train split only'}")
+        elif "import" not in r["methods"]:
+            lines.append("labels    none used to make the mask")
+        if "import" in r["methods"]:
+            src = r.get("imported", {})
+            lines.append("imported  " + (f"an mvbench mask made by {src['method']!r}, use_test_labels "
+                                         f"{src['use_test_labels']}" if src.get("method") else
+                                         "a bare array: how it was made (and whether test labels were used) is unknown"))
         c = r.get("compare")
         if c:
             lines.append(f"compare   {c['path']}: IoU {c['iou']:.3f}; it keeps {c['stats']['kept_cells']} cells "
@@ -394,10 +401,18 @@ def generate_mask(ds, methods, cell: float = 0.1, min_views: int = 1, roi=None, 
             "inputs": inputs, "use_test_labels": bool(use_test_labels and "density" in methods),
             "area_grid": ds.grid.to_dict(), "mvbench_version": _version()}
     mask = Mask(grid, arr, meta)
+    imported = {}
+    if "import" in methods and str(import_path).endswith(".mask.json"):
+        src = load_mask(import_path).meta
+        imported = {"method": src.get("method", ""), "use_test_labels": bool(src.get("use_test_labels", False)),
+                    "command": src.get("command", "")}
+        meta["use_test_labels"] = meta["use_test_labels"] or imported["use_test_labels"]
     report = {"dataset": name, "methods": methods, "use_test_labels": meta["use_test_labels"],
               "mask": mask_stats(arr, grid, ds.grid, train_xy, test_xy),
               "parts": {k: {"kept_cells": int(a.sum()), "area_fraction": round(float(a.sum()) * grid.cell ** 2 / ds.grid.area_m2, 6)}
                         for k, a in parts.items()}}
+    if "import" in methods:
+        report["imported"] = imported
     cmp = None
     if compare is not None:
         if str(compare).endswith(".mask.json"):

@@ -209,3 +209,14 @@ def test_command_rejects_a_bad_output_name(rig_root, tmp_path):
     with pytest.raises(UsageError, match="mask.json"):
         from mvbench.commands.mask import mask
         mask(rig_root, ["margin"], out=tmp_path / "x.json")
+
+
+def test_importing_an_mvbench_mask_carries_its_label_use(ds, tmp_path):
+    from mvbench.masks import save_mask
+    made = generate_mask(ds, ["density"], cell=0.25, use_test_labels=True)
+    p = save_mask(tmp_path / "t.mask.json", made.mask)
+    again = generate_mask(ds, ["import"], import_path=p)
+    assert np.array_equal(again.mask.array, made.mask.array)
+    assert again.mask.meta["use_test_labels"] is True
+    assert again.report["imported"]["method"] == "density" and "TEST" not in again.text()
+    assert "use_test_labels True" in again.text()
