@@ -292,3 +292,23 @@ def test_against_original_hungarian_m_under_octave(tmp_path):
             n_slow += 1
             assert mine == ref
     assert n_slow > 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_strict_matches_brute_force_on_integer_grid_ties(seed):
+    # integer 2.5 cm cells: equal distances and pairs at exactly 0.5 m are common
+    rng = np.random.default_rng(500 + seed)
+    rows_g, rows_p = [], []
+    for f in range(30):
+        for _ in range(rng.integers(0, 6)):
+            rows_g.append((f, *(rng.integers(0, 40, 2) * 0.025)))
+        for _ in range(rng.integers(0, 6)):
+            rows_p.append((f, *(rng.integers(0, 40, 2) * 0.025)))
+    mk = lambda rows: pd.DataFrame(rows, columns=["frame", "x", "y"]).astype({"frame": np.int64})
+    gt, pred = mk(rows_g), mk(rows_p)
+    res = mvbench.evaluate(gt, pred, frames=range(30))
+    pf = res.per_frame.set_index("frame")
+    for f in range(30):
+        k, s = brute_strict_frame(_frames(gt, f), _frames(pred, f), R + 1e-9)
+        assert pf.loc[f, "tp"] == k
+        assert pf.loc[f, "sim"] == pytest.approx(k - s / R, abs=1e-9)

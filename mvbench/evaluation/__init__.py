@@ -81,7 +81,7 @@ def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
 
     - ``radius`` (metres): match distance; in pyeval/matlab it becomes td = radius / 2.5 cm cells.
     - ``compat``: 'strict' | 'pyeval' | 'matlab'.
-    - ``mask``: a :class:`mvbench.masks.Mask` (or None) applied per ``mask_mode``: 'both' drops
+    - ``mask``: a :class:`mvbench.masks.Mask`, a ``.mask.json`` path, or None, applied per ``mask_mode``: 'both' drops
       GT and predictions outside, 'pred-only' drops predictions outside, 'ignore' (strict
       only) makes GT outside don't-care (a prediction matched to it, or lying outside and
       unmatched, counts neither way; predictions outside may still match GT inside).
@@ -104,6 +104,9 @@ def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
     if mask is not None and mask_mode == "ignore" and compat != "strict":
         raise UsageError("--mask-mode ignore is only defined for --compat strict",
                          hint="the reference evaluators know no don't-care regions; use both or pred-only")
+    if isinstance(mask, (str, bytes)) or hasattr(mask, "__fspath__"):
+        from ..masks import load_mask
+        mask = load_mask(mask)
     gt_f, gt_xy = _xyf(gt, "gt")
     pr_f, pr_xy = _xyf(pred, "pred")
     if compat == "strict":

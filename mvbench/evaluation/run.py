@@ -30,6 +30,7 @@ class MethodResult:
     sha256: str
     layout: str
     result: EvalResult
+    format: str
     pred: object                    # DataFrame in metres (after frame conversion)
     ci: dict = field(default_factory=dict)
     sweep: list = field(default_factory=list)
@@ -63,7 +64,7 @@ class EvalReport:
         methods = []
         for m in self.ranked():
             r = m.result
-            d = {"name": m.name, "file": m.file, "sha256": m.sha256, "layout": m.layout,
+            d = {"name": m.name, "file": m.file, "sha256": m.sha256, "format": m.format, "layout": m.layout,
                  "frames": int(len(r.per_frame)),
                  "metrics": {k: _num(r.metrics[k]) for k in METRICS},
                  "counts": {k: int(v) for k, v in r.counts.items()},
@@ -293,7 +294,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
         for s in mw:
             _warn(s)
         sha = sha256_file(path)
-        methods.append(MethodResult(name, str(path), sha, lay.describe(), res, pdf, warnings=mw))
+        methods.append(MethodResult(name, str(path), sha, lay.describe(), res, lay.name, pdf, warnings=mw))
         if sweep:
             from . import sweep as _sweep
             kw = dict(compat=compat, mask=mk, mask_mode=mask_mode, grid=G.grid)
