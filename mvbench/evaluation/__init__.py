@@ -222,6 +222,8 @@ def _result(compat, radius, fr, n_gt, n_pr, tp, sim, mg, mp, md, gt_f, notes, ma
     matches = pd.DataFrame({"frame": gt_f[mg] if len(mg) else np.zeros(0, np.int64),
                             "gt": np.asarray(mg, np.int64), "pred": np.asarray(mp, np.int64),
                             "distance": np.asarray(md, np.float64)})
+    if metrics["MODA"] == -np.inf and compat != "matlab":
+        notes.append("MODA is -inf: false positives but no GT (JSON null)")
     if compat == "strict":
         for k, v in metrics.items():
             if np.isnan(v):
