@@ -1,0 +1,100 @@
+"""`mvbench annotate-outside ROOT --detections FILE`: propose annotations of people outside the area."""
+from __future__ import annotations
+
+import json
+
+import click
+
+
+def annotate_outside(root, detections, **kw) -> dict:
+    """Same as :func:`mvbench.outside.run` (the command's Python form); returns the report."""
+    from ..outside import run
+    return run(root, detections, **kw)
+
+
+def _text(rep: dict) -> str:
+    t = rep["totals"]
+    lab = t["labels"]
+    lines = [f"frames    {len(rep['inputs']['frames'])}",
+             f"boxes     {t['detections']}: annotated {lab.get('annotated', 0)}, duplicates {lab.get('duplicate', 0)}, "
+             f"missing boxes of annotated people {lab.get('missing_box', 0)}, used for outside people "
+             f"{lab.get('outside', 0)}, inside {lab.get('inside', 0)}, rejected {lab.get('rejected', 0)}, "
+             f"unplaced {lab.get('unplaced', 0)}, behind the camera {lab.get('behind', 0)}, "
+             f"beyond --extent {lab.get('too_far', 0)}"]
+    lines.append(f"outside   {t['outside']} people proposed")
+    lines.append(f"inside    {t['inside_unannotated']} people inside the area without annotation (likely missing labels)")
+    shown = 0
+    for fr in rep["frames"]:
+        for q in fr["inside_unannotated"]:
+            if shown < 10:
+                na = q["nearest_annotated"]
+                lines.append(f"            frame {fr['frame']}: ({q['xy'][0]:.2f}, {q['xy'][1]:.2f}) m, views "
+                             f"{q['views']}, confidence {q['confidence']:.2f}"
+                             + (f", nearest annotated person {na['person']} at {na['distance_m']:.2f} m" if na else ""))
+            shown += 1
+    if shown > 10:
+        lines.append(f"            ... {shown - 10} more in the report")
+    lines.append(f"missing   {t['missing_boxes']} boxes of annotated people in views whose annotation has none")
+    reasons = {}
+    for fr in rep["frames"]:
+        for q in fr["rejected"]:
+            key = q["code"]
+            reasons[key] = reasons.get(key, 0) + 1
+    lines.append(f"rejected  {t['rejected']}" + (" (" + ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())) + ")"
+                                                 if reasons else ""))
+    nf = rep["inputs"]["detections"]["n_frames_not_annotated"]
+    if nf:
+        lines.append(f"warning   {nf} detection frames are not annotated frames of the dataset and were skipped")
+    w = rep.get("written", {})
+    lines.append(f"wrote     {w.get('files', 0)} files to {w.get('outside_dir')}"
+                 + (f"; review sheets in {w['review']}" if w.get("review") else ""))
+    return "\n".join(lines)
+
+
+@click.command("annotate-outside")
+@click.argument("root", type=click.Path())
+@click.option("--detections", "detections", required=True, type=click.Path(),
+              help="2D detections: CSV frame,view,xmin,ymin,xmax,ymax,score, mvbench JSON or COCO results.")
+@click.option("--det-format", type=click.Choice(["csv", "json", "coco"]), default=None,
+              help="Format of --detections (default: guessed from suffix and content).")
+@click.option("--mapping", type=click.Path(), default=None,
+              help="COCO results: image id/name -> (frame, view) (COCO images JSON, CSV image_id,frame,view).")
+@click.option("--min-score", type=float, default=None, help="Ignore detections scored below this.")
+@click.option("--frames", default=None, help="Frames, e.g. 0,5,10-20 (default: annotated frames with detections).")
+@click.option("--out", "out", type=click.Path(), default=None,
+              help="Folder for <frame>_outside.json (default: ROOT/annotations_positions_outside).")
+@click.option("--standing-point", default="bottom", show_default=True,
+              help="bottom (box bottom centre) or model:<ckpt> (the baseline's learned standing points).")
+@click.option("--min-views", type=int, default=1, show_default=True, help="Views with a box a person needs.")
+@click.option("--min-confidence", type=float, default=0.5, show_default=True,
+              help="Supporting / (supporting + contradicting views) a person needs.")
+@click.option("--extent", type=float, default=100.0, show_default=True, metavar="METRES",
+              help="Propose people at most this far outside the area ('inf': any distance).")
+@click.option("--body-radius", type=float, default=0.0, show_default=True, metavar="METRES",
+              help="The box bottom is this far in front of the person's centre (0: the box bottom itself).")
+@click.option("--track/--no-track", "tracking", default=False, show_default=True,
+              help="Give outside people ids across frames (nearest neighbour).")
+@click.option("--track-gate", type=float, default=1.0, show_default=True, metavar="METRES",
+              help="Tracking: largest move between processed frames.")
+@click.option("--review", type=click.Path(), default=None, help="Write a contact sheet <frame>.png per frame here.")
+@click.option("--kind", default=None, help="Dataset kind (default: detected).")
+@click.option("--force", is_flag=True, help="Overwrite existing output files.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+def annotate_outside_cmd(root, detections, det_format, mapping, min_score, frames, out, standing_point, min_views,
+                         min_confidence, extent, body_radius, tracking, track_gate, review, kind, force, as_json):
+    """Propose Wildtrack+/MultiviewX+ style annotations of the people outside ROOT's detection area
+    from per-view 2D detections; writes <frame>_outside.json (MultiviewX+ schema, metres) and
+    mvbench_outside_report.json, never overwriting without --force."""
+    import math
+    from ..errors import UsageError
+    from ..outside import OutsideParams
+    if min_views < 1:
+        raise UsageError("--min-views must be >= 1")
+    if extent < 0:
+        raise UsageError("--extent must be >= 0 metres")
+    params = OutsideParams(min_confidence=min_confidence, body_radius=body_radius)
+    rep = annotate_outside(root, detections, frames=frames, out=out, standing_point=standing_point,
+                           min_views=min_views, extent=None if math.isinf(extent) else extent, review=review,
+                           force=force, tracking=tracking, track_gate=track_gate, det_format=det_format,
+                           mapping=mapping, min_score=min_score, params=params, kind=kind)
+    click.echo(json.dumps(rep, indent=2, sort_keys=True) if as_json else _text(rep))
