@@ -1,0 +1,25 @@
+"""`mvbench demo [--out DIR]`: synthetic set -> predictions -> mvbench eval -> BEV plot and overlay."""
+from __future__ import annotations
+
+import click
+
+
+@click.command("demo")
+@click.option("--out", default="mvbench-demo", show_default=True, type=click.Path(file_okay=False),
+              help="Folder for the cached synthetic set (data/), predictions, scores and pictures.")
+@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the box noise and the bootstrap.")
+@click.option("--bootstrap", default=1000, show_default=True, type=int, help="Bootstrap resamples for the CIs.")
+def demo_cmd(out, seed, bootstrap):
+    """Run the whole pipeline on a built-in synthetic demo, no download needed.
+
+    Generates (once; cached in OUT/data) a 100-frame Wildtrack-like synthetic set, predicts its
+    test split with mvbench's geometric baseline (noisy annotated boxes -> ground-plane votes
+    of every view -> peaks), scores it as `mvbench eval` does (MODA, MODP, precision, recall with
+    bootstrap confidence intervals), and writes a bird's-eye-view plot and a per-view overlay
+    of one test frame. Prints where everything went.
+    """
+    from ..demo import demo
+    demo(out, seed=seed, bootstrap=bootstrap, echo=click.echo)
+
+
+demo_cmd.name = "demo"

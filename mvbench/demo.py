@@ -1,0 +1,361 @@
+"""`mvbench demo`: the whole pipeline on a built-in synthetic set, end to end, with no download.
+
+1. a small synthetic Wildtrack-like set (``mvbench synth``), cached in ``OUT/data``;
+2. predictions on its test split from the best detector mvbench ships (:func:`predict`; today the
+   geometric baseline below; swap in another method by adding it to :data:`PREDICTORS`);
+3. the score, exactly as ``mvbench eval OUT/predictions/<method>.csv --root OUT/data`` computes it
+   (strict mode, 0.5 m, frame-bootstrap CIs);
+4. a bird's-eye-view plot and a per-view overlay of one test frame.
+
+The geometric baseline is honest about what it is: it starts from the *annotated* boxes (an
+oracle 2D detector), degraded by the noise of :func:`mvbench.detections2d.detections_from_annotations`
+(edge jitter, misses, false boxes), so it measures the multiview geometry, not a detector. Each
+box whose feet are inside the image and whose implied height (box top on the vertical plane
+through the foot) is a person's casts its bottom centre onto the ground and votes there with its
+own uncertainty (long along the viewing ray, where one pixel moves a far foot by metres); the
+peaks of the summed votes of all views are the detections (:func:`predict_votes`). A simpler
+variant that clusters the ground points (:func:`predict_geometric`, 'box-clusters') is kept for
+comparison.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UsageError
+
+DEFAULT_OUT = "mvbench-demo"
+#: the cached synthetic set: 100 Wildtrack-like frames (test split = the last 10) at 480 x 270
+DEMO_SYNTH = {"rig": "wildtrack", "frames": 100, "people": 20, "outside": 10, "scale": 0.25, "seed": 0,
+              "image_format": "jpg"}
+#: noise of the oracle boxes (pixels of the 480 x 270 images, probabilities)
+BOX_NOISE = {"jitter": 1.0, "miss": 0.1, "false": 0.05}
+METHOD = "geometric-baseline"
+
+
+# ---- the predictor -----------------------------------------------------------------------------
+def predict_geometric(ds, frames, seed: int = 0, noise: dict | None = None, merge_radius: float = 0.6,
+                      heights=(1.2, 2.3), max_sigma: float = 1.0) -> "pd.DataFrame":
+    """BEV detections (frame, x, y metres, score in [0, 1]) from noisy oracle boxes (see module doc).
+
+    A box's ground point is dropped when one pixel of foot error moves it by more than
+    ``max_sigma`` metres (people far from that camera); the others are averaged per cluster with
+    weights 1 / sigma². ``score`` = supporting views / views that can see the spot.
+    """
+    import pandas as pd
+    from scipy.cluster.hierarchy import fcluster, linkage
+
+    from .detections2d import detections_from_annotations
+
+    noise = dict(BOX_NOISE if noise is None else noise)
+    boxes = detections_from_annotations(ds, frames, outside=ds.has_outside, seed=seed, **noise)
+    rows = []
+    for f, g in boxes.groupby("frame", sort=True):
+        pts, views, weights = [], [], []
+        for v, gv in g.groupby("view", sort=True):
+            cam = ds.cameras[int(v)]
+            w, h = cam.image_size
+            b = gv[["xmin", "ymin", "xmax", "ymax"]].to_numpy(np.float64)
+            keep = b[:, 3] < h - 1.5  # feet not cut off by the bottom border
+            b = b[keep]
+            if not len(b):
+                continue
+            foot_px = np.c_[(b[:, 0] + b[:, 2]) / 2, b[:, 3]]
+            foot, ok = cam.ground_points(foot_px, return_mask=True)
+            head = cam.vertical_plane_points(np.c_[foot_px[:, 0], b[:, 1]], np.nan_to_num(foot[:, :2]))
+            height = head[:, 2] - 0.0
+            ok &= np.isfinite(height) & (height >= heights[0]) & (height <= heights[1])
+            # how far the ground point moves per pixel of foot error: far people are uncertain
+            foot2 = cam.ground_points(foot_px + [0.0, 1.0])
+            sigma = np.linalg.norm(foot2[:, :2] - foot[:, :2], axis=1)
+            ok &= np.isfinite(sigma) & (sigma <= max_sigma)
+            pts.append(foot[ok, :2])
+            views.append(np.full(int(ok.sum()), int(v)))
+            weights.append(1.0 / (sigma[ok] ** 2 + 0.02 ** 2))
+        if not pts or not sum(len(p) for p in pts):
+            continue
+        P, V, W = np.concatenate(pts), np.concatenate(views), np.concatenate(weights)
+        labels = np.zeros(len(P), np.int64) if len(P) == 1 else \
+            fcluster(linkage(P, method="average"), t=merge_radius, criterion="distance") - 1
+        for c in np.unique(labels):
+            m = labels == c
+            xy = (P[m] * W[m, None]).sum(0) / W[m].sum()
+            support = len(np.unique(V[m]))
+            can_see = _views_seeing(ds.cameras, xy)
+            if support >= min(2, max(can_see, 1)) and ds.grid.contains(xy[None])[0]:
+                rows.append((int(f), float(xy[0]), float(xy[1]), min(1.0, support / max(can_see, 1))))
+    return pd.DataFrame(rows, columns=["frame", "x", "y", "score"]).astype(
+        {"frame": np.int64, "x": np.float64, "y": np.float64, "score": np.float64})
+
+
+def predict_votes(ds, frames, seed: int = 0, noise: dict | None = None, cell: float = 0.1,
+                  sigma_px: float = 1.0, floor: float = 0.12, min_votes: float = 1.3, nms: float = 0.45,
+                  heights=(1.2, 2.3)) -> "pd.DataFrame":
+    """BEV detections from noisy oracle boxes by ground-plane voting.
+
+    Each kept box (feet inside the image, a person's height) votes on a ``cell``-metre ground grid
+    with an anisotropic Gaussian around its foot point: along the camera's viewing direction its
+    spread is how far one ``sigma_px`` pixel of foot error moves the point, across it likewise
+    (plus ``floor`` metres). A view's map is the maximum over its boxes, the vote map the sum over
+    views; its local maxima (``nms`` metres apart) with at least ``min_votes`` are detections,
+    refined to the vote-weighted centroid of their 3 x 3 cells. ``score`` = votes / views that
+    can see the spot (capped at 1).
+    """
+    import pandas as pd
+    from scipy.ndimage import maximum_filter
+
+    from .detections2d import detections_from_annotations
+
+    noise = dict(BOX_NOISE if noise is None else noise)
+    boxes = detections_from_annotations(ds, frames, outside=ds.has_outside, seed=seed, **noise)
+    x0, x1, y0, y1 = ds.grid.extent
+    nx, ny = int(round((x1 - x0) / cell)), int(round((y1 - y0) / cell))
+    cx = x0 + (np.arange(nx) + 0.5) * cell
+    cy = y0 + (np.arange(ny) + 0.5) * cell
+    rows = []
+    for f, g in boxes.groupby("frame", sort=True):
+        total = np.zeros((nx, ny))
+        for v, gv in g.groupby("view", sort=True):
+            cam = ds.cameras[int(v)]
+            w, h = cam.image_size
+            b = gv[["xmin", "ymin", "xmax", "ymax"]].to_numpy(np.float64)
+            b = b[b[:, 3] < h - 1.5]
+            if not len(b):
+                continue
+            fp = np.c_[(b[:, 0] + b[:, 2]) / 2, b[:, 3]]
+            foot, ok = cam.ground_points(fp, return_mask=True)
+            head = cam.vertical_plane_points(np.c_[fp[:, 0], b[:, 1]], np.nan_to_num(foot[:, :2]))
+            ok &= np.isfinite(head[:, 2]) & (head[:, 2] >= heights[0]) & (head[:, 2] <= heights[1])
+            dv = cam.ground_points(fp + [0.0, 1.0])[:, :2] - foot[:, :2]
+            du = cam.ground_points(fp + [1.0, 0.0])[:, :2] - foot[:, :2]
+            vmap = np.zeros((nx, ny))
+            for i in np.flatnonzero(ok & np.isfinite(dv).all(1) & np.isfinite(du).all(1)):
+                p = foot[i, :2]
+                along = p - cam.center[:2]
+                along /= max(np.linalg.norm(along), 1e-9)
+                across = np.array([-along[1], along[0]])
+                sa = np.hypot(np.linalg.norm(dv[i]) * sigma_px, floor)
+                sc = np.hypot(np.linalg.norm(du[i]) * sigma_px, floor)
+                r = 3.0 * max(sa, sc)
+                ia = slice(max(0, int((p[0] - r - x0) / cell)), min(nx, int((p[0] + r - x0) / cell) + 1))
+                ib = slice(max(0, int((p[1] - r - y0) / cell)), min(ny, int((p[1] + r - y0) / cell) + 1))
+                if ia.start >= ia.stop or ib.start >= ib.stop:
+                    continue
+                dx = cx[ia][:, None] - p[0]
+                dy = cy[ib][None, :] - p[1]
+                a = dx * along[0] + dy * along[1]
+                c = dx * across[0] + dy * across[1]
+                np.maximum(vmap[ia, ib], np.exp(-0.5 * ((a / sa) ** 2 + (c / sc) ** 2)), out=vmap[ia, ib])
+            total += vmap
+        k = max(3, int(round(nms / cell)) | 1)
+        peaks = (total == maximum_filter(total, size=k, mode="constant")) & (total >= min_votes)
+        for i, j in zip(*np.nonzero(peaks)):
+            sl = (slice(max(0, i - 1), i + 2), slice(max(0, j - 1), j + 2))
+            wts = total[sl]
+            xy = np.array([(wts.sum(1) * cx[sl[0]]).sum(), (wts.sum(0) * cy[sl[1]]).sum()]) / wts.sum()
+            can_see = _views_seeing(ds.cameras, xy)
+            rows.append((int(f), float(xy[0]), float(xy[1]), float(min(1.0, total[i, j] / max(can_see, 1)))))
+    return pd.DataFrame(rows, columns=["frame", "x", "y", "score"]).astype(
+        {"frame": np.int64, "x": np.float64, "y": np.float64, "score": np.float64})
+
+
+def _views_seeing(cams, xy, height: float = 1.7) -> int:
+    """How many cameras see both the foot and the head of a person standing at ``xy``."""
+    n = 0
+    for c in cams:
+        uv = c.project(np.array([[xy[0], xy[1], 0.0], [xy[0], xy[1], height]]))
+        if np.all(np.isfinite(uv)) and c.in_image(uv).all():
+            n += 1
+    return n
+
+
+#: name -> function(ds, frames, seed) -> DataFrame(frame, x, y, score); the demo uses PREDICTORS[METHOD]
+PREDICTORS = {METHOD: predict_votes, "box-clusters": predict_geometric}
+
+
+def predict(ds, frames, method: str = METHOD, seed: int = 0):
+    """The demo's detector, by name (see PREDICTORS)."""
+    if method not in PREDICTORS:
+        raise UsageError(f"unknown demo method {method!r}", hint="use one of " + ", ".join(PREDICTORS))
+    return PREDICTORS[method](ds, frames, seed=seed)
+
+
+# ---- the synthetic set, cached ------------------------------------------------------------------
+def ensure_dataset(root: Path, echo=print, synth_args: dict | None = None) -> tuple[Path, bool]:
+    """Generate the demo set in ``root`` unless an identical one (same args and mvbench version)
+    is there already. Returns (root, generated)."""
+    from ._version import __version__
+    from .synth import MARKER, synth
+
+    args = dict(DEMO_SYNTH if synth_args is None else synth_args)
+    marker = root / MARKER
+    if marker.is_file():
+        try:
+            m = json.loads(marker.read_text())
+            a = m.get("args", {})
+            same = all(a.get(k) == v for k, v in args.items()) and m.get("mvbench_version") == __version__
+        except (OSError, ValueError):
+            same = False
+        if same:
+            echo(f"synthetic set: cached in {root}")
+            return root, False
+    echo(f"synthetic set: generating {args['frames']} frames x 7 views of a {args['rig']}-like scene in {root} ...")
+    r = synth(root, force=True, **args)
+    echo(f"synthetic set: {r.n_images} images, {r.n_boxes} boxes in {r.seconds['total']:.1f} s")
+    return root, True
+
+
+# ---- pictures -----------------------------------------------------------------------------------
+def plot_bev(ds, report, frame: int, path: Path) -> Path:
+    """Top view of one frame: area, cameras and their fields of view, GT (matched / missed),
+    predictions (TP / FP), people outside the area."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = report.methods[0]
+    gt, pred, res = report.gt, m.pred, m.result
+    gsel = np.flatnonzero((gt["frame"] == frame).to_numpy())
+    psel = np.flatnonzero((pred["frame"] == frame).to_numpy())
+    mt = res.matches[res.matches["frame"] == frame]
+    x0, x1, y0, y1 = ds.grid.extent
+    fig, ax = plt.subplots(figsize=(5.2, 8.0))
+    ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=True, fc="#f4f1e8", ec="#c9a227", lw=2, zorder=0))
+    for cam in ds.cameras:
+        c = cam.center
+        w, h = cam.image_size
+        far = []
+        for u in np.linspace(0, w - 1, 9):
+            o, d = cam.rays(np.array([[u, h * 0.55]]))
+            dh = d[0, :2] / max(np.linalg.norm(d[0, :2]), 1e-9)
+            far.append(c[:2] + 14.0 * dh)
+        poly = np.vstack([c[:2], far])
+        ax.fill(poly[:, 0], poly[:, 1], color="tab:blue", alpha=0.05, lw=0)
+        ax.plot(*c[:2], marker="^", color="tab:blue", ms=7)
+        ax.annotate(cam.name, c[:2], fontsize=6, xytext=(3, 3), textcoords="offset points", color="tab:blue")
+    outs = ds.outside(frame)
+    if outs:
+        oxy = np.array([o.xy for o in outs])
+        ax.scatter(oxy[:, 0], oxy[:, 1], s=14, color="0.55", marker="s", label="outside the area")
+    matched_g = set(mt["gt"].tolist())
+    matched_p = set(mt["pred"].tolist())
+    gm = np.array([i in matched_g for i in gsel], bool)
+    pm = np.array([i in matched_p for i in psel], bool)
+    G = gt.iloc[gsel]
+    Pp = pred.iloc[psel]
+    for row in mt.itertuples(index=False):
+        ax.plot([gt["x"].iloc[row.gt], pred["x"].iloc[row.pred]], [gt["y"].iloc[row.gt], pred["y"].iloc[row.pred]],
+                color="tab:green", lw=0.8)
+    ax.scatter(G["x"][gm], G["y"][gm], s=70, facecolors="none", edgecolors="tab:green", label="GT matched")
+    ax.scatter(G["x"][~gm], G["y"][~gm], s=70, facecolors="none", edgecolors="tab:orange", lw=1.5, label="GT missed (FN)")
+    ax.scatter(Pp["x"][pm], Pp["y"][pm], s=14, color="tab:green", label="prediction TP")
+    ax.scatter(Pp["x"][~pm], Pp["y"][~pm], s=40, marker="x", color="tab:red", label="prediction FP")
+    pf = res.per_frame[res.per_frame["frame"] == frame].iloc[0]
+    ax.set_title(f"{m.name}, frame {frame}: TP {int(pf.tp)}, FP {int(pf.fp)}, FN {int(pf.fn)}", fontsize=9)
+    ax.set_xlim(x0 - 6, x1 + 6)
+    ax.set_ylim(y0 - 4, y1 + 4)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="lower left", fontsize=6, framealpha=0.9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return path
+
+
+def draw_overlay(ds, report, frame: int, path: Path, cols: int = 2) -> Path:
+    """Every view of one frame: annotated boxes (green), outside people's boxes (grey),
+    predicted positions drawn as 1.7 m posts (red, foot dot)."""
+    import cv2
+
+    from .imageio import encode_image
+
+    m = report.methods[0]
+    pred = m.pred[m.pred["frame"] == frame]
+    people = ds.people(frame)
+    outs = ds.outside(frame)
+    tiles = []
+    for v, cam in enumerate(ds.cameras):
+        img = np.ascontiguousarray(ds.load_image(frame, v)[:, :, ::-1])  # BGR for OpenCV drawing
+        for p in people:
+            b = p.boxes[v]
+            if b is not None:
+                cv2.rectangle(img, (int(b.xmin), int(b.ymin)), (int(b.xmax), int(b.ymax)), (60, 200, 60), 1)
+        for o in outs:
+            b = o.boxes[v]
+            if b is not None:
+                cv2.rectangle(img, (int(b.xmin), int(b.ymin)), (int(b.xmax), int(b.ymax)), (170, 170, 170), 1)
+        if len(pred):
+            xy = pred[["x", "y"]].to_numpy()
+            foot = cam.project(np.c_[xy, np.zeros(len(xy))])
+            head = cam.project(np.c_[xy, np.full(len(xy), 1.7)])
+            for a, b in zip(foot, head):
+                if np.all(np.isfinite(a)) and np.all(np.isfinite(b)) and cam.in_image(a[None], margin=50)[0]:
+                    cv2.line(img, tuple(int(round(t)) for t in a), tuple(int(round(t)) for t in b), (40, 40, 230), 1)
+                    cv2.circle(img, tuple(int(round(t)) for t in a), 2, (40, 40, 230), -1)
+        cv2.rectangle(img, (0, 0), (150, 16), (0, 0, 0), -1)
+        cv2.putText(img, f"C{v + 1} {cam.name}", (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
+        tiles.append(img)
+    while len(tiles) % cols:
+        tiles.append(np.zeros_like(tiles[0]))
+    grid = np.vstack([np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(encode_image(grid[:, :, ::-1], ".png"))
+    return path
+
+
+# ---- the demo -----------------------------------------------------------------------------------
+def demo(out=DEFAULT_OUT, method: str = METHOD, seed: int = 0, bootstrap: int = 1000, echo=print,
+         synth_args: dict | None = None) -> dict:
+    """Run the demo into ``out``; returns {'report', 'paths', 'seconds'}. Re-running reuses the
+    synthetic set and replaces the predictions, scores and pictures."""
+    from . import report as rep
+    from .datasets import load_dataset
+    from .evaluation.run import evaluate_files
+    from .formats import write_detections
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UsageError("demo output exists and is not a folder", out)
+    data, _ = ensure_dataset(out / "data", echo, synth_args)
+    t_data = time.perf_counter() - t0
+    ds = load_dataset(data)
+    test = ds.split("test")
+    t1 = time.perf_counter()
+    pred = predict(ds, test, method, seed=seed)
+    pred_path = out / "predictions" / f"{method}.csv"
+    pred_path.parent.mkdir(parents=True, exist_ok=True)
+    write_detections(pred, pred_path, "csv", force=True)
+    echo(f"predictions: {len(pred)} detections on the {len(test)} test frames ({test[0]}..{test[-1]}) "
+         f"from {method}")
+    t2 = time.perf_counter()
+    report = evaluate_files([str(pred_path)], root=str(data), split="test", bootstrap=bootstrap, seed=seed,
+                            command=f"mvbench eval {pred_path} --root {data}")
+    echo("")
+    echo(rep.table(report))
+    echo("")
+    paths = {"data": data, "predictions": pred_path}
+    paths["scores"] = out / "eval.json"
+    paths["scores"].write_text(json.dumps(rep.json_document(report), indent=2, sort_keys=True) + "\n")
+    t3 = time.perf_counter()
+    # the pictures: the test frame with the most people
+    pf = report.methods[0].result.per_frame
+    frame = int(pf.sort_values(["n_gt", "frame"], ascending=[False, True]).iloc[0]["frame"])
+    paths["bev"] = plot_bev(ds, report, frame, out / f"bev_frame{frame}.png")
+    paths["overlay"] = draw_overlay(ds, report, frame, out / f"overlay_frame{frame}.png")
+    t4 = time.perf_counter()
+    seconds = {"data": t_data, "predict": t2 - t1, "eval": t3 - t2, "pictures": t4 - t3, "total": t4 - t0}
+    echo("wrote:")
+    width = max(len(k) for k in paths)
+    for k, p in paths.items():
+        echo(f"  {k.ljust(width)}  {p}")
+    echo(f"done in {seconds['total']:.1f} s. Score the predictions yourself with:\n"
+         f"  mvbench eval {pred_path} --root {data}")
+    return {"report": report, "paths": paths, "seconds": seconds, "frame": frame}

@@ -1,0 +1,75 @@
+"""mvbench demo: synthetic set -> predictions -> mvbench eval -> pictures, end to end."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cv2")
+pytest.importorskip("matplotlib")
+
+from mvbench.datasets import load_dataset  # noqa: E402
+from mvbench.demo import demo, predict, predict_geometric, predict_votes  # noqa: E402
+from mvbench.evaluation import evaluate  # noqa: E402
+
+SMALL = {"rig": "wildtrack", "frames": 20, "people": 12, "outside": 4, "scale": 0.25, "seed": 0,
+         "image_format": "jpg"}
+
+
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "mvbench-demo"
+    lines = []
+    res = demo(out, bootstrap=200, echo=lines.append, synth_args=SMALL)
+    return out, res, "\n".join(lines)
+
+
+def test_demo_prints_the_four_metrics_with_confidence_intervals(ran):
+    out, res, text = ran
+    for word in ("MODA", "MODP", "precision", "recall", "95% CI"):
+        assert word in text
+    doc = json.loads((out / "eval.json").read_text())
+    m = doc["methods"][0]
+    assert m["name"] == "geometric-baseline" and set(m["metrics"]) == {"MODA", "MODP", "precision", "recall"}
+    assert m["ci"]["MODA"][0] <= m["metrics"]["MODA"] <= m["ci"]["MODA"][1]
+
+
+def test_demo_writes_everything_and_says_where(ran):
+    out, res, text = ran
+    for key in ("data", "predictions", "scores", "bev", "overlay"):
+        p = res["paths"][key]
+        assert p.exists() and str(p) in text
+    assert res["paths"]["bev"].stat().st_size > 10_000 and res["paths"]["overlay"].stat().st_size > 10_000
+    ds = load_dataset(res["paths"]["data"])
+    assert ds.kind == "wildtrack+" and len(ds.split("test")) == 2
+
+
+def test_demo_reuses_its_cached_dataset(ran):
+    out, res, _ = ran
+    marker = (out / "data" / "mvbench_synth.json").stat().st_mtime_ns
+    lines = []
+    demo(out, bootstrap=50, echo=lines.append, synth_args=SMALL)
+    assert any("cached" in s for s in lines)
+    assert (out / "data" / "mvbench_synth.json").stat().st_mtime_ns == marker
+
+
+def test_demo_scores_match_mvbench_eval_on_the_written_file(ran):
+    out, res, _ = ran
+    from mvbench.evaluation.run import evaluate_files
+    rep = evaluate_files([str(res["paths"]["predictions"])], root=str(res["paths"]["data"]), bootstrap=0)
+    assert rep.methods[0].result.metrics == res["report"].methods[0].result.metrics
+
+
+def test_geometric_baseline_is_near_perfect_on_clean_boxes(ran):
+    out, res, _ = ran
+    ds = load_dataset(res["paths"]["data"])
+    frames = ds.frames
+    clean = {"jitter": 0.0, "miss": 0.0, "false": 0.0}
+    r = evaluate(ds.ground_truth("all"), predict_votes(ds, frames, noise=clean), frames=frames)
+    assert r.metrics["MODA"] > 90 and r.metrics["precision"] > 95
+    noisy = evaluate(ds.ground_truth("all"), predict(ds, frames), frames=frames)
+    assert 30 < noisy.metrics["MODA"] < r.metrics["MODA"]  # the noise is not free
+    assert np.isfinite(noisy.metrics["MODP"])
+    r2 = evaluate(ds.ground_truth("all"), predict_geometric(ds, frames, noise=clean), frames=frames)
+    assert r2.metrics["precision"] > 90
