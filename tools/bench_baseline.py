@@ -1,6 +1,7 @@
 """Benchmarks of the MvCHM baseline (figures go to docs/baseline.md).
 
     python tools/bench_baseline.py cardboard            # cardboards of a Wildtrack-size frame
+    python tools/bench_baseline.py geometry             # cardboard vs true person plane, real rig
     python tools/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
     python tools/bench_baseline.py train-memory [--config cpu] [--frames 8]
 
@@ -90,6 +91,42 @@ def bench_cardboard(args):
           f"max {times.max():.1f} ms over {args.repeat} runs (target < 50 ms)")
 
 
+def bench_geometry(args):
+    """How far the cardboards of true boxes lie from the true (camera-facing) person plane."""
+    from mvbench.baseline.cardboard import build_cardboards
+    cams, grid, what = wildtrack_like_rig()
+    x0, x1, y0, y1 = grid.extent
+    for depth in ("rows", "plane"):
+        rng = np.random.default_rng(args.seed)  # the same people for both modes
+        dmax, herr = [], []
+        for v, cam in enumerate(cams):
+            for _ in range(args.people):
+                xy = rng.uniform([x0, y0], [x1, y1])
+                h = rng.uniform(1.5, 1.95)
+                n = xy - cam.center[:2]
+                n /= np.linalg.norm(n)
+                side = np.array([-n[1], n[0]])
+                corners = np.array([[*(xy + s * 0.25 * side), z] for s in (-1, 1) for z in (0.0, h)])
+                uv, front = cam.project(corners, return_mask=True)
+                if not front.all():
+                    continue
+                box = np.array([uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()])
+                W, H = cam.image_size
+                if box[0] < 0 or box[1] < 0 or box[2] > W or box[3] > H:
+                    continue
+                sp = cam.project(np.array([[xy[0], xy[1], 0.0]]))[0]
+                cb = build_cardboards(cams, box[None], [v], sp[None], rate=1.0, grid=grid, depth=depth)
+                if not cb.kept[0]:
+                    continue
+                dmax.append(np.abs((cb.xyz[:, :2] - xy) @ n).max())
+                herr.append(abs(cb.height[0] / h - 1))
+        dmax, herr = np.array(dmax) * 100, np.array(herr) * 100
+        print(f"geometry ({what}), depth={depth}: {len(dmax)} camera-facing 0.5 m boards with true boxes; "
+              f"largest point-to-plane distance per board: median {np.median(dmax):.1f} cm, "
+              f"95th pct {np.percentile(dmax, 95):.1f} cm, max {dmax.max():.1f} cm; head height error "
+              f"median {np.median(herr):.2f} %, max {herr.max():.2f} %")
+
+
 def bench_inference(args):
     from mvbench.baseline.predict import Predictor
     from mvbench.datasets import load_dataset
@@ -129,6 +166,9 @@ def main(argv=None):
     a.add_argument("--depth", default="rows", choices=["rows", "plane"])
     a.add_argument("--repeat", type=int, default=20)
     a.add_argument("--seed", type=int, default=0)
+    g = sub.add_parser("geometry")
+    g.add_argument("--people", type=int, default=100)
+    g.add_argument("--seed", type=int, default=0)
     b = sub.add_parser("inference")
     b.add_argument("--ckpt", required=True)
     b.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
@@ -139,7 +179,7 @@ def main(argv=None):
     c.add_argument("--frames", type=int, default=8)
     c.add_argument("--no-appearance", action="store_true", default=True)
     args = ap.parse_args(argv)
-    {"cardboard": bench_cardboard, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
+    {"cardboard": bench_cardboard, "geometry": bench_geometry, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -45,17 +45,22 @@ class OracleNoise:
 
 
 def oracle_boxes(ds, frame: int, noise: OracleNoise = OracleNoise(), seed: int = 0) -> FrameBoxes:
-    """A frame's annotated boxes with seeded noise; truth_xy = the annotated ground position."""
+    """A frame's annotated boxes with seeded noise (plus the boxes of the people outside the
+    area on "+" datasets: a real detector sees them too); truth_xy = the annotated ground
+    position (NaN for false boxes)."""
     from ..detections2d import detections_from_annotations
-    df = detections_from_annotations(ds, frames=[frame], jitter=noise.jitter, miss=noise.miss,
+    outside = bool(ds.has_outside)
+    df = detections_from_annotations(ds, frames=[frame], outside=outside, jitter=noise.jitter, miss=noise.miss,
                                      false=noise.false, seed=seed, with_source=True)
     a = ds.annotations(frame)
-    xy_of = dict(zip(a.ids.tolist(), ds.grid.pid_to_xy(a.pids).reshape(-1, 2).tolist()))
+    xy_of = {("inside", k): v for k, v in zip(a.ids.tolist(), ds.grid.pid_to_xy(a.pids).reshape(-1, 2).tolist())}
+    if outside:
+        xy_of.update({("outside", int(o.id)): list(map(float, o.xy)) for o in ds.outside(frame)})
     truth = np.full((len(df), 2), np.nan)
-    person = df["person"].to_numpy()
-    inside = (df["source"] == "inside").to_numpy()
-    for i in np.flatnonzero(inside):
-        truth[i] = xy_of[int(person[i])]
+    for i, (src, pid) in enumerate(zip(df["source"].tolist(), df["person"].tolist())):
+        xy = xy_of.get((src, int(pid)))
+        if xy is not None:
+            truth[i] = xy
     return FrameBoxes(df[["xmin", "ymin", "xmax", "ymax"]].to_numpy(np.float64),
                       df["view"].to_numpy(np.int64), df["score"].to_numpy(np.float64), truth)
 

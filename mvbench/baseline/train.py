@@ -37,8 +37,9 @@ _COMMON = {
     "nms": 7, "refine": True, "val_fraction": 0.1, "thresholds": [round(t, 2) for t in np.arange(0.2, 0.96, 0.05)],
 }
 
-#: Named configs. 'paper': the authors' sizes (full-resolution boxes, 64/128/256 channels,
-#: 40 epochs, batch 1, Adam 2e-4, 10 cm pillars). 'cpu': boxes sampled on a 4-pixel lattice,
+#: Named configs. 'paper': the authors' sizes (every box pixel, 64/128/256 channels,
+#: 40 epochs, batch 1, Adam 2e-4, 10 cm pillars). 'cpu': boxes sampled on a lattice of 4 pixels
+#: of a 1080-row image (``pitch``; scaled to the dataset's image height, at least 1 pixel),
 #: 20 cm pillars (Gaussian sigma 1 cell, 3 x 3 peak window: the same 0.6 m as 7 x 7 at 10 cm),
 #: shallower blocks and a higher learning rate, so that an epoch over Wildtrack takes a couple
 #: of minutes on two shared cores. 'tiny': for tests and the demo.
@@ -84,7 +85,10 @@ class FramePipeline:
         self.cfg = cfg
         self.regressor = regressor
         self.pgrid = PillarGrid.from_ground_grid(ds.grid, cfg["pillar"], tuple(cfg["z_range"]))
-        self.noise = OracleNoise(**cfg["noise"])
+        # the config's pitch and jitter are in pixels of a 1080-row image; scale them to this dataset's
+        res = ds.cameras[0].image_size[1] / 1080.0
+        self.noise = OracleNoise(**{**cfg["noise"], "jitter": float(cfg["noise"]["jitter"]) * res})
+        self.pitch = max(1.0, float(cfg["pitch"]) * res)
         self._images: dict = {}
         src = cfg["boxes"]
         self._source = None
@@ -115,7 +119,7 @@ class FramePipeline:
                     imgs.append(None)
                     continue
                 img = self.ds.load_image(frame, v)
-                s = 1.0 / float(self.cfg["pitch"])
+                s = 1.0 / self.pitch
                 if s < 1:
                     img = cv2.resize(img, (max(1, round(img.shape[1] * s)), max(1, round(img.shape[0] * s))),
                                      interpolation=cv2.INTER_AREA)
@@ -132,7 +136,7 @@ class FramePipeline:
         sp = standing_points(cfg["standing"], self.ds.cameras, fb, self.regressor)
         rng = np.random.default_rng(rng_seed)
         cb = build_cardboards(self.ds.cameras, fb.boxes, fb.views, sp, images=self.images(frame),
-                              rate=float(cfg["sample_rate"]), height=cfg["height"], pitch=float(cfg["pitch"]),
+                              rate=float(cfg["sample_rate"]), height=cfg["height"], pitch=self.pitch,
                               grid=self.ds.grid, depth=cfg["depth"], rng=rng)
         pil = pillarise(cb.xyz, cb.rgb, self.pgrid, int(cfg["max_points"]), bool(cfg["appearance"]), rng)
         target = None

@@ -30,7 +30,7 @@ def ablation_options(f):
                      help="Head height: box (from the box top, default) or fixed:<metres>, e.g. fixed:1.8.")(f)
     f = click.option("--standing-point", "standing", type=click.Choice(["bottom", "oracle", "learned"]), default=None,
                      help="Standing point: box bottom centre, projected truth, or the learned regressor (default).")(f)
-    f = click.option("--jitter", type=float, default=None, help="Oracle boxes: edge noise sigma in pixels (default 4).")(f)
+    f = click.option("--jitter", type=float, default=None, help="Oracle boxes: edge noise sigma in pixels of a 1080-row image (default 4; scaled to the images).")(f)
     f = click.option("--miss", type=float, default=None, help="Oracle boxes: miss probability (default 0.1).")(f)
     f = click.option("--false", "false_", type=float, default=None,
                      help="Oracle boxes: false-box probability per true box (default 0.05).")(f)
