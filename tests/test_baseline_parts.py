@@ -180,3 +180,46 @@ def test_config_validation():
         make_config("huge")
     fit, val = split_train_val(list(range(0, 1800, 5)), 0.1)
     assert fit[-1] == 1615 and val == list(range(1620, 1800, 5))
+
+
+class _FakeImages:
+    """The parts of a Dataset the classical detector uses: a static scene, people as blocks."""
+
+    def __init__(self, people_by_frame, size=(160, 120)):
+        self.n_views = 1
+        self.has_images = True
+        self.root = "fake"
+        self.size = size
+        self.people = people_by_frame
+        rng = np.random.default_rng(0)
+        self.bg = rng.integers(60, 90, (size[1], size[0], 3), dtype=np.uint8)
+
+    @property
+    def frames(self):
+        return sorted(self.people)
+
+    def image_path(self, frame, view):
+        return f"{frame}.png"
+
+    def load_image(self, frame, view):
+        img = self.bg.copy()
+        for x0, y0, x1, y1 in self.people[frame]:
+            img[y0:y1, x0:x1] = (200, 40, 40)
+        return img
+
+
+def test_background_detector_finds_people_on_a_static_scene():
+    pytest.importorskip("cv2")
+    from mvbench.baseline.boxes import BackgroundDetector
+    rng = np.random.default_rng(1)
+    frames = {}
+    for f in range(30):  # one person walking; the background dominates every pixel's median
+        x = 5 + 4 * f
+        frames[f] = [(x, 30, x + 12, 70)]
+    frames[99] = [(20, 20, 32, 60), (100, 50, 112, 100)]
+    ds = _FakeImages(frames)
+    det = BackgroundDetector(ds, range(30), n_background=30, min_height=15)
+    fb = det.frame(99)
+    found = sorted(map(tuple, fb.boxes.astype(int).tolist()))
+    assert found == [(20, 20, 32, 60), (100, 50, 112, 100)]
+    assert np.isnan(fb.truth_xy).all() and (fb.views == 0).all()

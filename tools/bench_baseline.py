@@ -2,6 +2,7 @@
 
     python tools/bench_baseline.py cardboard            # cardboards of a Wildtrack-size frame
     python tools/bench_baseline.py geometry             # cardboard vs true person plane, real rig
+    python tools/bench_baseline.py detector --root SYNTH  # the classical detector's 2D recall/precision
     python tools/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
     python tools/bench_baseline.py train-memory [--config cpu] [--frames 8]
 
@@ -127,6 +128,37 @@ def bench_geometry(args):
               f"median {np.median(herr):.2f} %, max {herr.max():.2f} %")
 
 
+def bench_detector(args):
+    """2D recall / precision (IoU >= 0.5 against the annotated boxes) of the classical detector."""
+    from mvbench.baseline.boxes import BackgroundDetector
+    from mvbench.baseline.train import split_train_val
+    from mvbench.datasets import load_dataset
+    from mvbench.detections2d import box_iou
+    ds = load_dataset(args.root)
+    fit, _ = split_train_val(ds.split("train"), 0.1)
+    t0 = time.perf_counter()
+    det = BackgroundDetector(ds, fit)
+    t_bg = time.perf_counter() - t0
+    tp_r = n_gt = tp_p = n_det = 0
+    t0 = time.perf_counter()
+    frames = ds.split("test")[: args.frames]
+    for f in frames:
+        fb = det.frame(f)
+        a = ds.annotations(f)
+        for v in range(ds.n_views):
+            gt = a.boxes[:, v][~np.isnan(a.boxes[:, v, 0])]
+            d = fb.boxes[fb.views == v]
+            n_gt += len(gt); n_det += len(d)
+            if len(gt) and len(d):
+                iou = box_iou(gt, d)
+                tp_r += int((iou.max(1) >= 0.5).sum()); tp_p += int((iou.max(0) >= 0.5).sum())
+    dt = time.perf_counter() - t0
+    print(f"detector: classical background model on {ds.root.name}, {len(frames)} test frames: recall "
+          f"{100 * tp_r / max(n_gt, 1):.1f} %, precision {100 * tp_p / max(n_det, 1):.1f} % at IoU 0.5 "
+          f"({n_gt} annotated boxes, {n_det} detections); background model {t_bg:.1f} s, "
+          f"{1000 * dt / len(frames):.0f} ms per frame")
+
+
 def bench_inference(args):
     from mvbench.baseline.predict import Predictor
     from mvbench.datasets import load_dataset
@@ -169,6 +201,9 @@ def main(argv=None):
     g = sub.add_parser("geometry")
     g.add_argument("--people", type=int, default=100)
     g.add_argument("--seed", type=int, default=0)
+    d = sub.add_parser("detector")
+    d.add_argument("--root", required=True)
+    d.add_argument("--frames", type=int, default=20)
     b = sub.add_parser("inference")
     b.add_argument("--ckpt", required=True)
     b.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
@@ -179,7 +214,7 @@ def main(argv=None):
     c.add_argument("--frames", type=int, default=8)
     c.add_argument("--no-appearance", action="store_true", default=True)
     args = ap.parse_args(argv)
-    {"cardboard": bench_cardboard, "geometry": bench_geometry, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
+    {"cardboard": bench_cardboard, "geometry": bench_geometry, "detector": bench_detector, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -67,7 +67,9 @@ def train_cmd(root, out, config, epochs, seed, no_appearance, depth, sample_rate
                  no_appearance=no_appearance, standing=standing, height=height, sample_rate=sample_rate,
                  boxes=boxes, jitter=jitter, miss=miss, false=false_, depth=depth, max_frames=max_frames,
                  device=device, threads=threads, quiet=quiet)
-    click.echo(f"model: {path}")
+    import os
+    if os.environ.get("RANK", "0") == "0":  # under torchrun only rank 0 reports
+        click.echo(f"model: {path}")
 
 
 @baseline_cmd.command("predict")
