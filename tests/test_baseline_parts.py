@@ -17,6 +17,16 @@ from mvbench.grid import WILDTRACK_GRID, GroundGrid
 PG = PillarGrid((0.0, 0.0), 0.1, (30, 40))
 
 
+@pytest.fixture
+def one_thread():
+    """Small torch workloads run faster (and steadier on a shared machine) on one thread."""
+    torch = pytest.importorskip("torch")
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield torch
+    torch.set_num_threads(n)
+
+
 def test_pillar_grid_tiles_the_ground_grid():
     pg = PillarGrid.from_ground_grid(WILDTRACK_GRID, 0.1)
     assert pg.shape == (120, 360) and pg.origin == (-3.0, -9.0)
@@ -56,8 +66,8 @@ def test_gaussian_targets_peak_at_the_person_cell():
     assert k.shape == (17, 17) and k[8, 8] == 1.0
 
 
-def test_focal_loss_prefers_the_right_heatmap():
-    torch = pytest.importorskip("torch")
+def test_focal_loss_prefers_the_right_heatmap(one_thread):
+    torch = one_thread
     from mvbench.baseline.targets import focal_loss
     t = torch.from_numpy(gaussian_targets(np.array([[1.0, 2.0]]), PG))[None]
     good = torch.where(t >= 1, torch.tensor(6.0), torch.tensor(-6.0))
@@ -91,8 +101,8 @@ def test_detections_table_columns():
     assert list(df.columns) == ["frame", "x", "y", "score"] and df["frame"].tolist() == [5]
 
 
-def test_network_output_matches_the_grid_and_learns():
-    torch = pytest.importorskip("torch")
+def test_network_output_matches_the_grid_and_learns(one_thread):
+    torch = one_thread
     from mvbench.baseline.model import MvCHMNet
     from mvbench.baseline.targets import focal_loss
     shape = (13, 21)  # not a multiple of 8: padded and cropped
@@ -106,7 +116,7 @@ def test_network_output_matches_the_grid_and_learns():
     target[:, 5, 7] = 1
     opt = torch.optim.Adam(net.parameters(), 1e-2)
     first = None
-    for _ in range(30):
+    for _ in range(15):
         loss = focal_loss(net(feats, index, 2), target)
         first = float(loss.detach()) if first is None else first
         opt.zero_grad(); loss.backward(); opt.step()
@@ -125,8 +135,7 @@ def test_standing_points_bottom_and_oracle():
     np.testing.assert_allclose(sp[1], [20, 70])  # unknown person: bottom centre
 
 
-def test_learned_standing_point_recovers_a_systematic_offset():
-    pytest.importorskip("torch")
+def test_learned_standing_point_recovers_a_systematic_offset(one_thread):
     from mvbench.baseline.standing import StandingRegressor
     from mvbench.geometry import Camera
     cam = Camera(np.eye(3) * [1000, 1000, 1] + [[0, 0, 960], [0, 0, 540], [0, 0, 0]], np.eye(3), np.zeros(3))
@@ -138,7 +147,7 @@ def test_learned_standing_point_recovers_a_systematic_offset():
     views = np.zeros(n, int)
     foot = bottom_centre(boxes) + np.c_[0.05 * h, -0.08 * h]  # feet 8 % of the height above the bottom
     reg = StandingRegressor(1)
-    rep = reg.fit(boxes, views, [cam], foot, steps=400, seed=0)
+    rep = reg.fit(boxes, views, [cam], foot, steps=300, seed=0)
     assert rep["median_frac_height"] < 0.02 < rep["median_frac_height_bottom"]
     again = StandingRegressor.from_state(reg.state())
     np.testing.assert_allclose(again.predict(boxes[:5], views[:5], [cam]), reg.predict(boxes[:5], views[:5], [cam]))
