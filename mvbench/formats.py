@@ -24,6 +24,34 @@ from .grid import GroundGrid
 SNAP = 1e-6
 
 
+class Detections(dict):
+    """A column table ``frame, x, y[, score][, id]`` (metres) as a dict of equal-length arrays.
+
+    What the readers build internally, so that scoring needs no pandas; ``to_pandas()`` gives
+    the DataFrame of the public API. ``evaluate`` accepts either.
+    """
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self.keys())
+
+    def __len__(self) -> int:                                   # number of rows
+        return int(next(iter(self.values())).shape[0]) if dict.__len__(self) else 0
+
+    def select(self, rows) -> "Detections":
+        """Rows by boolean mask or index array."""
+        return Detections({k: v[rows] for k, v in self.items()})
+
+    def to_pandas(self):
+        import pandas as pd
+        return pd.DataFrame(dict(self))
+
+
+def _col(df, name: str) -> np.ndarray:
+    """A column of a DataFrame or :class:`Detections` as a numpy array."""
+    return np.asarray(df[name])
+
+
 # ---------------------------------------------------------------------------------------------
 # layouts
 # ---------------------------------------------------------------------------------------------
@@ -230,20 +258,107 @@ def _first_content_line(path: Path) -> int:
     return 1
 
 
-def _read_text(p: Path, layout: Layout) -> RawTable:
+_DELIM = np.zeros(256, bool)
+_DELIM[[9, 10, 11, 12, 13, 32]] = True
+
+
+def _parse_fast(data: bytes) -> np.ndarray | None:
+    """(rows, cols) floats of a clean whitespace table, or None to let the slow path explain.
+
+    Counts the tokens of every line (vectorised over the bytes) so that ragged lines are never
+    silently re-aligned, then parses all numbers in one C call.
+    """
+    if not data.strip():
+        return np.zeros((0, 0))
+    if b"#" in data:
+        return None
+    b = np.frombuffer(data, np.uint8)
+    delim = _DELIM[b]
+    start = ~delim
+    start[1:] &= delim[:-1]
+    starts = np.flatnonzero(start)
+    nl = np.flatnonzero(b == 10)
+    per_line = np.bincount(np.searchsorted(nl, starts), minlength=nl.size + 1)
+    per_line = per_line[per_line > 0]
+    nc = int(per_line[0])
+    if (per_line != nc).any():
+        return None
+    vals = _parse_ints(b, delim, start, starts)
+    if vals is None:
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")          # a token numpy cannot read raises, not truncates
+            try:
+                vals = np.fromstring(data.decode("ascii"), dtype=np.float64, sep=" ")
+            except (ValueError, DeprecationWarning, UnicodeDecodeError):
+                return None
+    if vals.size != starts.size or not np.isfinite(vals).all():
+        return None
+    return vals.reshape(-1, nc)
+
+
+def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
+    """Values of an all-integer table straight from the bytes (the field's '%d' files); None if
+    any token is not a plain (optionally negative) integer of at most 15 digits.
+
+    Tokens are grouped by digit count and each group is accumulated digit by digit.
+    """
+    digit = (b >= 48) & (b <= 57)
+    minus = b == 45
+    if not (digit | delim | minus).all():
+        return None
+    neg = minus[starts]
+    if int(neg.sum()) != int(minus.sum()):        # a '-' inside a token
+        return None
+    end = np.flatnonzero(~delim & np.r_[delim[1:], True])   # last byte of every token
+    if end.size != starts.size:
+        return None
+    ds = starts + neg                             # first digit
+    dl = end - ds + 1                             # digit count
+    if dl.min(initial=1) < 1 or dl.max(initial=1) > 15:
+        return None
+    vals = np.zeros(starts.size, np.int64)
+    for n in np.unique(dl).tolist():
+        idx = np.flatnonzero(dl == n) if n != dl[0] or (dl != n).any() else slice(None)
+        base = ds[idx]
+        v = np.zeros(base.shape[0], np.int64)
+        for k in range(n):
+            v = v * 10 + (b[base + k] - 48)
+        vals[idx] = v
+    out = vals.astype(np.float64)
+    out[neg] *= -1.0
+    return out
+
+
+def _parse_pandas(p: Path) -> np.ndarray | None:
+    """pandas' C parser (faster than :func:`_parse_fast`, used only when pandas is loaded)."""
     import pandas as pd
 
     try:
-        df = pd.read_csv(p, sep=r"\s+", header=None, comment="#", dtype=np.float64, engine="c",
-                         skip_blank_lines=True)
-        arr = df.to_numpy(dtype=np.float64)
-        ok = arr.ndim == 2 and np.isfinite(arr).all()
+        df = pd.read_csv(p, sep=r"\s+", header=None, dtype=np.float64, engine="c")
     except pd.errors.EmptyDataError:
-        return RawTable(str(p), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+        return np.zeros((0, 0))
     except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
-        ok = False
-    if not ok:
+        return None
+    arr = df.to_numpy(dtype=np.float64)
+    return arr if np.isfinite(arr).all() else None
+
+
+def _read_text(p: Path, layout: Layout) -> RawTable:
+    import sys
+
+    # both fast paths accept only clean rectangular numeric tables and give the same numbers;
+    # anything else goes to the line-by-line parser, which names the bad line
+    if "pandas" in sys.modules:
+        with open(p, "rb") as f:
+            has_comment = b"#" in f.read()
+        arr = None if has_comment else _parse_pandas(p)
+    else:
+        arr = _parse_fast(p.read_bytes())
+    if arr is None:
         arr = _read_text_slow(p, layout)   # raises with the line number
+    if arr.shape[0] == 0:
+        return RawTable(str(p), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
     nc = arr.shape[1]
     if layout.ncols is not None and nc != layout.ncols:
         raise FormatError(f"{nc} columns per line, format {layout.name!r} expects {layout.ncols}",
@@ -409,8 +524,12 @@ def _check_frames_column(raw: RawTable, p: Path, kind: str) -> None:
 def to_metres(raw: RawTable, layout: Layout, grid: GroundGrid | None,
               split_frames: Sequence[int] | None = None):
     """Convert ``raw`` with ``layout`` to a DataFrame ``frame, x, y[, score][, id]`` in metres."""
-    import pandas as pd
+    return to_table(raw, layout, grid, split_frames).to_pandas()
 
+
+def to_table(raw: RawTable, layout: Layout, grid: GroundGrid | None,
+             split_frames: Sequence[int] | None = None) -> Detections:
+    """Convert ``raw`` with ``layout`` to :class:`Detections` (metres), without pandas."""
     if layout.datasets and grid is not None and grid.name and grid.name not in layout.datasets:
         raise UsageError(f"format {layout.name!r} is defined for {', '.join(layout.datasets)} only, "
                          f"not {grid.name}", raw.path)
@@ -440,7 +559,7 @@ def to_metres(raw: RawTable, layout: Layout, grid: GroundGrid | None,
         cols["score"] = raw.score
     if raw.id is not None:
         cols["id"] = raw.id.astype(np.int64)
-    return pd.DataFrame(cols)
+    return Detections(cols)
 
 
 def _convert_frames(raw: RawTable, layout: Layout, split_frames) -> np.ndarray:
@@ -534,7 +653,7 @@ def inside_fraction(df, grid: GroundGrid, tol: float = 0.0) -> float:
     """Fraction of rows of ``df`` (metres) inside ``grid``'s area grown by ``tol`` m (1.0 if empty)."""
     if len(df) == 0:
         return 1.0
-    x, y = df["x"].to_numpy(), df["y"].to_numpy()
+    x, y = _col(df, "x"), _col(df, "y")
     x0, x1, y0, y1 = grid.extent
     ok = (x >= x0 - tol) & (x < x1 + tol) & (y >= y0 - tol) & (y < y1 + tol)
     return float(ok.mean())
@@ -556,7 +675,7 @@ def suggest_layouts(raw: RawTable, layout: Layout, grid: GroundGrid, gt=None, ra
             alt = replace(layout, axes=axes, unit=unit, origin=None if unit != layout.unit else layout.origin,
                           flip=(1, 1) if unit != layout.unit else layout.flip)
             try:
-                df = to_metres(raw, alt, grid, split_frames)
+                df = to_table(raw, alt, grid, split_frames)
             except Exception:
                 continue
             ins = inside_fraction(df, grid)
@@ -581,11 +700,12 @@ def gt_hit_fraction(gt, pred, radius: float = 0.5) -> float | None:
         return None
     from scipy.spatial import cKDTree
 
-    frames = np.union1d(gt["frame"].to_numpy(), pred["frame"].to_numpy())
+    frames = np.union1d(_col(gt, "frame"), _col(pred, "frame"))
     sep = 10.0 * radius + 1e3
+
     def pts(df):
-        fi = np.searchsorted(frames, df["frame"].to_numpy())
-        return np.stack([df["x"].to_numpy(), df["y"].to_numpy(), fi * sep], -1)
+        fi = np.searchsorted(frames, _col(df, "frame"))
+        return np.stack([_col(df, "x"), _col(df, "y"), fi * sep], -1)
     tree = cKDTree(pts(gt))
     d, _ = tree.query(pts(pred), k=1, distance_upper_bound=radius + 1e-9)
     return float(np.isfinite(d).mean())
@@ -628,8 +748,8 @@ def check_spread(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str 
     if len(df) < 20:
         return
     x0, x1, y0, y1 = grid.extent
-    wx = float(df["x"].max() - df["x"].min())
-    wy = float(df["y"].max() - df["y"].min())
+    wx = float(np.ptp(_col(df, "x")))
+    wy = float(np.ptp(_col(df, "y")))
     if wx >= 0.05 * (x1 - x0) or wy >= 0.05 * (y1 - y0):
         return
     alts = [a for a in suggest_layouts(raw, layout, grid, split_frames=split_frames)
@@ -644,9 +764,9 @@ def _spread_ok(raw, layout, grid, opts, split_frames) -> bool:
     toks = opts.split()
     for k, v in zip(toks[::2], toks[1::2]):
         lay = replace(lay, axes=v) if k == "--axes" else replace(lay, unit=parse_unit(v), origin=None, flip=(1, 1))
-    df = to_metres(raw, lay, grid, split_frames)
+    df = to_table(raw, lay, grid, split_frames)
     x0, x1, y0, y1 = grid.extent
-    return (df["x"].max() - df["x"].min() >= 0.05 * (x1 - x0)) or (df["y"].max() - df["y"].min() >= 0.05 * (y1 - y0))
+    return bool(np.ptp(df["x"]) >= 0.05 * (x1 - x0) or np.ptp(df["y"]) >= 0.05 * (y1 - y0))
 
 
 def _presets_matching(layout: Layout, opts: str) -> list[str]:
@@ -666,7 +786,8 @@ def duplicate_rows(df) -> int:
     """Number of rows that repeat an earlier (frame, x, y)."""
     if len(df) < 2:
         return 0
-    return int(df.duplicated(subset=["frame", "x", "y"]).sum())
+    key = np.column_stack([_col(df, "frame").astype(np.float64), _col(df, "x"), _col(df, "y")])
+    return int(len(df) - np.unique(key, axis=0).shape[0])
 
 
 def presets_help() -> str:

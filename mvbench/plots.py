@@ -6,6 +6,10 @@ from pathlib import Path
 import numpy as np
 
 
+def _pandas(df):
+    return df.to_pandas() if hasattr(df, "to_pandas") else df
+
+
 def plot_frame(report, path: str | Path, frame: int | None = None, force: bool = False) -> Path:
     """Write a PNG with one panel per method for ``frame`` (default: the first scored frame).
 
@@ -29,10 +33,11 @@ def plot_frame(report, path: str | Path, frame: int | None = None, force: bool =
         raise UsageError(f"frame {frame} was not scored", hint="pick one with --plot-frame")
     n = len(methods)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 7.5), squeeze=False)
-    gt = report.gt
+    gt = _pandas(report.gt)
     for ax, m in zip(axes[0], methods):
+        pred = _pandas(m.pred)
         g = gt[gt["frame"] == frame]
-        p = m.pred[m.pred["frame"] == frame]
+        p = pred[pred["frame"] == frame]
         mt = m.result.matches
         mt = mt[mt["frame"] == frame]
         matched_gt = set(mt["gt"].tolist())
@@ -49,13 +54,13 @@ def plot_frame(report, path: str | Path, frame: int | None = None, force: bool =
         gm = np.isin(pos_g, list(matched_gt))
         ax.scatter(g["x"][gm], g["y"][gm], s=60, facecolors="none", edgecolors="green", label="GT matched")
         ax.scatter(g["x"][~gm], g["y"][~gm], s=60, facecolors="none", edgecolors="red", label="GT missed (FN)")
-        pp = np.arange(len(m.pred))[(m.pred["frame"] == frame).to_numpy()]
+        pp = np.arange(len(pred))[(pred["frame"] == frame).to_numpy()]
         pm = np.isin(pp, list(matched_pr))
         ax.scatter(p["x"][pm], p["y"][pm], s=12, color="tab:blue", label="TP")
         ax.scatter(p["x"][~pm], p["y"][~pm], s=30, marker="x", color="red", label="FP")
         for row in mt.itertuples(index=False):
-            ax.plot([gt["x"].iloc[row.gt], m.pred["x"].iloc[row.pred]],
-                    [gt["y"].iloc[row.gt], m.pred["y"].iloc[row.pred]], color="tab:blue", lw=0.8)
+            ax.plot([gt["x"].iloc[row.gt], pred["x"].iloc[row.pred]],
+                    [gt["y"].iloc[row.gt], pred["y"].iloc[row.pred]], color="tab:blue", lw=0.8)
         pf = m.result.per_frame
         pf = pf[pf["frame"] == frame]
         c = pf.iloc[0] if len(pf) else None

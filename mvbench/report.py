@@ -33,7 +33,7 @@ def table(report) -> str:
             cell[k] = v
         c = r.counts
         rows.append([m.name, cell["MODA"], cell["MODP"], cell["precision"], cell["recall"],
-                     str(c["TP"]), str(c["FP"]), str(c["FN"]), str(c["N_gt"]), str(len(r.per_frame))])
+                     str(c["TP"]), str(c["FP"]), str(c["FN"]), str(c["N_gt"]), str(r.n_frames)])
     ci_lbl = f" [{s['ci']:g}% CI]" if have_ci else ""
     head = ["method", "MODA" + ci_lbl, "MODP", "precision", "recall", "TP", "FP", "FN", "GT", "frames"]
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
@@ -78,7 +78,7 @@ def csv_text(report) -> str:
         ci = [m.ci.get(k, [None, None])[j] for k in METRICS for j in (0, 1)]
         w.writerow([i, m.name] + [_c(r.metrics[k]) for k in METRICS] + [_c(v) for v in ci]
                    + [r.counts[k] for k in ("TP", "FP", "FN", "N_gt", "N_pred")]
-                   + [len(r.per_frame), s["compat"], s["radius"], m.file, m.sha256])
+                   + [r.n_frames, s["compat"], s["radius"], m.file, m.sha256])
     return buf.getvalue()
 
 
@@ -94,11 +94,11 @@ def per_frame_csv(report) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["method", "frame", "n_gt", "n_pred", "tp", "fp", "fn", "ignored", "moda", "sum_1_minus_d_over_r"])
     for m in report.ranked():
-        pf = m.result.per_frame
-        for row in pf.itertuples(index=False):
-            moda = "" if row.n_gt == 0 else repr(100.0 * (1 - (row.fn + row.fp) / row.n_gt))
-            w.writerow([m.name, row.frame, row.n_gt, row.n_pred, row.tp, row.fp, row.fn, row.ignored, moda,
-                        repr(float(row.sim))])
+        fc = m.result.frame_counts
+        cols = [fc[k].tolist() for k in ("frame", "n_gt", "n_pred", "tp", "fp", "fn", "ignored", "sim")]
+        for frame, n_gt, n_pred, tp, fp, fn, ign, sim in zip(*cols):
+            moda = "" if n_gt == 0 else repr(100.0 * (1 - (fn + fp) / n_gt))
+            w.writerow([m.name, frame, n_gt, n_pred, tp, fp, fn, ign, moda, repr(float(sim))])
     return buf.getvalue()
 
 

@@ -255,3 +255,40 @@ def test_split_index_beyond_split_is_an_error(tmp_path):
         read_detections(p, grid=WILDTRACK_GRID, frames="split-index", split_frames=WT_TEST)
     with pytest.raises(UsageError, match="--dataset"):
         read_detections(p, grid=WILDTRACK_GRID, frames="split-index")
+
+
+# ---- the two fast parsers (numpy when pandas is not loaded, pandas when it is) agree ------------
+PARSE_CASES = [b"1 2 3\n4 5 6\n", b"1 2 3\n4 5\n", b"1 2 3\n4 5 6 7\n", b"1 2 x\n", b"1 2 nan\n", b"", b"\n\n",
+               b"1e3 2.5 -3\n", b"1 2 3", b"1\t2\t3\r\n", b"-1 -20 3\n", b"1 2-3 4\n", b"1 - 3\n", b"+4 5 6\n"]
+
+
+@pytest.mark.parametrize("data", PARSE_CASES)
+def test_numpy_and_pandas_parsers_agree(tmp_path, data):
+    from mvbench.formats import _parse_fast, _parse_pandas
+    p = tmp_path / "t.txt"
+    p.write_bytes(data)
+    a, b = _parse_fast(data), _parse_pandas(p)
+    assert (a is None) == (b is None)
+    if a is not None:
+        assert a.shape == b.shape and np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("rel", [r[0] for r in REAL])
+def test_numpy_parser_reads_real_files_like_pandas(rel):
+    from mvbench.formats import _parse_fast, _parse_pandas
+    p = need_data("predictions", *rel.split("/"))
+    a = _parse_fast(p.read_bytes())
+    assert a is not None and np.array_equal(a, _parse_pandas(p))
+
+
+def test_cli_path_imports_neither_pandas_nor_scipy(tmp_path):
+    import subprocess
+    import sys
+    src = need_data("predictions", "mvdet_wildtrack")
+    code = ("import sys\nfrom mvbench.evaluation.run import evaluate_files\n"
+            f"r = evaluate_files([{str(src / 'test-demo.txt')!r}], gt={str(src / 'gt-demo.txt')!r}, "
+            "dataset='wildtrack', bootstrap=100)\n"
+            "assert round(r.methods[0].result.metrics['MODA'], 1) == 88.4\n"
+            "assert 'pandas' not in sys.modules and 'scipy' not in sys.modules\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -1,6 +1,7 @@
 """Scoring BEV detections against ground truth: ``evaluate(gt, pred) -> EvalResult``.
 
-Inputs are tables (pandas DataFrames) with columns ``frame, x, y`` in metres. Three modes:
+Inputs are tables with columns ``frame, x, y`` in metres (pandas DataFrames, or the
+:class:`mvbench.formats.Detections` column tables the readers build). Three modes:
 'strict' (mvbench's definition, the default), 'pyeval' and 'matlab' (exact reproductions of
 hou-yz/MVDet's Python evaluator and MATLAB devkit). See docs/eval.md for the differences.
 """
@@ -14,7 +15,7 @@ import numpy as np
 from ..errors import UsageError
 from .metrics import COMPAT_MODES, METRICS, clear_mod
 
-__all__ = ["evaluate", "EvalResult", "sweep", "METRICS", "COMPAT_MODES"]
+__all__ = ["evaluate", "EvalResult", "sweep", "sweep_rows", "METRICS", "COMPAT_MODES"]
 
 MASK_MODES = ("both", "pred-only", "ignore")
 
@@ -28,27 +29,42 @@ class EvalResult:
     frame, n_gt, n_pred, tp, fp, fn, sim (sum of 1 - d/radius over the frame's matches),
     ignored (predictions that count neither way). ``matches``: DataFrame frame, gt, pred
     (row positions in the input tables), distance (metres). ``notes``: what a reference
-    evaluator would have done differently (crashes, dropped rows).
+    evaluator would have done differently (crashes, dropped rows). The same data as numpy
+    arrays: ``frame_counts`` and ``match_arrays`` (no pandas needed).
     """
 
     compat: str
     radius: float
     metrics: dict[str, float]
     counts: dict[str, int]
-    per_frame: object
-    matches: object
+    frame_counts: dict[str, np.ndarray]
+    match_arrays: dict[str, np.ndarray]
     notes: list[str] = field(default_factory=list)
     mask_mode: str | None = None
     crashed: bool = False
 
     @property
+    def per_frame(self):
+        import pandas as pd
+        return pd.DataFrame(self.frame_counts)
+
+    @property
+    def matches(self):
+        import pandas as pd
+        return pd.DataFrame(self.match_arrays)
+
+    @property
     def frames(self) -> np.ndarray:
-        return self.per_frame["frame"].to_numpy()
+        return self.frame_counts["frame"]
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.frame_counts["frame"].size)
 
     def counts_matrix(self) -> np.ndarray:
         """(n_frames, 5) float array of tp, fp, fn, n_gt, sim, for the bootstrap."""
-        pf = self.per_frame
-        return np.column_stack([pf[c].to_numpy(np.float64) for c in ("tp", "fp", "fn", "n_gt", "sim")])
+        fc = self.frame_counts
+        return np.column_stack([np.asarray(fc[c], np.float64) for c in ("tp", "fp", "fn", "n_gt", "sim")])
 
     def summary(self) -> str:
         m = self.metrics
@@ -61,7 +77,7 @@ def _xyf(df, what: str):
     cols = getattr(df, "columns", None)
     if cols is None or not {"frame", "x", "y"} <= set(cols):
         raise UsageError(f"{what} must be a table with columns frame, x, y (metres)")
-    f = np.asarray(df["frame"], dtype=np.int64)
+    f = np.asarray(df["frame"]).astype(np.int64, copy=False)
     xy = np.column_stack([np.asarray(df["x"], np.float64), np.asarray(df["y"], np.float64)])
     if xy.size and not np.isfinite(xy).all():
         raise UsageError(f"{what} has NaN or infinite coordinates")
@@ -115,8 +131,6 @@ def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
 
 
 def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, extra_frames):
-    import pandas as pd
-
     from .matching import Matches, match_strict
 
     notes: list[str] = []
@@ -207,21 +221,19 @@ def _evaluate_compat(gt_f, gt_xy, pr_f, pr_xy, radius, compat, mask, mask_mode, 
 
 def _result(compat, radius, fr, n_gt, n_pr, tp, sim, mg, mp, md, gt_f, notes, mask_mode, ign,
             crashed=False) -> EvalResult:
-    import pandas as pd
-
     n_gt = np.asarray(n_gt, np.int64)
     n_pr = np.asarray(n_pr, np.int64)
     tp = np.asarray(tp, np.int64)
-    per_frame = pd.DataFrame({"frame": np.asarray(fr, np.int64), "n_gt": n_gt, "n_pred": n_pr, "tp": tp,
-                              "fp": n_pr - tp, "fn": n_gt - tp, "sim": np.asarray(sim, np.float64),
-                              "ignored": np.zeros(len(fr), np.int64) if ign is None else np.asarray(ign, np.int64)})
+    per_frame = {"frame": np.asarray(fr, np.int64), "n_gt": n_gt, "n_pred": n_pr, "tp": tp,
+                 "fp": n_pr - tp, "fn": n_gt - tp, "sim": np.asarray(sim, np.float64),
+                 "ignored": np.zeros(len(fr), np.int64) if ign is None else np.asarray(ign, np.int64)}
     TP, FP, FN, N = int(tp.sum()), int((n_pr - tp).sum()), int((n_gt - tp).sum()), int(n_gt.sum())
     vals = clear_mod(TP, FP, FN, N, float(np.sum(sim)), compat)
     metrics = {k: float(vals[k]) for k in METRICS}       # pyeval: empty/crash cases clamp to 0
     counts = {"TP": TP, "FP": FP, "FN": FN, "N_gt": N, "N_pred": int(n_pr.sum())}
-    matches = pd.DataFrame({"frame": gt_f[mg] if len(mg) else np.zeros(0, np.int64),
-                            "gt": np.asarray(mg, np.int64), "pred": np.asarray(mp, np.int64),
-                            "distance": np.asarray(md, np.float64)})
+    matches = {"frame": gt_f[mg] if len(mg) else np.zeros(0, np.int64),
+               "gt": np.asarray(mg, np.int64), "pred": np.asarray(mp, np.int64),
+               "distance": np.asarray(md, np.float64)}
     if metrics["MODA"] == -np.inf and compat != "matlab":
         notes.append("MODA is -inf: false positives but no GT (JSON null)")
     if compat == "strict":
@@ -247,12 +259,17 @@ def _frames_hint(extra: np.ndarray, fr: np.ndarray) -> str:
     return "; ".join(hints)
 
 
-def sweep(gt, pred, radii: Sequence[float], **kwargs):
-    """Metrics at several radii (metres): DataFrame radius, MODA, MODP, precision, recall, TP, FP, FN."""
-    import pandas as pd
-
+def sweep_rows(gt, pred, radii: Sequence[float], **kwargs) -> list[dict]:
+    """Metrics at several radii (metres): one dict per radius (radius, MODA, ..., TP, FP, FN)."""
     rows = []
     for r in radii:
         res = evaluate(gt, pred, radius=float(r), **kwargs)
         rows.append({"radius": float(r), **res.metrics, **{k: res.counts[k] for k in ("TP", "FP", "FN")}})
-    return pd.DataFrame(rows)
+    return rows
+
+
+def sweep(gt, pred, radii: Sequence[float], **kwargs):
+    """Metrics at several radii (metres): DataFrame radius, MODA, MODP, precision, recall, TP, FP, FN."""
+    import pandas as pd
+
+    return pd.DataFrame(sweep_rows(gt, pred, radii, **kwargs))

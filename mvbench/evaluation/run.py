@@ -31,7 +31,7 @@ class MethodResult:
     layout: str
     result: EvalResult
     format: str
-    pred: object                    # DataFrame in metres (after frame conversion)
+    pred: object                    # Detections in metres (after frame conversion)
     ci: dict = field(default_factory=dict)
     sweep: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
@@ -65,7 +65,7 @@ class EvalReport:
         for m in self.ranked():
             r = m.result
             d = {"name": m.name, "file": m.file, "sha256": m.sha256, "format": m.format, "layout": m.layout,
-                 "frames": int(len(r.per_frame)),
+                 "frames": r.n_frames,
                  "metrics": {k: _num(r.metrics[k]) for k in METRICS},
                  "counts": {k: int(v) for k, v in r.counts.items()},
                  "ci": {k: [_num(v[0]), _num(v[1])] for k, v in m.ci.items()},
@@ -145,7 +145,7 @@ def load_ground_truth(dataset: str | None, root: str | None, gt: str | None, spl
     """GT table in metres + grid + split frames, from --dataset/--root and/or --gt."""
     from ..datasets import find_dataset_root, load_dataset, standard_split
     from ..fileio import sha256_file
-    from ..formats import check_area, check_spread, read_raw, resolve_layout, to_metres
+    from ..formats import check_area, check_spread, read_raw, resolve_layout, to_table
     from ..grid import grid_for
 
     split_given = split is not None
@@ -179,12 +179,12 @@ def load_ground_truth(dataset: str | None, root: str | None, gt: str | None, spl
             raise UsageError(f"--split {split} needs --dataset or --root to know the split",
                              hint="without them every frame of the GT file is scored")
         sf = None
-    df = to_metres(raw, lay, grid, sf)
+    df = to_table(raw, lay, grid, sf)
     if grid is not None:
         check_spread(df, raw, lay, grid, "GT points", sf)
         check_area(df, raw, lay, grid, "GT points", sf, warn)
     if sf is None:
-        sf = sorted(set(df["frame"].tolist()))
+        sf = np.unique(np.asarray(df["frame"])).tolist()
         split = "all frames of the GT file"
     info = {"path": str(gt), "sha256": sha256_file(gt), "format": lay.name, "layout": lay.describe(),
             "n_points": int(len(df)), "split": split}
@@ -225,7 +225,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     """Score prediction files (or folders of them) the way ``mvbench eval`` does; see its --help."""
     from ..fileio import sha256_file
     from ..formats import (check_area, check_spread, duplicate_rows, read_raw, resolve_layout, suggest_layouts,
-                           to_metres)
+                           to_table)
     from ..masks import resolve_mask
     from .statistics import p_better, paired_bootstrap, percentile_ci
 
@@ -259,7 +259,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     for name, path, own_fmt in items:
         lay = resolve_layout(own_fmt or format, path, axes=axes, unit=unit, frames=frames, origin=origin)
         raw = read_raw(path, lay)
-        pdf = to_metres(raw, lay, G.grid, split_frames)
+        pdf = to_table(raw, lay, G.grid, split_frames)
         mw: list[str] = []
         if G.grid is not None and check:
             check_spread(pdf, raw, lay, G.grid, "predictions", split_frames)
@@ -279,12 +279,12 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
                 raise UsageError(e.detail, path, hint=e.hint) from None
             raise
         if compat == "strict" and len(pdf):
-            covered = np.isin(split_frames, pdf["frame"].to_numpy()).sum()
+            covered = np.isin(split_frames, np.asarray(pdf["frame"])).sum()
             if covered < 0.5 * len(split_frames):
                 mw.append(f"{path}: predictions cover only {covered} of the {len(split_frames)} scored frames; "
                           "GT in the others counts as missed (the references score only predicted frames: --compat pyeval)")
         if check and G.grid is not None and len(pdf) >= 20 and res.counts["TP"] < 0.2 * len(pdf):
-            gt_frames = G.df[G.df["frame"].isin(np.unique(pdf["frame"].to_numpy()))]
+            gt_frames = _rows(G.df, np.isin(np.asarray(G.df["frame"]), np.asarray(pdf["frame"])))
             alts = suggest_layouts(raw, lay, G.grid, gt_frames, radius, split_frames)
             if alts:
                 opts, ins, hit = alts[0]
@@ -296,11 +296,11 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
         sha = sha256_file(path)
         methods.append(MethodResult(name, str(path), sha, lay.describe(), res, lay.name, pdf, warnings=mw))
         if sweep:
-            from . import sweep as _sweep
+            from . import sweep_rows
             kw = dict(compat=compat, mask=mk, mask_mode=mask_mode, grid=G.grid)
             if compat == "strict":
                 kw.update(frames=split_frames, extra_frames="drop" if allow_extra_frames else "error")
-            methods[-1].sweep = _sweep(G.df, pdf, sweep, **kw).to_dict("records")
+            methods[-1].sweep = sweep_rows(G.df, pdf, sweep, **kw)
 
     comparisons: list[dict] = []
     if bootstrap > 0 and methods:
@@ -331,6 +331,11 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     return EvalReport(settings, G.info, G.df, G.grid, mk, methods, comparisons, command, warnings)
 
 
+def _rows(df, mask):
+    """Rows of a DataFrame or Detections by boolean mask."""
+    return df.select(mask) if hasattr(df, "select") else df[mask]
+
+
 def _sortval(v):
     return -math.inf if v is None or (isinstance(v, float) and math.isnan(v)) else v
 
@@ -339,8 +344,8 @@ def _check_compat_frames(pdf, G: GroundTruth, allow: bool, path, mw: list) -> No
     """In pyeval/matlab modes, prediction frames that are not annotated frames at all are an error."""
     if len(pdf) == 0:
         return
-    known = np.unique(G.df["frame"].to_numpy())
-    pf = np.unique(pdf["frame"].to_numpy())
+    known = np.unique(np.asarray(G.df["frame"]))
+    pf = np.unique(np.asarray(pdf["frame"]))
     bad = pf[~np.isin(pf, known)]
     if bad.size:
         from . import _frames_hint, _list
