@@ -332,7 +332,8 @@ def train(root, out, config: str = "cpu", epochs: int | None = None, seed: int =
         if rank == 0:
             metrics = validate(model, pipe, val_frames, gt_val, cfg, seed, dev)
             rec = {"epoch": epoch + 1, "loss": float(np.mean(losses)) if losses else None,
-                   "seconds": round(time.perf_counter() - t0, 1), "val": metrics}
+                   "seconds": round(time.perf_counter() - t0, 1), "val": metrics,
+                   "peak_rss_mib": _peak_rss_mib()}
             improved = metrics["MODA"] > best["MODA"]
             if improved:
                 best = {**metrics, "epoch": epoch + 1}
@@ -359,6 +360,16 @@ def train(root, out, config: str = "cpu", epochs: int | None = None, seed: int =
         import torch.distributed as dist
         dist.destroy_process_group()
     return model_path
+
+
+def _peak_rss_mib() -> float | None:
+    """Peak resident memory of this process so far (MiB), where the platform reports it."""
+    try:
+        import resource
+        kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return round(kb / (1024 * 1024) if sys.platform == "darwin" else kb / 1024, 1)
+    except (ImportError, OSError):
+        return None
 
 
 def _save(torch, obj, path: Path) -> None:
