@@ -241,14 +241,16 @@ def test_connected_components_labels():
     assert groups == {(0, 1, 2), (3, 4), (5, 6), (7,)}
 
 
-def test_spatial_hash_pairs_equal_kdtree_pairs():
+@pytest.mark.parametrize("frame_step", [1, 10 ** 6])     # dense key table / sorted-key fallback
+def test_spatial_hash_pairs_equal_kdtree_pairs(frame_step):
     from scipy.spatial import cKDTree
     from mvbench.evaluation.matching import candidate_pairs
     rng = np.random.default_rng(3)
-    gf, pf = rng.integers(0, 50, 3000), rng.integers(0, 50, 3000)
+    gf, pf = rng.integers(0, 50, 3000) * frame_step, rng.integers(0, 50, 3000) * frame_step
     g, p = rng.uniform(-3, 9, (3000, 2)), rng.uniform(-3, 9, (3000, 2))
     gi, pj, d = candidate_pairs(gf, g, pf, p, 0.5)
-    m = cKDTree(np.c_[g, gf * 10.0]).sparse_distance_matrix(cKDTree(np.c_[p, pf * 10.0]), 0.5, output_type="ndarray")
+    m = cKDTree(np.c_[g, gf / frame_step * 10.0]).sparse_distance_matrix(
+        cKDTree(np.c_[p, pf / frame_step * 10.0]), 0.5, output_type="ndarray")
     assert set(zip(gi.tolist(), pj.tolist())) == set(zip(m["i"].tolist(), m["j"].tolist())) and len(gi) > 500
 
 

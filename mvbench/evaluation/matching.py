@@ -68,11 +68,21 @@ def candidate_pairs(gt_fi: np.ndarray, gt_xy: np.ndarray, pr_fi: np.ndarray, pr_
     ukey = skey[ustart]
     ucount = np.diff(np.r_[ustart, skey.size])
     pbase = ((pr_fi - f0) * nx + pc[:, 0] + 1) * ny + pc[:, 1] + 1
+    n_keys = (int(max(gt_fi.max(), pr_fi.max())) - f0 + 1) * nx * ny
+    # a dense key -> bucket table when it stays within a few times the input size
+    table = None
+    if n_keys <= 8 * (gt_fi.size + pr_fi.size) + (1 << 20):
+        table = np.full(n_keys, -1, np.int64)
+        table[ukey] = np.arange(ukey.size)
     gis, pjs = [], []
     for ox, oy in ((0, 0), (1, 0), (0, 1), (1, 1)):
         k = pbase + ox * step[:, 0] * ny + oy * step[:, 1]
-        pos = np.minimum(np.searchsorted(ukey, k), ukey.size - 1)
-        hit = ukey[pos] == k
+        if table is not None:
+            pos = table[k]
+            hit = pos >= 0
+        else:
+            pos = np.minimum(np.searchsorted(ukey, k), ukey.size - 1)
+            hit = ukey[pos] == k
         pj = np.flatnonzero(hit)
         n = ucount[pos[pj]]
         tot = int(n.sum())
@@ -92,10 +102,31 @@ def candidate_pairs(gt_fi: np.ndarray, gt_xy: np.ndarray, pr_fi: np.ndarray, pr_
     return gi[keep], pj[keep], d[keep]
 
 
+def _dense_inverse(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(distinct values, position of each element among them), in O(n) for small ints >= 0."""
+    present = np.zeros(int(idx.max()) + 1, bool)
+    present[idx] = True
+    rank = np.cumsum(present) - 1
+    return np.flatnonzero(present), rank[idx]
+
+
 def max_matching_min_cost(gi: np.ndarray, pj: np.ndarray, d: np.ndarray) -> Matches:
     """Maximum-cardinality, then minimum-total-distance matching on the given candidate edges."""
     if gi.size == 0:
         return Matches.empty()
+    # an edge whose GT and prediction have no other edge is a component of its own: a match
+    _, gl = _dense_inverse(gi)
+    _, pl = _dense_inverse(pj)
+    lone = (np.bincount(gl)[gl] == 1) & (np.bincount(pl)[pl] == 1)
+    if lone.all():
+        return Matches(gi, pj, d)
+    rest = np.flatnonzero(~lone)
+    m = _solve_components(gi[rest], pj[rest], d[rest])
+    return Matches.concat([Matches(gi[lone], pj[lone], d[lone]), m])
+
+
+def _solve_components(gi: np.ndarray, pj: np.ndarray, d: np.ndarray) -> Matches:
+    """The general case: split into connected components and solve each."""
     ug, gl = np.unique(gi, return_inverse=True)
     up, pl = np.unique(pj, return_inverse=True)
     ng, npr = ug.size, up.size
