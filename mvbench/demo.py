@@ -209,6 +209,11 @@ def ensure_dataset(root: Path, echo=print, synth_args: dict | None = None) -> tu
 
 
 # ---- pictures -----------------------------------------------------------------------------------
+def _frame(table):
+    """A pandas DataFrame view of a detection table (eval passes column tables on its fast path)."""
+    return table if hasattr(table, "iloc") else table.to_pandas()
+
+
 def plot_bev(ds, report, frame: int, path: Path) -> Path:
     """Top view of one frame: area, cameras and their fields of view, GT (matched / missed),
     predictions (TP / FP), people outside the area."""
@@ -218,7 +223,7 @@ def plot_bev(ds, report, frame: int, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     m = report.methods[0]
-    gt, pred, res = report.gt, m.pred, m.result
+    gt, pred, res = _frame(report.gt), _frame(m.pred), m.result
     gsel = np.flatnonzero((gt["frame"] == frame).to_numpy())
     psel = np.flatnonzero((pred["frame"] == frame).to_numpy())
     mt = res.matches[res.matches["frame"] == frame]
@@ -277,7 +282,8 @@ def draw_overlay(ds, report, frame: int, path: Path, cols: int = 2) -> Path:
     from .imageio import encode_image
 
     m = report.methods[0]
-    pred = m.pred[m.pred["frame"] == frame]
+    pred = _frame(m.pred)
+    pred = pred[pred["frame"] == frame]
     people = ds.people(frame)
     outs = ds.outside(frame)
     tiles = []

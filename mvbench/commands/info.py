@@ -22,7 +22,7 @@ def _text(s: dict) -> str:
              + (f" ({s['frames']['test_range'][0]}..{s['frames']['test_range'][1]})" if s['frames']['test_range'] else ""),
              f"people    {s['people']['total']} (per frame mean {s['people']['per_frame_mean']}, max {s['people']['per_frame_max']})"]
     o = s["outside"]
-    lines.append(f"outside   {o['people']} people in {o['frames']} frames" if o else "outside   none")
+    lines.append(f"outside   {o['person_frames']} people summed over {o['frames']} frames" if o else "outside   none")
     im = s["images"]
     lines.append("images    " + (f"present, per view {im['per_view']}" + (f", image = frame {im['frame_offset']:+d}" if im['frame_offset'] else "")
                                  if im["present"] else "none"))

@@ -159,7 +159,7 @@ class Dataset:
                        "test_range": [self.split("test")[0], self.split("test")[-1]] if self.split("test") else None},
             "people": {"total": int(counts.sum()), "per_frame_mean": round(float(counts.mean()), 2),
                        "per_frame_max": int(counts.max())},
-            "outside": {"frames": len(n_out), "people": int(sum(n_out))} if n_out else None,
+            "outside": {"frames": len(n_out), "person_frames": int(sum(n_out))} if n_out else None,
             "images": {"present": self.has_images,
                        "per_view": [len(self._images[v]) for v in range(self.n_views)],
                        "frame_offset": self.image_offset},
