@@ -18,8 +18,8 @@ The pipeline for one frame (all positions in metres, boxes in pixels):
    bottom centre and top lie within ``assoc_tol`` x the projected height. Position and height are
    refined by least squares on the supporting boxes' bottom centre (u, v) and top (v) pixels,
    support is searched again, and so on. A view that should see the candidate (inside the image,
-   at least ``min_box_px`` tall, not hidden behind a nearer box) but has no supporting box
-   contradicts it.
+   at least ``min_box_px`` tall, its foot and 60 % of its box in the image, less than
+   ``hidden_fraction`` of it behind a nearer box) but has no supporting box contradicts it.
 5. **Merging**: greedily, most supporting views first, each detection used once. A proposal
    within ``same_person_m`` of an annotated person is that person (its boxes escaped the overlap
    filter; in views where the annotation has no box they are missing boxes). A proposal keeps
@@ -27,7 +27,8 @@ The pipeline for one frame (all positions in metres, boxes in pixels):
    RMS reprojection error (px) and ``confidence = supporting / (supporting + contradicting)``.
    Proposals whose ground point lies inside the area are *inside-unannotated* (likely missing
    labels), reported apart; the rest are the outside people.
-6. Optional ids across frames: nearest-neighbour tracking (Hungarian, gate in metres).
+6. Optional ids across frames: nearest-neighbour tracking (Hungarian, gate in metres), and
+   optional smoothing of each track's positions (local constant-velocity fit).
 
 Output: ``<frame>_outside.json`` files in the MultiviewX+ schema (see docs/outside.md) plus a
 report ``mvbench_outside_report.json``; all outputs are checked before anything is written and
@@ -70,10 +71,11 @@ class OutsideParams:
     min_views: int = 1          #: a proposal needs at least this many views with a box
     min_confidence: float = 0.5  #: and supporting / (supporting + contradicting) >= this
     extent: float | None = 100.0  #: propose people at most this far (m) outside the area; None: any
-    min_height: float = 1.0     #: plausible person height (m), from the box top
+    min_height: float = 1.2     #: plausible person height (m), from the box top
     max_height: float = 2.4
     default_height: float = 1.75  #: used when no view shows the head (box cut at the image top)
     min_box_px: float = 40.0    #: a view contradicts only where the person would be this tall (px)
+    hidden_fraction: float = 0.5  #: a view does not contradict where a nearer box hides this much
     border_px: float = 2.0      #: a box edge this close to the image border is cut by it
     max_iter: int = 3           #: support <-> refinement rounds per candidate
     body_radius: float = 0.0    #: m: the box bottom is this far in front of the person's centre
@@ -97,6 +99,7 @@ class Proposal:
     inside: bool = False
     height_assumed: bool = False
     track: int | None = None
+    raw_xy: np.ndarray | None = None  #: the single-frame position when smoothing replaced it
     nearest_annotated: tuple | None = None  #: (personID, distance m) of the nearest annotated person
 
     @property
@@ -496,17 +499,19 @@ class _FrameSolver:
                 continue
             hp = foot[1] - head[1]
             w, hh = cam.image_size
-            m = 0.05 * hp
-            if hp < p.min_box_px or not (m <= foot[0] < w - m and head[1] >= m and foot[1] < hh - m):
+            if hp < p.min_box_px or not (0 <= foot[0] < w and 0 <= foot[1] < hh):
                 continue
-            pred = np.array([[foot[0] - 0.2 * hp, head[1], foot[0] + 0.2 * hp, foot[1]]])
+            pred = np.array([foot[0] - 0.2 * hp, head[1], foot[0] + 0.2 * hp, foot[1]])
+            vis = clip_boxes(pred[None], cam.image_size)[0]
+            area = 0.4 * hp * hp
+            if (vis[2] - vis[0]) * (vis[3] - vis[1]) < 0.6 * area:
+                continue  # mostly outside the image
             others = np.concatenate([self.box[self.view == v], self.ann_boxes.get(v, np.zeros((0, 4)))])
             if len(others):
-                iw = np.clip(np.minimum(pred[0, 2], others[:, 2]) - np.maximum(pred[0, 0], others[:, 0]), 0, None)
-                ih = np.clip(np.minimum(pred[0, 3], others[:, 3]) - np.maximum(pred[0, 1], others[:, 1]), 0, None)
-                ioa = iw * ih / ((pred[0, 2] - pred[0, 0]) * hp)
+                iw = np.clip(np.minimum(pred[2], others[:, 2]) - np.maximum(pred[0], others[:, 0]), 0, None)
+                ih = np.clip(np.minimum(pred[3], others[:, 3]) - np.maximum(pred[1], others[:, 1]), 0, None)
                 nearer = others[:, 3] >= foot[1] - 0.1 * hp
-                if np.any((ioa >= 0.3) & nearer):
+                if np.any((iw * ih >= p.hidden_fraction * area) & nearer):
                     continue  # hidden behind a nearer person (or its box)
             out.append(v)
         return tuple(out)
@@ -546,7 +551,7 @@ class _FrameSolver:
                             height_assumed=assumed)
             prop.contradicting = self.contradictions(prop.xy, prop.height, sup)
             prop.inside = bool(self.ds.grid.contains(prop.xy))
-            if len(self.ann.ids):
+            if len(self.ann.ids) and np.all(np.isfinite(prop.xy)):
                 dist = np.linalg.norm(self.ann_xy - prop.xy, axis=1)
                 j = int(np.argmin(dist))
                 prop.nearest_annotated = (int(self.ann.ids[j]), round(float(dist[j]), 3))
@@ -564,11 +569,13 @@ class _FrameSolver:
                         self.labels[d] = "annotated_geometry"
                 continue
             reason = None
-            if len(sup) < p.min_views:
+            if not np.all(np.isfinite(prop.xy)) or not np.isfinite(prop.height):
+                reason = ("geometry", "the refinement left no finite position")
+            elif len(sup) < p.min_views:
                 reason = ("min_views", f"seen in {len(sup)} view(s) < min_views {p.min_views}")
             elif prop.confidence < p.min_confidence:
                 reason = ("confidence", f"confidence {prop.confidence:.2f} < {p.min_confidence} "
-                                        f"(views {[v + 1 for v in prop.contradicting]} should see it)")
+                                        f"(cam_id {[v + 1 for v in prop.contradicting]} should see it)")
             elif not assumed and not p.min_height <= prop.height <= p.max_height:
                 reason = ("height", f"height {prop.height:.2f} m outside {p.min_height}..{p.max_height} m")
             elif not prop.inside and p.extent is not None and \
@@ -630,6 +637,35 @@ def track(results: list[FrameResult], gate: float = 1.0) -> None:
         prev = cur
 
 
+def smooth_tracks(results: list[FrameResult], window: int = 2) -> None:
+    """Replace each tracked outside person's position by a local constant-velocity fit over the
+    processed frames within ``window`` steps (needs 3 points; the raw estimate stays in
+    ``Proposal.raw_xy``). Call after :func:`track`. Reduces the frame-to-frame noise of far,
+    single-view people, whose depth from one box bottom is the least certain number here."""
+    ordered = sorted(results, key=lambda r: r.frame)
+    tracks: dict = {}
+    for i, r in enumerate(ordered):
+        for q in r.outside:
+            if q.track is not None:
+                tracks.setdefault(q.track, []).append((i, q))
+    for items in tracks.values():
+        if len(items) < 3:
+            continue
+        t = np.array([i for i, _ in items], np.float64)
+        X = np.array([q.xy for _, q in items])
+        fitted = []
+        for i, q in items:
+            sel = np.abs(t - i) <= window
+            if sel.sum() < 3:
+                fitted.append(q.xy)
+                continue
+            A = np.column_stack([np.ones(int(sel.sum())), t[sel] - i])
+            fitted.append(np.linalg.lstsq(A, X[sel], rcond=None)[0][0])
+        for (_, q), xy in zip(items, fitted):
+            q.raw_xy = q.xy
+            q.xy = np.asarray(xy, np.float64)
+
+
 # ---- the whole run ---------------------------------------------------------------------------
 def parse_frames(spec: str | None, available) -> list[int] | None:
     """'0,5,10-20' (inclusive ranges keep the dataset frames inside them) -> sorted frame list;
@@ -657,8 +693,10 @@ def parse_frames(spec: str | None, available) -> list[int] | None:
 
 def annotate_outside(ds: "Dataset", detections: "pd.DataFrame", frames=None, params: OutsideParams | None = None,
                      standing: StandingPointFn = bottom_centre, tracking: bool = False,
-                     track_gate: float = 1.0) -> list[FrameResult]:
-    """Run the annotator over frames (default: the annotated frames that have detections)."""
+                     track_gate: float = 1.0, smooth: int = 0) -> list[FrameResult]:
+    """Run the annotator over frames (default: the annotated frames that have detections).
+    ``tracking`` gives outside people ids across frames; ``smooth`` > 0 (implies tracking) fits
+    each track over +-``smooth`` processed frames (:func:`smooth_tracks`)."""
     params = params or OutsideParams()
     if len(detections) and int(detections["view"].max()) >= ds.n_views:
         raise DataError(f"detections name view {int(detections['view'].max())} but the dataset has "
@@ -669,8 +707,10 @@ def annotate_outside(ds: "Dataset", detections: "pd.DataFrame", frames=None, par
     groups = {int(f): g for f, g in detections.groupby("frame", sort=True)} if len(detections) else {}
     empty = detections.iloc[0:0]
     results = [annotate_frame(ds, f, groups.get(int(f), empty), params, standing) for f in frames]
-    if tracking:
+    if tracking or smooth:
         track(results, track_gate)
+    if smooth:
+        smooth_tracks(results, int(smooth))
     return results
 
 
@@ -704,7 +744,9 @@ def outside_records(ds: "Dataset", r: FrameResult) -> list:
                             "contradicting_cam_ids": [int(w) + 1 for w in q.contradicting],
                             "confidence": _r(q.confidence, 4), "reprojection_px": _r(q.reprojection_px, 3),
                             "height_m": _r(q.height, 3), "height_assumed": q.height_assumed,
-                            "score": _r(q.score, 4), "detected_standing_point": [_r(c, 2) for c in q.standing_points[v]]},
+                            "score": _r(q.score, 4), "detected_standing_point": [_r(c, 2) for c in q.standing_points[v]],
+                            **({"single_frame_3d": [_r(q.raw_xy[0], 4), _r(q.raw_xy[1], 4), 0.0]}
+                               if q.raw_xy is not None else {})},
             })
         cams.append({"cam_id": v + 1, "outsiders": outsiders})
     return cams
@@ -765,7 +807,7 @@ def output_paths(ds: "Dataset", frames, out_dir) -> dict:
 def run(root, detections, frames=None, out=None, standing_point: str = "bottom", min_views: int = 1,
         extent: float | None = 100.0, review=None, force: bool = False, tracking: bool = False,
         track_gate: float = 1.0, det_format: str | None = None, mapping=None, min_score: float | None = None,
-        params: OutsideParams | None = None, kind: str | None = None) -> dict:
+        params: OutsideParams | None = None, kind: str | None = None, smooth: int = 0) -> dict:
     """`mvbench annotate-outside` as a function: read, annotate, write; returns the report.
 
     Writes ``<out>/<frame>_outside.json`` for every processed frame (default ``out``:
@@ -797,10 +839,11 @@ def run(root, detections, frames=None, out=None, standing_point: str = "bottom",
             d.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise DataError(f"cannot create the output folder ({e.strerror})", d, hint="pass --out DIR")
-    results = annotate_outside(ds, dets, frame_list, params, stand, tracking, track_gate)
+    results = annotate_outside(ds, dets, frame_list, params, stand, tracking, track_gate, smooth)
     inputs = {"detections": {"path": str(detections), "sha256": sha256_file(detections), "rows": int(len(dets)),
                              "frames_not_annotated": unknown[:20], "n_frames_not_annotated": len(unknown)},
-              "standing_point": standing_point, "tracking": bool(tracking), "track_gate_m": track_gate,
+              "standing_point": standing_point, "tracking": bool(tracking or smooth), "track_gate_m": track_gate,
+              "smooth_window": int(smooth),
               "min_score": min_score, "frames": [r.frame for r in results]}
     for r in results:
         write_json(paths[r.frame], outside_records(ds, r), force)
@@ -911,6 +954,6 @@ def review_sheet(ds: "Dataset", r: FrameResult, view_width: int = 480) -> bytes:
     return buf.getvalue()
 
 
-__all__ = ["OutsideParams", "Proposal", "FrameResult", "annotate_frame", "annotate_outside", "track",
+__all__ = ["OutsideParams", "Proposal", "FrameResult", "annotate_frame", "annotate_outside", "track", "smooth_tracks",
            "outside_records", "report", "run", "review_sheet", "bottom_centre", "standing_point_fn",
            "parse_frames", "output_paths", "REPORT_NAME"]

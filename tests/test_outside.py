@@ -50,13 +50,14 @@ def outsider_errors(ds, frame=0, params=None, only_outside=True):
     r = annotate_frame(ds, frame, d, params)
     truth = {o.id: o for o in ds.outside(frame)}
     errs, views = [], []
+    accepted = len(r.outside) + len(r.inside)
     for q in r.outside + r.inside + [x[0] for x in r.rejected]:
         ids = [int(d.loc[k, "person"]) for k in q.detections.values() if d.loc[k, "source"] == "outside"]
         if not ids:
             continue
         pid = max(set(ids), key=ids.count)
         errs.append(float(np.linalg.norm(q.xy - truth[pid].xy)))
-        views.append(len(q.views))
+        views.append(len(q.views) if len(errs) <= accepted else -len(q.views))  # < 0: rejected
     return r, np.array(errs), np.array(views), len(truth)
 
 
@@ -68,6 +69,7 @@ def test_multiviewx_plus_outsiders_are_recovered(mvx_plus):
     assert len(r.inside) == 0
     assert np.median(errs) < 1.0 and np.percentile(errs, 90) < 2.5
     assert np.median(errs[views > 1]) < 0.15  # several views pin people down
+    assert np.median(errs[views > 0]) < 1.0
 
 
 def test_multiviewx_plus_written_files_round_trip_through_the_loader(mvx_plus, tmp_path):
@@ -131,11 +133,13 @@ def test_dropped_annotation_box_is_reported_as_missing(mvx_plus):
 def test_figures_multiviewx_plus(mvx_plus, body_radius, capsys):
     """Prints the real-data figures of docs/outside.md."""
     r, errs, views, n_true = outsider_errors(mvx_plus, params=OutsideParams(body_radius=body_radius))
+    acc = errs[views > 0]
     with capsys.disabled():
         print(f"\nMultiviewX+ sample frame 0, body_radius {body_radius}: {n_true} outsiders, {len(r.outside)} "
-              f"proposed, {len(r.rejected)} rejected; error over all {len(errs)} proposals: median "
-              f"{np.median(errs):.3f} m, p90 {np.percentile(errs, 90):.3f} m; seen in 2+ views ({(views > 1).sum()}): "
-              f"median {np.median(errs[views > 1]):.3f} m; single view: median {np.median(errs[views == 1]):.3f} m")
+              f"proposed, {len(r.rejected)} rejected; accepted: median {np.median(acc):.3f} m, p90 "
+              f"{np.percentile(acc, 90):.3f} m; all {len(errs)} incl. rejected: median {np.median(errs):.3f} m, p90 "
+              f"{np.percentile(errs, 90):.3f} m; seen in 2+ views ({(views > 1).sum()}): median "
+              f"{np.median(errs[views > 1]):.3f} m; single view: median {np.median(errs[np.abs(views) == 1]):.3f} m")
     assert len(errs) >= n_true - 3
 
 
@@ -261,3 +265,17 @@ def test_standing_point_model_from_a_saved_regressor(mvx_plus, tmp_path):
     np.testing.assert_allclose(sp, want)
     r = annotate_frame(mvx_plus, 0, d, standing=fn)  # runs end to end with a point model
     assert r.n_detections == len(d)
+
+
+def test_smoothing_reduces_frame_to_frame_noise():
+    from mvbench.outside import smooth_tracks
+    rng = np.random.default_rng(0)
+    truth = np.array([[1.0 + 0.3 * t, 2.0 - 0.1 * t] for t in range(12)])
+    noisy = truth + rng.normal(0, 0.3, truth.shape)
+    res = [FrameResult(5 * t, 0, np.zeros(0, str), [Proposal(noisy[t].copy(), 1.7, {}, {}, {}, track=0)])
+           for t in range(12)]
+    smooth_tracks(res, window=2)
+    got = np.array([r.outside[0].xy for r in res])
+    raw = np.array([r.outside[0].raw_xy for r in res])
+    np.testing.assert_allclose(raw, noisy)
+    assert np.sqrt(np.mean((got - truth) ** 2)) < 0.7 * np.sqrt(np.mean((noisy - truth) ** 2))

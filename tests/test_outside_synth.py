@@ -10,6 +10,7 @@ docs/outside.md::
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -243,3 +244,34 @@ def test_unannotated_inside_person_is_reported_not_written(scene, tmp_path):
     assert len(r.inside) == 1
     assert np.linalg.norm(r.inside[0].xy - truth[0]["inside"][victim]) < 0.3
     assert not any(np.linalg.norm(q.xy - truth[0]["inside"][victim]) < 0.5 for q in r.outside)
+
+
+SYNTH_ROOTS = [p for p in os.environ.get("MVBENCH_OUTSIDE_SYNTH", "").split(os.pathsep) if p]
+
+
+@pytest.mark.skipif(not SYNTH_ROOTS, reason="set MVBENCH_OUTSIDE_SYNTH to folders written by `mvbench synth`")
+@pytest.mark.parametrize("root", SYNTH_ROOTS or ["-"])
+def test_figures_on_mvbench_synth(root, capsys):
+    """The docs/outside.md table on datasets written by `mvbench synth` (truth = their outside files)."""
+    ds = load_dataset(root)
+    truth = {f: {"outside": np.array([o.xy for o in ds.outside(f)]).reshape(-1, 2)} for f in ds.frames}
+    rows = []
+    smooth = dict(smooth=2, track_gate=1.5)
+    for noise, kw in ((dict(), {}), (dict(jitter=0.5), {}), (dict(jitter=1.0), {}), (dict(jitter=2.0), {}),
+                      (dict(miss=0.1), {}), (dict(false=0.05), {}), (dict(jitter=1.0, miss=0.1, false=0.05), {}),
+                      (dict(jitter=2.0, miss=0.1, false=0.05), {}), (dict(jitter=1.0, miss=0.1, false=0.05), smooth),
+                      (dict(jitter=2.0, miss=0.1, false=0.05), smooth)):
+        res = annotate_outside(ds, detections_from_annotations(ds, outside=True, seed=1, **noise), **kw)
+        s3, s10 = score(res, truth, 0.3), score(res, truth, 1.0)
+        single = [q for r in res for q in r.outside if len(q.views) == 1]
+        rows.append(({**noise, **kw}, s3, s10, len(single) / max(s3["proposed"], 1)))
+        assert s3["proposed"] > 0
+    with capsys.disabled():
+        print(f"\n{root}: {ds.kind}, {ds.n_views} views, {len(ds.frames)} frames, "
+              f"{sum(len(t['outside']) for t in truth.values())} outside people")
+        print("| noise | P@0.3 m | R@0.3 m | P@1 m | R@1 m | median error (m) | single-view share | inside-unannotated |")
+        print("|---|---|---|---|---|---|---|---|")
+        for noise, a, b, single in rows:
+            name = ", ".join(f"{k} {v:g}" for k, v in noise.items()) or "true boxes"
+            print(f"| {name} | {a['precision']:.3f} | {a['recall']:.3f} | {b['precision']:.3f} | {b['recall']:.3f} | "
+                  f"{a['median_error_m']:.3f} | {single:.2f} | {a['inside_unannotated']} |")

@@ -17,6 +17,7 @@ def _text(rep: dict) -> str:
     lab = t["labels"]
     lines = [f"frames    {len(rep['inputs']['frames'])}",
              f"boxes     {t['detections']}: annotated {lab.get('annotated', 0)}, duplicates {lab.get('duplicate', 0)}, "
+             f"annotated people by position {lab.get('annotated_geometry', 0)}, "
              f"missing boxes of annotated people {lab.get('missing_box', 0)}, used for outside people "
              f"{lab.get('outside', 0)}, inside {lab.get('inside', 0)}, rejected {lab.get('rejected', 0)}, "
              f"unplaced {lab.get('unplaced', 0)}, behind the camera {lab.get('behind', 0)}, "
@@ -76,12 +77,14 @@ def _text(rep: dict) -> str:
               help="Give outside people ids across frames (nearest neighbour).")
 @click.option("--track-gate", type=float, default=1.0, show_default=True, metavar="METRES",
               help="Tracking: largest move between processed frames.")
+@click.option("--smooth", type=int, default=0, show_default=True, metavar="N",
+              help="Fit each track over +-N processed frames (implies --track); 0: off.")
 @click.option("--review", type=click.Path(), default=None, help="Write a contact sheet <frame>.png per frame here.")
 @click.option("--kind", default=None, help="Dataset kind (default: detected).")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 def annotate_outside_cmd(root, detections, det_format, mapping, min_score, frames, out, standing_point, min_views,
-                         min_confidence, extent, body_radius, tracking, track_gate, review, kind, force, as_json):
+                         min_confidence, extent, body_radius, tracking, track_gate, smooth, review, kind, force, as_json):
     """Propose Wildtrack+/MultiviewX+ style annotations of the people outside ROOT's detection area
     from per-view 2D detections; writes <frame>_outside.json (MultiviewX+ schema, metres) and
     mvbench_outside_report.json, never overwriting without --force."""
@@ -90,11 +93,13 @@ def annotate_outside_cmd(root, detections, det_format, mapping, min_score, frame
     from ..outside import OutsideParams
     if min_views < 1:
         raise UsageError("--min-views must be >= 1")
+    if smooth < 0:
+        raise UsageError("--smooth must be >= 0 frames")
     if extent < 0:
         raise UsageError("--extent must be >= 0 metres")
     params = OutsideParams(min_confidence=min_confidence, body_radius=body_radius)
     rep = annotate_outside(root, detections, frames=frames, out=out, standing_point=standing_point,
                            min_views=min_views, extent=None if math.isinf(extent) else extent, review=review,
                            force=force, tracking=tracking, track_gate=track_gate, det_format=det_format,
-                           mapping=mapping, min_score=min_score, params=params, kind=kind)
+                           mapping=mapping, min_score=min_score, params=params, kind=kind, smooth=smooth)
     click.echo(json.dumps(rep, indent=2, sort_keys=True) if as_json else _text(rep))
