@@ -414,6 +414,8 @@ def detections_from_annotations(ds: "Dataset", frames=None, outside: bool = Fals
             raise UsageError(f"{name} must be a probability in [0, 1], got {p}")
     if float(jitter) < 0:
         raise UsageError(f"jitter must be >= 0 pixels, got {jitter}")
+    if int(seed) != seed or seed < 0:
+        raise UsageError(f"seed must be an integer >= 0, got {seed}")
     frames = ds.frames if frames is None else [int(f) for f in frames]
     parts = []
     for f in frames:

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import heapq
 import io
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
@@ -939,6 +938,12 @@ def review_sheet(ds: "Dataset", r: FrameResult, view_width: int = 480) -> bytes:
         ax.plot(q.xy[0], q.xy[1], "x", color=_COLOURS["inside"], ms=6)
     for q, *_ in r.rejected:
         ax.plot(q.xy[0], q.xy[1], ".", color=_COLOURS["rejected"], ms=3)
+    # frame the area, the cameras and the accepted people (far rejected points would squash it)
+    pts = [np.array([[x0, y0], [x1, y1]]), cc] + [q.xy[None] for q in r.outside + r.inside]
+    pts = np.concatenate(pts)
+    lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_title(f"frame {r.frame}: {len(r.outside)} outside, {len(r.inside)} inside unannotated, "
                  f"{len(r.missing_boxes)} missing boxes", fontsize=8)

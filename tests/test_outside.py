@@ -7,8 +7,6 @@ Run with ``-s`` to print the real-data figures quoted in docs/outside.md::
 from __future__ import annotations
 
 import json
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
