@@ -138,7 +138,9 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
         fr = np.union1d(gt_f, pr_f)
     else:
         fr = np.unique(np.asarray(list(frames), dtype=np.int64))
-    pr_sel = np.isin(pr_f, fr)
+    gt_fi = np.searchsorted(fr, gt_f)            # frame index of every row (valid where selected)
+    pr_fi = np.searchsorted(fr, pr_f)
+    pr_sel = _member(fr, pr_f, pr_fi)
     if not pr_sel.all():
         extra = np.unique(pr_f[~pr_sel])
         msg = (f"{int((~pr_sel).sum())} prediction(s) in {extra.size} frame(s) outside the scored "
@@ -146,7 +148,7 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
         if extra_frames == "error":
             raise UsageError(msg, hint=_frames_hint(extra, fr))
         notes.append(msg + " (dropped)")
-    gt_sel = np.isin(gt_f, fr)
+    gt_sel = _member(fr, gt_f, gt_fi)
     gt_care = np.ones(gt_f.shape, bool)
     pr_in = np.ones(pr_f.shape, bool)
     if mask is not None:
@@ -161,8 +163,6 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
             gt_care = g_in
     gi = np.flatnonzero(gt_sel & gt_care)
     pi = np.flatnonzero(pr_sel)
-    gt_fi = np.searchsorted(fr, gt_f)            # frame index of every row (valid where selected)
-    pr_fi = np.searchsorted(fr, pr_f)
     m = match_strict(gt_fi[gi], gt_xy[gi], pr_fi[pi], pr_xy[pi], radius)
     m = Matches(gi[m.gt], pi[m.pred], m.dist)
     counted = pr_sel.copy()
@@ -242,6 +242,13 @@ def _result(compat, radius, fr, n_gt, n_pr, tp, sim, mg, mp, md, gt_f, notes, ma
                 notes.append(f"{k} is undefined here (" + {"MODA": "no GT", "recall": "no GT",
                              "MODP": "no matches", "precision": "no predictions"}[k] + ")")
     return EvalResult(compat, radius, metrics, counts, per_frame, matches, notes, mask_mode, crashed)
+
+
+def _member(sorted_vals: np.ndarray, x: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """x in sorted_vals, given pos = searchsorted(sorted_vals, x)."""
+    if sorted_vals.size == 0:
+        return np.zeros(x.shape, bool)
+    return sorted_vals[np.minimum(pos, sorted_vals.size - 1)] == x
 
 
 def _list(a: np.ndarray, k: int = 8) -> str:
