@@ -331,17 +331,23 @@ def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.
 
 
 def _parse_pandas(p: Path) -> np.ndarray | None:
-    """pandas' C parser (faster than :func:`_parse_fast`, used only when pandas is loaded)."""
+    """pandas' C parser (faster than :func:`_parse_fast`, used only when pandas is loaded).
+
+    Tries single spaces first (the field's files; ~2x faster), then any whitespace.
+    """
     import pandas as pd
 
-    try:
-        df = pd.read_csv(p, sep=r"\s+", header=None, dtype=np.float64, engine="c")
-    except pd.errors.EmptyDataError:
-        return np.zeros((0, 0))
-    except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
-        return None
-    arr = df.to_numpy(dtype=np.float64)
-    return arr if np.isfinite(arr).all() else None
+    for sep in (" ", r"\s+"):
+        try:
+            df = pd.read_csv(p, sep=sep, header=None, dtype=np.float64, engine="c")
+        except pd.errors.EmptyDataError:
+            return np.zeros((0, 0))
+        except (ValueError, pd.errors.ParserError, UnicodeDecodeError):
+            continue
+        arr = df.to_numpy(dtype=np.float64)
+        if np.isfinite(arr).all():
+            return arr
+    return None
 
 
 def _read_text(p: Path, layout: Layout) -> RawTable:

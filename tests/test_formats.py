@@ -259,7 +259,8 @@ def test_split_index_beyond_split_is_an_error(tmp_path):
 
 # ---- the two fast parsers (numpy when pandas is not loaded, pandas when it is) agree ------------
 PARSE_CASES = [b"1 2 3\n4 5 6\n", b"1 2 3\n4 5\n", b"1 2 3\n4 5 6 7\n", b"1 2 x\n", b"1 2 nan\n", b"", b"\n\n",
-               b"1e3 2.5 -3\n", b"1 2 3", b"1\t2\t3\r\n", b"-1 -20 3\n", b"1 2-3 4\n", b"1 - 3\n", b"+4 5 6\n"]
+               b"1e3 2.5 -3\n", b"1 2 3", b"1\t2\t3\r\n", b"-1 -20 3\n", b"1 2-3 4\n", b"1 - 3\n", b"+4 5 6\n",
+               b"1 2 3 \n4 5 6\n", b" 1 2 3\n", b"1  2 3\n", b"1 2 3\r\n4 5 6\r\n", b"1 2 3\n\n4 5 6\n"]
 
 
 @pytest.mark.parametrize("data", PARSE_CASES)
