@@ -277,3 +277,18 @@ def test_smoothing_reduces_frame_to_frame_noise():
     raw = np.array([r.outside[0].raw_xy for r in res])
     np.testing.assert_allclose(raw, noisy)
     assert np.sqrt(np.mean((got - truth) ** 2)) < 0.7 * np.sqrt(np.mean((noisy - truth) ** 2))
+
+
+def test_wildtrack_result_loads_as_wildtrack_plus(wildtrack, tmp_path):
+    root = tmp_path / "wt"
+    root.mkdir()
+    for name in ("calibrations", "annotations_positions"):
+        (root / name).symlink_to(wildtrack.root / name)
+    det = tmp_path / "d.csv"
+    write_detections2d(det, detections_from_annotations(wildtrack, frames=[0, 5]))
+    rep = main_report(root, det)
+    assert rep["totals"]["outside"] == 0
+    out = root / "annotations_positions_outside"
+    assert sorted(p.name for p in out.glob("*_outside.json")) == ["00000000_outside.json", "00000005_outside.json"]
+    ds = load_dataset(root)
+    assert ds.kind == "wildtrack+" and ds.outside(0) == [] and ds.outside(5) == []
