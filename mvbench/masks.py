@@ -175,10 +175,14 @@ def save_mask(path_json: str | Path, mask: Mask, force: bool = False) -> Path:
 
 
 def default_mask_path(dataset: str) -> Path:
-    """``annotations/<dataset>.mask.json`` of the repository that holds the installed package."""
+    """``annotations/<dataset>.mask.json`` of the repository that holds the package (a checkout or
+    an editable install), else the copy a wheel carries as ``mvbench/_annotations/``."""
     import mvbench
 
-    return Path(mvbench.__file__).resolve().parents[1] / "annotations" / f"{dataset}.mask.json"
+    pkg = Path(mvbench.__file__).resolve().parent
+    repo = pkg.parent / "annotations" / f"{dataset}.mask.json"
+    wheel = pkg / "_annotations" / f"{dataset}.mask.json"
+    return repo if repo.exists() or not wheel.exists() else wheel
 
 
 def resolve_mask(spec: str | None, dataset: str | None, grid=None) -> Mask | None:
