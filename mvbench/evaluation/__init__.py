@@ -43,6 +43,12 @@ class EvalResult:
     mask_mode: str | None = None
     crashed: bool = False
 
+    def __repr__(self) -> str:
+        m = ", ".join(f"{k} {v:.1f}" for k, v in self.metrics.items())
+        c = ", ".join(f"{k} {v}" for k, v in self.counts.items())
+        return (f"EvalResult({self.compat}, radius {self.radius:g} m, {len(self.frame_counts.get('frame', []))} frames: "
+                f"{m}; {c}" + (f"; {len(self.notes)} notes" if self.notes else "") + ")")
+
     @property
     def per_frame(self):
         import pandas as pd
