@@ -862,8 +862,9 @@ _COLOURS = {"annotated": "#2ca02c", "filtered": "#9a9a9a", "outside": "#ff7f0e",
 
 def review_sheet(ds: "Dataset", r: FrameResult, view_width: int = 480) -> bytes:
     """PNG bytes: every view (image when present) with the annotated boxes (green), filtered
-    detections (grey), proposed outside people (orange, with their id), inside-unannotated (red),
-    missing boxes (pink), rejected (blue, dashed); and the bird's-eye view of the frame."""
+    detections (grey), proposed outside people (orange, with their id; dotted where a view should
+    show one but has no box), inside-unannotated (red), missing boxes (pink), rejected (blue,
+    dashed); and the bird's-eye view of the frame."""
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -919,6 +920,13 @@ def review_sheet(ds: "Dataset", r: FrameResult, view_width: int = 480) -> bytes:
                                    ls="--" if kind == "rejected" else "-"))
             if label:
                 ax.text(b[0], b[1], label, color=_COLOURS[kind], fontsize=7, va="bottom")
+        # where an accepted outside person should appear in a view that has no box for it
+        for i, q in enumerate(r.outside):
+            if v in q.contradicting:
+                bottom, top = _project_person(cam, q.xy[None], [q.height])
+                hp = bottom[0, 1] - top[0, 1]
+                ax.add_patch(Rectangle((bottom[0, 0] - 0.2 * hp, top[0, 1]), 0.4 * hp, hp, fill=False, lw=1.0,
+                                       ec=_COLOURS["outside"], ls=":"))
         ax.set_xlim(0, w)
         ax.set_ylim(h, 0)
         ax.set_title(f"{cam.name or 'view ' + str(v)} (view {v})", fontsize=9)
@@ -950,7 +958,8 @@ def review_sheet(ds: "Dataset", r: FrameResult, view_width: int = 480) -> bytes:
     ax.tick_params(labelsize=6)
     for k in range(V + 1, len(axes)):
         axes[k].axis("off")
-    fig.suptitle("green: annotated   grey: filtered detection   orange: proposed outside (id)   red: inside, "
+    fig.suptitle("green: annotated   grey: filtered detection   orange: proposed outside (id; dotted: expected, "
+                 "no box)   red: inside, "
                  "not annotated   pink: missing box of an annotated person   blue dashed: rejected", fontsize=8, y=0.995)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     buf = io.BytesIO()

@@ -200,3 +200,20 @@ def test_cli_from_annotations_then_convert(tmp_path, capsys):
     assert e.value.code == 2
     main(["detections", "convert", str(out), "--out", str(tmp_path / "d.json")])
     pd.testing.assert_frame_equal(read_detections2d(tmp_path / "d.json"), d)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 5000), st.integers(0, 6), st.floats(-50, 3000), st.floats(-50, 3000),
+                          st.floats(0.01, 500), st.floats(0.01, 500), st.floats(-10, 10)), max_size=30))
+def test_csv_and_json_round_trip_any_table(tmp_path_factory, rows):
+    df = table([(f, v, x, y, x + w, y + h, s) for f, v, x, y, w, h, s in rows]) if rows else table([])
+    d = tmp_path_factory.mktemp("rt")
+    a = read_detections2d(write_detections2d(d / "a.csv", df))
+    b = read_detections2d(write_detections2d(d / "a.json", df))
+    want = df.sort_values(["frame", "view"], kind="mergesort").reset_index(drop=True)
+    assert len(a) == len(b) == len(df)
+    np.testing.assert_allclose(a.to_numpy(float), want.to_numpy(float), atol=6e-5)
+    np.testing.assert_allclose(b.to_numpy(float), a.to_numpy(float))
