@@ -41,6 +41,20 @@ def rotation_to_rvec(R) -> np.ndarray:
     return w * theta
 
 
+def look_rotation(forward, roll: float = 0.0) -> np.ndarray:
+    """World->camera rotation (3, 3) of a camera looking along ``forward`` (world, any length),
+    image x to the right, y down (OpenCV), turned by ``roll`` radians about the viewing axis."""
+    fwd = np.asarray(forward, dtype=np.float64)
+    fwd = fwd / np.linalg.norm(fwd)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(fwd, right)
+    if roll:
+        cr, sr = np.cos(roll), np.sin(roll)
+        right, down = cr * right + sr * down, -sr * right + cr * down
+    return np.stack([right, down, fwd])
+
+
 def _pad_dist(dist) -> np.ndarray:
     d = np.zeros(8)
     dist = np.asarray(dist if dist is not None else [], dtype=np.float64).ravel()
@@ -73,6 +87,17 @@ class Camera:
     @classmethod
     def from_rvec(cls, K, rvec, tvec, **kw) -> "Camera":
         return cls(K=K, R=rodrigues(rvec), t=tvec, **kw)
+
+    @classmethod
+    def look_at(cls, centre, target, f: float = 1000.0, image_size=(1920, 1080), roll: float = 0.0,
+                **kw) -> "Camera":
+        """A distortion-free camera at ``centre`` (m) looking at ``target`` (m), focal ``f`` px,
+        principal point at the image centre."""
+        c = np.asarray(centre, dtype=np.float64)
+        R = look_rotation(np.asarray(target, dtype=np.float64) - c, roll)
+        w, h = image_size
+        K = np.array([[f, 0.0, w / 2], [0.0, f, h / 2], [0.0, 0.0, 1.0]])
+        return cls(K=K, R=R, t=-R @ c, image_size=image_size, **kw)
 
     @property
     def rvec(self) -> np.ndarray:

@@ -666,6 +666,31 @@ def smooth_tracks(results: list[FrameResult], window: int = 2) -> None:
 
 
 # ---- the whole run ---------------------------------------------------------------------------
+def score_proposals(results: list[FrameResult], truth: dict, radius: float = 0.3) -> dict:
+    """Outside proposals vs true outside positions ``truth[frame]`` ((n, 2) metres): one-to-one
+    matching within ``radius`` m (most matches, then least distance). Returns precision, recall,
+    tp, proposed, true, median_error_m (of the matches) and inside_unannotated (count)."""
+    from scipy.optimize import linear_sum_assignment
+    tp = n_pred = n_true = inside = 0
+    errs = []
+    for r in results:
+        pred = np.array([q.xy for q in r.outside]).reshape(-1, 2)
+        true = np.asarray(truth.get(r.frame, np.zeros((0, 2)))).reshape(-1, 2)
+        n_pred += len(pred)
+        n_true += len(true)
+        inside += len(r.inside)
+        if len(pred) and len(true):
+            d = np.linalg.norm(pred[:, None] - true[None], axis=2)
+            i, j = linear_sum_assignment(np.where(d <= radius, d, 1e6))
+            ok = d[i, j] <= radius
+            tp += int(ok.sum())
+            errs.append(d[i, j][ok])
+    e = np.concatenate(errs) if errs else np.zeros(0)
+    return {"precision": tp / max(n_pred, 1), "recall": tp / max(n_true, 1), "tp": tp, "proposed": n_pred,
+            "true": n_true, "median_error_m": float(np.median(e)) if len(e) else float("nan"),
+            "inside_unannotated": inside}
+
+
 def parse_frames(spec: str | None, available) -> list[int] | None:
     """'0,5,10-20' (inclusive ranges keep the dataset frames inside them) -> sorted frame list;
     None or '' -> None (all). A single frame must be annotated."""

@@ -22,7 +22,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import OutputExistsError, UsageError
-from .geometry import Camera, rodrigues, rotation_to_rvec
+from .geometry import Camera, look_rotation, rodrigues, rotation_to_rvec
 from .grid import MULTIVIEWX_GRID, WILDTRACK_GRID, GroundGrid
 from .render import Appearance, Bodies, Environment, random_appearance
 
@@ -61,12 +61,7 @@ class CameraSpec:
         """
         yaw, pitch, roll = np.radians([self.yaw, self.pitch, self.roll])
         fwd = np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), -math.sin(pitch)])
-        right = np.cross(fwd, [0.0, 0.0, 1.0])
-        right /= np.linalg.norm(right)
-        down = np.cross(fwd, right)
-        cr, sr = math.cos(roll), math.sin(roll)
-        right, down = cr * right + sr * down, -sr * right + cr * down
-        R = rodrigues(rotation_to_rvec(np.stack([right, down, fwd])))
+        R = rodrigues(rotation_to_rvec(look_rotation(fwd, roll)))
         C = np.asarray(self.centre, dtype=np.float64)
         w, h = image_size_for(scale)
         sx, sy = w / 1920.0, h / 1080.0

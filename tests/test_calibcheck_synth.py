@@ -19,16 +19,8 @@ HEIGHT = 1.7  # person height, m (the axis model's default)
 
 
 def look_at(centre, target, f=1000.0, name="") -> Camera:
-    """A pinhole camera at ``centre`` (m) looking at ``target``, image x horizontal."""
-    c = np.asarray(centre, float)
-    z = np.asarray(target, float) - c
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0, 0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.stack([x, y, z])
-    K = np.array([[f, 0, SIZE[0] / 2], [0, f, SIZE[1] / 2], [0, 0, 1]])
-    return Camera(K=K, R=R, t=-R @ c, image_size=SIZE, name=name)
+    """A pinhole camera at ``centre`` (m) looking at ``target`` (m), x right, y down."""
+    return Camera.look_at(centre, target, f, image_size=SIZE, name=name)
 
 
 def rig() -> list[Camera]:

@@ -75,3 +75,10 @@ def test_homography_maps_ground_points():
     pts = np.c_[np.random.default_rng(4).uniform(-2, 2, size=(30, 2)), np.zeros(30)]
     h = np.c_[pts[:, :2], np.ones(30)] @ cam.ground_homography().T
     assert np.allclose(h[:, :2] / h[:, 2:], cam.project(pts), atol=1e-8)
+
+
+def test_look_at_centres_the_target_and_keeps_the_horizon_level():
+    cam = Camera.look_at((8.0, -6.0, 3.0), (1.0, 2.0, 0.0), f=900.0, image_size=(640, 480))
+    assert np.allclose(cam.project(np.array([[1.0, 2.0, 0.0]])), [[320, 240]], atol=1e-9)
+    assert np.allclose(cam.center, [8, -6, 3]) and abs(np.linalg.det(cam.R) - 1) < 1e-12
+    assert abs(cam.R[0, 2]) < 1e-12  # image x axis is horizontal

@@ -21,7 +21,7 @@ from mvbench.datasets import load_dataset
 from mvbench.detections2d import detections_from_annotations
 from mvbench.geometry import Camera
 from mvbench.grid import GroundGrid
-from mvbench.outside import annotate_outside
+from mvbench.outside import annotate_outside, score_proposals
 
 GRID = GroundGrid((0.0, 0.0), 0.025, (640, 400), "synthetic-outside-test")  # 16 m x 10 m
 IMAGE = (1920, 1080)
@@ -29,14 +29,7 @@ IMAGE = (1920, 1080)
 
 def look_at(centre, target, f=1000.0, name="") -> Camera:
     """A pinhole camera at ``centre`` (m) looking at ``target`` (m), x right, y down."""
-    c, t = np.asarray(centre, float), np.asarray(target, float)
-    z = (t - c) / np.linalg.norm(t - c)
-    x = np.cross(z, [0, 0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.stack([x, y, z])
-    K = np.array([[f, 0, IMAGE[0] / 2], [0, f, IMAGE[1] / 2], [0, 0, 1]])
-    return Camera(K=K, R=R, t=-R @ c, image_size=IMAGE, name=name)
+    return Camera.look_at(centre, target, f, image_size=IMAGE, name=name)
 
 
 def rig() -> list[Camera]:
@@ -156,33 +149,8 @@ def make_scene(root: Path, frames=5, n_inside=15, n_outside=25, seed=0) -> dict:
     return truth
 
 
-def match(pred, true, radius):
-    """(true positives, errors of the matches) with Hungarian matching within ``radius`` m."""
-    from scipy.optimize import linear_sum_assignment
-    pred, true = np.asarray(pred).reshape(-1, 2), np.asarray(true).reshape(-1, 2)
-    if not len(pred) or not len(true):
-        return 0, np.zeros(0)
-    d = np.linalg.norm(pred[:, None] - true[None], axis=2)
-    r, c = linear_sum_assignment(np.where(d <= radius, d, 1e6))
-    ok = d[r, c] <= radius
-    return int(ok.sum()), d[r, c][ok]
-
-
 def score(results, truth, radius=0.3) -> dict:
-    tp = n_pred = n_true = 0
-    errs, inside_props = [], 0
-    for r in results:
-        pred = np.array([q.xy for q in r.outside]).reshape(-1, 2)
-        k, e = match(pred, truth[r.frame]["outside"], radius)
-        tp += k
-        n_pred += len(pred)
-        n_true += len(truth[r.frame]["outside"])
-        errs.append(e)
-        inside_props += len(r.inside)
-    e = np.concatenate(errs)
-    return {"precision": tp / max(n_pred, 1), "recall": tp / max(n_true, 1), "tp": tp, "proposed": n_pred,
-            "true": n_true, "median_error_m": float(np.median(e)) if len(e) else float("nan"),
-            "inside_unannotated": inside_props}
+    return score_proposals(results, {f: t["outside"] for f, t in truth.items()}, radius)
 
 
 @pytest.fixture(scope="module")
@@ -244,34 +212,3 @@ def test_unannotated_inside_person_is_reported_not_written(scene, tmp_path):
     assert len(r.inside) == 1
     assert np.linalg.norm(r.inside[0].xy - truth[0]["inside"][victim]) < 0.3
     assert not any(np.linalg.norm(q.xy - truth[0]["inside"][victim]) < 0.5 for q in r.outside)
-
-
-SYNTH_ROOTS = [p for p in os.environ.get("MVBENCH_OUTSIDE_SYNTH", "").split(os.pathsep) if p]
-
-
-@pytest.mark.skipif(not SYNTH_ROOTS, reason="set MVBENCH_OUTSIDE_SYNTH to folders written by `mvbench synth`")
-@pytest.mark.parametrize("root", SYNTH_ROOTS or ["-"])
-def test_figures_on_mvbench_synth(root, capsys):
-    """The docs/outside.md table on datasets written by `mvbench synth` (truth = their outside files)."""
-    ds = load_dataset(root)
-    truth = {f: {"outside": np.array([o.xy for o in ds.outside(f)]).reshape(-1, 2)} for f in ds.frames}
-    rows = []
-    smooth = dict(smooth=2, track_gate=1.5)
-    for noise, kw in ((dict(), {}), (dict(jitter=0.5), {}), (dict(jitter=1.0), {}), (dict(jitter=2.0), {}),
-                      (dict(miss=0.1), {}), (dict(false=0.05), {}), (dict(jitter=1.0, miss=0.1, false=0.05), {}),
-                      (dict(jitter=2.0, miss=0.1, false=0.05), {}), (dict(jitter=1.0, miss=0.1, false=0.05), smooth),
-                      (dict(jitter=2.0, miss=0.1, false=0.05), smooth)):
-        res = annotate_outside(ds, detections_from_annotations(ds, outside=True, seed=1, **noise), **kw)
-        s3, s10 = score(res, truth, 0.3), score(res, truth, 1.0)
-        single = [q for r in res for q in r.outside if len(q.views) == 1]
-        rows.append(({**noise, **kw}, s3, s10, len(single) / max(s3["proposed"], 1)))
-        assert s3["proposed"] > 0
-    with capsys.disabled():
-        print(f"\n{root}: {ds.kind}, {ds.n_views} views, {len(ds.frames)} frames, "
-              f"{sum(len(t['outside']) for t in truth.values())} outside people")
-        print("| noise | P@0.3 m | R@0.3 m | P@1 m | R@1 m | median error (m) | single-view share | inside-unannotated |")
-        print("|---|---|---|---|---|---|---|---|")
-        for noise, a, b, single in rows:
-            name = ", ".join(f"{k} {v:g}" for k, v in noise.items()) or "true boxes"
-            print(f"| {name} | {a['precision']:.3f} | {a['recall']:.3f} | {b['precision']:.3f} | {b['recall']:.3f} | "
-                  f"{a['median_error_m']:.3f} | {single:.2f} | {a['inside_unannotated']} |")
