@@ -160,6 +160,9 @@ def bench_detector(args):
 
 
 def bench_inference(args):
+    import torch
+    if args.threads:
+        torch.set_num_threads(args.threads)
     from mvbench.baseline.predict import Predictor
     from mvbench.datasets import load_dataset
     pred = Predictor.from_checkpoint(args.ckpt)
@@ -170,7 +173,7 @@ def bench_inference(args):
     for f in frames:
         pred.predict_frame(ds, f)
     dt = time.perf_counter() - t0
-    print(f"inference: {len(frames)} frames of {ds.root.name} ({ds.n_views} views), config "
+    print(f"inference: torch threads {torch.get_num_threads()}, {len(frames)} frames of {ds.root.name} ({ds.n_views} views), config "
           f"{pred.config.get('name')}, {len(frames) / dt:.1f} frames/s ({1000 * dt / len(frames):.0f} ms/frame; "
           f"boxes, standing points, cardboards, pillars, network, decoding; target >= 5 frames/s)")
 
@@ -181,8 +184,8 @@ def bench_train_memory(args):
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        train(args.root, Path(tmp) / "run", config=args.config, epochs=1, max_frames=args.frames,
-              no_appearance=args.no_appearance, quiet=True)
+        train(args.root, Path(tmp) / "run", config=args.config, epochs=1, max_frames=args.frames, threads=args.threads,
+              no_appearance=args.no_appearance, standing=args.standing, quiet=True)
         dt = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(f"train-memory: config {args.config}, {args.frames} frames x 1 epoch of {args.root}: "
@@ -208,10 +211,13 @@ def main(argv=None):
     b.add_argument("--ckpt", required=True)
     b.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
     b.add_argument("--frames", type=int, default=20)
+    b.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     c = sub.add_parser("train-memory")
     c.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
     c.add_argument("--config", default="cpu")
     c.add_argument("--frames", type=int, default=8)
+    c.add_argument("--threads", type=int, default=None)
+    c.add_argument("--standing", default="bottom")
     c.add_argument("--no-appearance", action="store_true", default=True)
     args = ap.parse_args(argv)
     {"cardboard": bench_cardboard, "geometry": bench_geometry, "detector": bench_detector, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)

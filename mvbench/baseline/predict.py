@@ -61,7 +61,9 @@ class Predictor:
             if ds.grid.to_dict() != self.ckpt["grid"]:
                 raise UsageError(f"dataset grid {ds.grid.to_dict()['shape']} differs from the checkpoint's "
                                  f"{self.ckpt['grid']['shape']}", ds.root)
-            self._pipe = FramePipeline(ds, self.config, self.regressor)
+            # the classical detector's background model comes from the training frames, as in training
+            self._pipe = FramePipeline(ds, self.config, self.regressor,
+                                       detector_frames=self.ckpt.get("fit_frames") or None)
         return self._pipe
 
     def heatmap(self, ds, frame: int, seed: int = 0) -> np.ndarray:

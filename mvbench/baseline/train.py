@@ -178,7 +178,7 @@ def score(gt, pred, frames, compat: str = "strict") -> dict:
 def train_standing(ds, cfg: dict, frames, seed: int, quiet: bool = False) -> StandingRegressor:
     """Fit the standing-point regressor on the boxes of ``frames`` (the same box source and noise
     as the detector network sees) against the projected annotated positions."""
-    pipe = FramePipeline(ds, {**cfg, "standing": "oracle", "appearance": False})
+    pipe = FramePipeline(ds, {**cfg, "standing": "oracle", "appearance": False}, detector_frames=frames)
     bs, vs, feet = [], [], []
     for f in frames:
         fb = pipe.boxes(f, box_seed(seed, 0))

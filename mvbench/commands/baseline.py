@@ -57,7 +57,7 @@ def baseline_cmd():
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt.")
 @click.option("--force", is_flag=True, help="Replace an existing run folder's files.")
 @click.option("--device", default=None, help="torch device (default: cuda when available, else cpu).")
-@click.option("--threads", type=int, default=None, help="torch CPU threads.")
+@click.option("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine).")
 @click.option("--quiet", is_flag=True)
 def train_cmd(root, out, config, epochs, seed, no_appearance, depth, sample_rate, height, standing, jitter, miss,
               false_, boxes, max_frames, resume, force, device, threads, quiet):
@@ -83,9 +83,13 @@ def train_cmd(root, out, config, epochs, seed, no_appearance, depth, sample_rate
 @ablation_options
 @click.option("--force", is_flag=True, help="Overwrite OUT.")
 @click.option("--device", default=None)
+@click.option("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine).")
 def predict_cmd(root, ckpt, split, out, threshold, seed, depth, sample_rate, height, standing, jitter, miss, false_,
-                boxes, force, device):
+                boxes, force, device, threads):
     """Detect people in ROOT's SPLIT with a trained baseline; writes an `mvbench eval` file."""
+    if threads:
+        import torch
+        torch.set_num_threads(int(threads))
     from ..baseline.predict import predict
     noise = {k: v for k, v in (("jitter", jitter), ("miss", miss), ("false", false_)) if v is not None}
     df = predict(root, ckpt, split=split, out=out, threshold=threshold, seed=seed, force=force, device=device,
