@@ -232,3 +232,20 @@ def test_background_detector_finds_people_on_a_static_scene():
     found = sorted(map(tuple, fb.boxes.astype(int).tolist()))
     assert found == [(20, 20, 32, 60), (100, 50, 112, 100)]
     assert np.isnan(fb.truth_xy).all() and (fb.views == 0).all()
+
+
+def test_coverage_channels_feed_the_network(one_thread):
+    torch = one_thread
+    from mvbench.baseline.model import MvCHMNet
+    from mvbench.baseline.pillars import coverage_map
+    from mvbench.geometry import Camera
+    R = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0.0]])  # looking along +Y
+    cam = Camera(np.array([[500, 0, 320], [0, 500, 240], [0, 0, 1.0]]), R, -R @ np.array([1.5, -3.0, 2.0]),
+                 image_size=(640, 480))
+    cov = coverage_map([cam], PG)
+    assert cov.shape == (2, 30, 40) and set(np.unique(cov)) <= {0.0, 1.0}
+    assert cov[0, 15, 35] == 1.0 and cov[0, 0, 0] == 0.0  # in front and far / beside the camera
+    net = MvCHMNet(6, PG.shape, pfn=8, blocks=(8, 8, 8), layers=(1, 1, 1), up=4, head=4, coverage=cov)
+    out = net(torch.randn(10, 6), torch.randint(0, PG.n_cells, (10,)), 1)
+    assert out.shape == (1, 30, 40)
+    assert "coverage" in net.state_dict()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-DEMO_TRAIN = {"config": "tiny", "epochs": 2}
+DEMO_TRAIN = {"config": "tiny", "epochs": 2, "threads": 1}
 
 
 def _run_dir(ds) -> Path:

@@ -56,13 +56,21 @@ class MvCHMNet(nn.Module):
     """Pillar features -> BEV logits (B, nx, ny)."""
 
     def __init__(self, in_dim: int, shape: tuple[int, int], pfn: int = 64,
-                 blocks=(64, 128, 256), layers=(3, 5, 5), up: int = 128, head: int = 128):
+                 blocks=(64, 128, 256), layers=(3, 5, 5), up: int = 128, head: int = 128,
+                 coverage=None):
         super().__init__()
         self.shape = (int(shape[0]), int(shape[1]))
+        # optional static BEV channels (an mvbench extension, off in the paper's config): the
+        # fraction of cameras that see each cell, so that the network can tell a two-view person
+        # in a two-camera corner from a two-board ghost where five cameras look
+        if coverage is not None:
+            self.register_buffer("coverage", torch.as_tensor(coverage, dtype=torch.float32)[None])
+        else:
+            self.coverage = None
         self.pfn = PillarNet(in_dim, pfn, self.shape)
         self.blocks = nn.ModuleList()
         self.ups = nn.ModuleList()
-        cin = pfn
+        cin = pfn + (0 if coverage is None else int(len(coverage)))
         for i, (c, n) in enumerate(zip(blocks, layers)):
             mods = _conv(cin, c, stride=2)
             for _ in range(n - 1):
@@ -80,6 +88,8 @@ class MvCHMNet(nn.Module):
 
     def forward(self, features, index, batch_size: int) -> torch.Tensor:
         x = self.pfn(features, index, batch_size)
+        if self.coverage is not None:
+            x = torch.cat([x, self.coverage.expand(batch_size, -1, -1, -1)], dim=1)
         nx, ny = self.shape
         px, py = (-nx) % self.stride, (-ny) % self.stride
         if px or py:
@@ -92,7 +102,9 @@ class MvCHMNet(nn.Module):
         return y[:, 0, :nx, :ny]
 
 
-def build_model(config: dict, in_dim: int, shape) -> MvCHMNet:
-    """The network of a training config (see :data:`mvbench.baseline.train.CONFIGS`)."""
+def build_model(config: dict, in_dim: int, shape, coverage=None) -> MvCHMNet:
+    """The network of a training config (see :data:`mvbench.baseline.train.CONFIGS`);
+    ``coverage`` (E, nx, ny) static channels when ``config['coverage']`` is on."""
     return MvCHMNet(in_dim, shape, pfn=config["pfn"], blocks=tuple(config["blocks"]),
-                    layers=tuple(config["layers"]), up=config["up"], head=config["head"])
+                    layers=tuple(config["layers"]), up=config["up"], head=config["head"],
+                    coverage=coverage if config.get("coverage") else None)

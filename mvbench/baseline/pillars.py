@@ -116,3 +116,17 @@ def pillarise(xyz, rgb, pgrid: PillarGrid, max_points: int = 32, appearance: boo
     feats = np.concatenate(parts, axis=1).astype(np.float32) if len(sel) else \
         np.zeros((0, feature_dim(appearance)), np.float32)
     return Pillars(feats, flat.astype(np.int64))
+
+
+def coverage_map(cameras, pgrid: PillarGrid, heights=(0.0, 1.7)) -> np.ndarray:
+    """(len(heights), nx, ny) float32: the fraction of cameras in whose image the pillar centre
+    at each height projects (an optional static input of the network)."""
+    nx, ny = pgrid.shape
+    gx, gy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    xy = pgrid.centre_of(gx.ravel(), gy.ravel())
+    out = np.zeros((len(heights), nx * ny), np.float32)
+    for k, z in enumerate(heights):
+        pts = np.c_[xy, np.full(len(xy), z)]
+        for cam in cameras:
+            out[k] += cam.in_image(cam.project(pts)).astype(np.float32)
+    return (out / max(len(cameras), 1)).reshape(len(heights), nx, ny)

@@ -34,7 +34,10 @@ class Predictor:
         self.regressor = StandingRegressor.from_state(ckpt["standing"]) if ckpt.get("standing") else None
         self.pgrid = PillarGrid.from_dict(ckpt["pillar_grid"])
         self.device = torch.device(device or "cpu")
-        self.model = build_model(self.config, ckpt["in_dim"], self.pgrid.shape).to(self.device)
+        cov = None
+        if self.config.get("coverage"):  # the buffer's values come from the state dict
+            cov = np.zeros((2, *self.pgrid.shape), np.float32)
+        self.model = build_model(self.config, ckpt["in_dim"], self.pgrid.shape, cov).to(self.device)
         self.model.load_state_dict(ckpt["model"])
         self.model.eval()
         self.threshold = float(ckpt["threshold"])

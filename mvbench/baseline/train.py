@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import OutputExistsError, UsageError
 from .boxes import BackgroundDetector, DetectionsFile, FrameBoxes, OracleNoise, match_truth, oracle_boxes
 from .cardboard import build_cardboards, parse_height
-from .pillars import PillarGrid, feature_dim, pillarise
+from .pillars import PillarGrid, coverage_map, feature_dim, pillarise
 from .standing import METHODS, StandingRegressor, projected_truth, standing_points
 from .targets import gaussian_targets
 
@@ -34,7 +34,7 @@ _COMMON = {
     "height": "box", "appearance": True, "standing": "learned",
     "boxes": "oracle", "noise": {"jitter": 4.0, "miss": 0.1, "false": 0.05}, "min_score": 0.3,
     "layers": [3, 5, 5], "wd": 5e-3, "sigma": 2 ** 0.5, "kernel": 17, "loss_norm": "centernet",
-    "nms": 7, "refine": True, "val_fraction": 0.1, "thresholds": [round(t, 2) for t in np.arange(0.2, 0.96, 0.05)],
+    "nms": 7, "refine": True, "coverage": False, "val_fraction": 0.1, "thresholds": [round(t, 2) for t in np.arange(0.2, 0.96, 0.05)],
 }
 
 #: Named configs. 'paper': the authors' sizes (every box pixel, 64/128/256 channels,
@@ -288,7 +288,7 @@ def train(root, out, config: str = "cpu", epochs: int | None = None, seed: int =
     pipe = FramePipeline(ds, cfg, regressor, detector_frames=fit_frames)
     pg = pipe.pgrid
     in_dim = feature_dim(bool(cfg["appearance"]))
-    model = build_model(cfg, in_dim, pg.shape).to(dev)
+    model = build_model(cfg, in_dim, pg.shape, coverage_map(ds.cameras, pg) if cfg.get("coverage") else None).to(dev)
     opt = torch.optim.Adam(model.parameters(), lr=float(cfg["lr"]), weight_decay=float(cfg["wd"]))
     start_epoch, best = 0, {"MODA": -math.inf}
     if state is not None:

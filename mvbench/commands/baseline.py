@@ -53,6 +53,8 @@ def baseline_cmd():
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--no-appearance", is_flag=True, help="Geometry only: no RGB point features (datasets without images).")
 @ablation_options
+@click.option("--coverage", is_flag=True, default=None,
+              help="mvbench extension: give the network the per-cell fraction of cameras that see it.")
 @click.option("--max-frames", type=int, default=None, help="Train on this many evenly spaced frames (quick runs).")
 @click.option("--resume", is_flag=True, help="Continue from RUN/last.pt.")
 @click.option("--force", is_flag=True, help="Replace an existing run folder's files.")
@@ -60,13 +62,13 @@ def baseline_cmd():
 @click.option("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine).")
 @click.option("--quiet", is_flag=True)
 def train_cmd(root, out, config, epochs, seed, no_appearance, depth, sample_rate, height, standing, jitter, miss,
-              false_, boxes, max_frames, resume, force, device, threads, quiet):
+              false_, boxes, coverage, max_frames, resume, force, device, threads, quiet):
     """Train on ROOT's train split (validating on its last 10 %), writing RUN/model.pt."""
     from ..baseline.train import train
     path = train(root, out, config=config, epochs=epochs, seed=seed, resume=resume, force=force,
                  no_appearance=no_appearance, standing=standing, height=height, sample_rate=sample_rate,
                  boxes=boxes, jitter=jitter, miss=miss, false=false_, depth=depth, max_frames=max_frames,
-                 device=device, threads=threads, quiet=quiet)
+                 device=device, threads=threads, quiet=quiet, coverage=coverage)
     import os
     if os.environ.get("RANK", "0") == "0":  # under torchrun only rank 0 reports
         click.echo(f"model: {path}")
