@@ -165,6 +165,16 @@ def test_rgb_is_read_at_the_point_pixels():
     np.testing.assert_allclose(cb.rgb[:, 1], np.floor(uv[:, 1]) % 256, atol=1.01)
 
 
+def test_rgb_from_a_resized_image_is_looked_up_at_scaled_pixels():
+    xy, h = people_in_view(CAM, np.random.default_rng(9), 1)[0]
+    box, sp, _ = person_board(CAM, xy, h)
+    half = np.zeros((540, 960, 3), np.uint8)
+    half[:, :, 0] = np.arange(960) % 256
+    cb = build_cardboards([CAM], box[None], [0], sp[None], images=[half], rate=0.5, grid=GRID, rng=0)
+    uv = CAM.project(cb.xyz.astype(np.float64))
+    np.testing.assert_allclose(cb.rgb[:, 0], np.floor(uv[:, 0] / 2) % 256, atol=1.01)
+
+
 def test_fixed_height_changes_the_head_and_validates_its_argument():
     xy, h = people_in_view(CAM, np.random.default_rng(8), 1)[0]
     box, sp, _ = person_board(CAM, xy, h)

@@ -196,8 +196,9 @@ def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=No
 
     # ---- per point: jittered stratified sample along each row ----------------------------
     # Each row keeps floor(rate * width + U) points (unbiased); point j of a row lies at
-    # u = x0 + (j + U_j) * width / m_row: stratified, uniform, no duplicates. float32 / int32 and
-    # np.take: this block is the hot path (~1e6 points for a 1080p Wildtrack frame).
+    # u = x0 + (j + U_j) * width / m_row: stratified, uniform, no duplicates. Points are ordered
+    # by row, so per-row values expand with np.repeat (sequential, ~4x faster than a gather);
+    # float32 / int32: this block is the hot path (~1e6 points for a 1080p Wildtrack frame).
     nc_row = np.take(nc, row_box)
     m_row = np.floor(rate * nc_row + rng.random(R)).astype(np.int64)
     if rate >= 1.0:
@@ -206,20 +207,23 @@ def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=No
     N = int(pt_start[-1])
     idx_t = np.int32 if max(N, R) < 2**31 - 1 else np.int64
     g = np.repeat(np.arange(R, dtype=idx_t), m_row)
-    jj = np.arange(N, dtype=np.float32) - np.take(pt_start[:-1].astype(np.float32), g)
+
+    def per_point(a, dtype=np.float32):
+        return np.repeat(np.asarray(a, dtype=dtype), m_row, axis=0)
+
+    jj = np.arange(N, dtype=np.float32) - per_point(pt_start[:-1])
     jj += rng.random(N, dtype=np.float32) if rate < 1.0 else np.float32(0.5)
     step = np.where(m_row > 0, (x1[sel] - x0[sel])[row_box] / np.maximum(m_row, 1), 0.0)
-    u = np.take(x0[sel][row_box].astype(np.float32), g) + jj * np.take(step.astype(np.float32), g)
+    u = per_point(x0[sel][row_box]) + jj * per_point(step)
     if depth == "rows":
-        xyz = np.take(base.astype(np.float32), g, axis=0)
-        xyz += u[:, None] * np.take(slope.astype(np.float32), g, axis=0)
+        xyz = per_point(base)
+        xyz += u[:, None] * per_point(slope)
         z_pt = None
     else:
-        z_pt = np.maximum(np.take(num[row_box].astype(np.float32), g)
-                          / (np.take(n_ray.astype(np.float32), g) + u * np.take(n_col[row_box].astype(np.float32), g)), 0.05)
-        ray = np.take(ray_row.astype(np.float32), g, axis=0)
-        ray += u[:, None] * np.take(M[row_box, :, 0].astype(np.float32), g, axis=0)
-        xyz = np.take(C[row_box].astype(np.float32), g, axis=0) + z_pt[:, None] * ray
+        z_pt = np.maximum(per_point(num[row_box]) / (per_point(n_ray) + u * per_point(n_col[row_box])), 0.05)
+        ray = per_point(ray_row)
+        ray += u[:, None] * per_point(M[row_box, :, 0])
+        xyz = per_point(C[row_box]) + z_pt[:, None] * ray
 
     distorted = [int(v) for v in np.unique(vb) if cameras[int(v)].has_distortion]
     if distorted:  # slow path: exact rays through the lens model for distorted cameras
@@ -236,7 +240,8 @@ def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=No
     if images is not None:
         rgb = np.zeros((N, 3), np.uint8)
         ui = u.astype(idx_t)  # u >= 0: truncation is floor
-        vi = np.take(v_row.astype(np.float32), g).astype(idx_t)
+        vi = per_point(np.floor(v_row), idx_t)
+        v_pt = None
         first_row = row_start[np.searchsorted(vb, np.unique(vb))]  # boxes are sorted by view
         bounds = np.append(pt_start[first_row], N)
         for q, v in enumerate(np.unique(vb)):
@@ -251,7 +256,9 @@ def build_cardboards(cameras: list[Camera], boxes, views, standing, *, images=No
             else:  # a resized copy of the image (e.g. cached at 1 / pitch): scale the lookup
                 sx, sy = np.float32(w_ / cw), np.float32(h_ / ch)
                 ur = (u[lo:hi] * sx).astype(idx_t)
-                vr = (np.take(v_row.astype(np.float32), g[lo:hi]) * sy).astype(idx_t)
+                if v_pt is None:
+                    v_pt = per_point(v_row)
+                vr = (v_pt[lo:hi] * sy).astype(idx_t)
                 flat = np.minimum(vr, h_ - 1) * w_ + np.minimum(ur, w_ - 1)
             rgb[lo:hi] = np.take(img.reshape(-1, img.shape[2])[:, :3], flat, axis=0)
     return Cardboards(xyz, rgb, ok, foot, head, g, sel[row_box].astype(np.int32))
