@@ -3,6 +3,7 @@
     python tools/bench_baseline.py cardboard            # cardboards of a Wildtrack-size frame
     python tools/bench_baseline.py geometry             # cardboard vs true person plane, real rig
     python tools/bench_baseline.py detector --root SYNTH  # the classical detector's 2D recall/precision
+    python tools/bench_baseline.py recall-by-views --root ROOT --pred PRED  # recall vs views with a box
     python tools/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
     python tools/bench_baseline.py train-memory [--config cpu] [--frames 8]
 
@@ -159,6 +160,27 @@ def bench_detector(args):
           f"{1000 * dt / len(frames):.0f} ms per frame")
 
 
+def bench_recall_by_views(args):
+    """Recall of a prediction file split by how many views have a box of the person."""
+    from mvbench.datasets import load_dataset
+    from mvbench.evaluation import evaluate
+    from mvbench.formats import read_detections
+    ds = load_dataset(args.root)
+    frames = ds.split("test")
+    gt = ds.ground_truth("test")
+    r = evaluate(gt, read_detections(args.pred, grid=ds.grid), frames=frames)
+    hit = np.zeros(len(gt), bool)
+    hit[r.matches["gt"].to_numpy()] = True
+    views = np.empty(len(gt), int)
+    for i, (f, pid) in enumerate(zip(gt["frame"], gt["id"])):
+        a = ds.annotations(f)
+        k = int(np.flatnonzero(a.ids == pid)[0])
+        views[i] = int((~np.isnan(a.boxes[k, :, 0])).sum())
+    parts = [f"{k} views: {hit[views == k].mean() * 100:.0f} % of {(views == k).sum()}"
+             for k in range(1, ds.n_views + 1) if (views == k).any()]
+    print(f"recall by views with a box ({args.pred}, MODA {r.metrics['MODA']:.1f}): " + "; ".join(parts))
+
+
 def bench_inference(args):
     import torch
     if args.threads:
@@ -207,6 +229,9 @@ def main(argv=None):
     d = sub.add_parser("detector")
     d.add_argument("--root", required=True)
     d.add_argument("--frames", type=int, default=20)
+    rv = sub.add_parser("recall-by-views")
+    rv.add_argument("--root", required=True)
+    rv.add_argument("--pred", required=True)
     b = sub.add_parser("inference")
     b.add_argument("--ckpt", required=True)
     b.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
@@ -220,7 +245,7 @@ def main(argv=None):
     c.add_argument("--standing", default="bottom")
     c.add_argument("--no-appearance", action="store_true", default=True)
     args = ap.parse_args(argv)
-    {"cardboard": bench_cardboard, "geometry": bench_geometry, "detector": bench_detector, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
+    {"cardboard": bench_cardboard, "geometry": bench_geometry, "detector": bench_detector, "recall-by-views": bench_recall_by_views, "inference": bench_inference, "train-memory": bench_train_memory}[args.what](args)
 
 
 if __name__ == "__main__":
