@@ -234,7 +234,6 @@ def train(root, out, config: str = "cpu", epochs: int | None = None, seed: int =
 
     from ..datasets import load_dataset
     from ..fileio import write_json
-    from .decode import decode, detections_table
     from .model import build_model
     from .targets import focal_loss
 

@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import click
 
-from ..errors import UsageError
-
 
 def _height(ctx, param, value):
     if value is None:
