@@ -120,7 +120,7 @@ def test_network_output_matches_the_grid_and_learns(one_thread):
         loss = focal_loss(net(feats, index, 2), target)
         first = float(loss.detach()) if first is None else first
         opt.zero_grad(); loss.backward(); opt.step()
-    assert float(loss) < first
+    assert float(loss.detach()) < first
 
 
 def test_standing_points_bottom_and_oracle():
