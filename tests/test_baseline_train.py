@@ -75,3 +75,23 @@ def test_predict_rejects_impossible_ablations(trained, wildtrack_root, tmp_path)
     rc = run(["baseline", "predict", str(wildtrack_root), "--ckpt", str(tmp_path / "none.pt"),
               "--out", str(tmp_path / "p.csv")])
     assert rc == 2
+
+
+def test_predict_from_a_detections_file(trained, wildtrack_root, tmp_path):
+    from mvbench.baseline.predict import predict
+    from mvbench.datasets import load_dataset
+    from mvbench.detections2d import detections_from_annotations, write_detections2d
+    ds = load_dataset(wildtrack_root)
+    dets = tmp_path / "dets.csv"
+    write_detections2d(dets, detections_from_annotations(ds, frames=[1800, 1805]))
+    a = predict(wildtrack_root, trained / "model.pt", frames=[1800, 1805], threshold=0.0, boxes=str(dets))
+    b = predict(wildtrack_root, trained / "model.pt", frames=[1800, 1805], threshold=0.0, boxes="oracle",
+                noise={"jitter": 0.0, "miss": 0.0, "false": 0.0})
+    assert len(a) > 0
+    # the same boxes from a file or from the noiseless oracle give the same detections
+    np.testing.assert_allclose(a[["x", "y"]].to_numpy(), b[["x", "y"]].to_numpy(), atol=1e-6)
+    empty = tmp_path / "none.csv"
+    write_detections2d(empty, detections_from_annotations(ds, frames=[1800]).iloc[:0])
+    c = predict(wildtrack_root, trained / "model.pt", frames=[1800], threshold=0.0, boxes=str(empty))
+    # no boxes, no points: the heatmap is the network's empty-scene output, below the boxes' peaks
+    assert set(c["frame"]) <= {1800} and c["score"].max() <= a["score"].max()
