@@ -172,8 +172,21 @@ def _views_seeing(cams, xy, height: float = 1.7) -> int:
     return n
 
 
-#: name -> function(ds, frames, seed) -> DataFrame(frame, x, y, score); the demo uses PREDICTORS[METHOD]
-PREDICTORS = {METHOD: predict_votes, "box-clusters": predict_geometric}
+def predict_mvchm(ds, frames, seed: int = 0):
+    """The reference MvCHM baseline (mvbench.baseline), trained once on the set's train split."""
+    from .baseline.demo import predict_mvchm as run
+    return run(ds, frames, seed=seed)
+
+
+MVCHM = "mvchm-baseline"
+#: name -> function(ds, frames, seed) -> DataFrame(frame, x, y, score)
+PREDICTORS = {MVCHM: predict_mvchm, METHOD: predict_votes, "box-clusters": predict_geometric}
+
+
+def default_methods() -> list[str]:
+    """The MvCHM baseline and the geometric baseline when torch is installed, else the latter."""
+    import importlib.util
+    return [MVCHM, METHOD] if importlib.util.find_spec("torch") else [METHOD]
 
 
 def predict(ds, frames, method: str = METHOD, seed: int = 0):
@@ -214,7 +227,7 @@ def _frame(table):
     return table if hasattr(table, "iloc") else table.to_pandas()
 
 
-def plot_bev(ds, report, frame: int, path: Path) -> Path:
+def plot_bev(ds, report, frame: int, path: Path, method_index: int = 0) -> Path:
     """Top view of one frame: area, cameras and their fields of view, GT (matched / missed),
     predictions (TP / FP), people outside the area."""
     import matplotlib
@@ -222,7 +235,7 @@ def plot_bev(ds, report, frame: int, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    m = report.methods[0]
+    m = report.methods[method_index]
     gt, pred, res = _frame(report.gt), _frame(m.pred), m.result
     gsel = np.flatnonzero((gt["frame"] == frame).to_numpy())
     psel = np.flatnonzero((pred["frame"] == frame).to_numpy())
@@ -274,14 +287,14 @@ def plot_bev(ds, report, frame: int, path: Path) -> Path:
     return path
 
 
-def draw_overlay(ds, report, frame: int, path: Path, cols: int = 2) -> Path:
+def draw_overlay(ds, report, frame: int, path: Path, cols: int = 2, method_index: int = 0) -> Path:
     """Every view of one frame: annotated boxes (green), outside people's boxes (grey),
     predicted positions drawn as 1.7 m posts (red, foot dot)."""
     import cv2
 
     from .imageio import encode_image
 
-    m = report.methods[0]
+    m = report.methods[method_index]
     pred = _frame(m.pred)
     pred = pred[pred["frame"] == frame]
     people = ds.people(frame)
@@ -317,15 +330,20 @@ def draw_overlay(ds, report, frame: int, path: Path, cols: int = 2) -> Path:
 
 
 # ---- the demo -----------------------------------------------------------------------------------
-def demo(out=DEFAULT_OUT, method: str = METHOD, seed: int = 0, bootstrap: int = 1000, echo=print,
+def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, echo=print,
          synth_args: dict | None = None) -> dict:
-    """Run the demo into ``out``; returns {'report', 'paths', 'seconds'}. Re-running reuses the
-    synthetic set and replaces the predictions, scores and pictures."""
+    """Run the demo into ``out``; returns {'report', 'paths', 'seconds'}. ``methods``: names in
+    :data:`PREDICTORS` (default :func:`default_methods`); the pictures show the first. Re-running
+    reuses the synthetic set (and the trained baseline) and replaces predictions, scores, pictures."""
     from . import report as rep
     from .datasets import load_dataset
     from .evaluation.run import evaluate_files
     from .formats import write_detections
 
+    methods = list(methods or default_methods())
+    for m in methods:
+        if m not in PREDICTORS:
+            raise UsageError(f"unknown demo method {m!r}", hint="use one of " + ", ".join(PREDICTORS))
     t0 = time.perf_counter()
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -335,27 +353,32 @@ def demo(out=DEFAULT_OUT, method: str = METHOD, seed: int = 0, bootstrap: int = 
     ds = load_dataset(data)
     test = ds.split("test")
     t1 = time.perf_counter()
-    pred = predict(ds, test, method, seed=seed)
-    pred_path = out / "predictions" / f"{method}.csv"
-    pred_path.parent.mkdir(parents=True, exist_ok=True)
-    write_detections(pred, pred_path, "csv", force=True)
-    echo(f"predictions: {len(pred)} detections on the {len(test)} test frames ({test[0]}..{test[-1]}) "
-         f"from {method}")
+    pred_paths = []
+    for method in methods:
+        pred = predict(ds, test, method, seed=seed)
+        pred_path = out / "predictions" / f"{method}.csv"
+        pred_path.parent.mkdir(parents=True, exist_ok=True)
+        write_detections(pred, pred_path, "csv", force=True)
+        pred_paths.append(pred_path)
+        echo(f"predictions: {len(pred)} detections on the {len(test)} test frames ({test[0]}..{test[-1]}) "
+             f"from {method}")
     t2 = time.perf_counter()
-    report = evaluate_files([str(pred_path)], root=str(data), split="test", bootstrap=bootstrap, seed=seed,
-                            command=f"mvbench eval {pred_path} --root {data}")
+    listed = " ".join(str(p) for p in pred_paths)
+    report = evaluate_files([str(p) for p in pred_paths], root=str(data), split="test", bootstrap=bootstrap,
+                            seed=seed, command=f"mvbench eval {listed} --root {data}")
     echo("")
     echo(rep.table(report))
     echo("")
-    paths = {"data": data, "predictions": pred_path}
+    paths = {"data": data, **{f"predictions ({m})": p for m, p in zip(methods, pred_paths)}}
     paths["scores"] = out / "eval.json"
     paths["scores"].write_text(json.dumps(rep.json_document(report), indent=2, sort_keys=True) + "\n")
     t3 = time.perf_counter()
-    # the pictures: the test frame with the most people
-    pf = report.methods[0].result.per_frame
+    # the pictures: the first method, on the test frame with the most people
+    first = next(i for i, m in enumerate(report.methods) if m.name == methods[0])
+    pf = report.methods[first].result.per_frame
     frame = int(pf.sort_values(["n_gt", "frame"], ascending=[False, True]).iloc[0]["frame"])
-    paths["bev"] = plot_bev(ds, report, frame, out / f"bev_frame{frame}.png")
-    paths["overlay"] = draw_overlay(ds, report, frame, out / f"overlay_frame{frame}.png")
+    paths["bev"] = plot_bev(ds, report, frame, out / f"bev_frame{frame}.png", method_index=first)
+    paths["overlay"] = draw_overlay(ds, report, frame, out / f"overlay_frame{frame}.png", method_index=first)
     t4 = time.perf_counter()
     seconds = {"data": t_data, "predict": t2 - t1, "eval": t3 - t2, "pictures": t4 - t3, "total": t4 - t0}
     echo("wrote:")
@@ -363,5 +386,5 @@ def demo(out=DEFAULT_OUT, method: str = METHOD, seed: int = 0, bootstrap: int = 
     for k, p in paths.items():
         echo(f"  {k.ljust(width)}  {p}")
     echo(f"done in {seconds['total']:.1f} s. Score the predictions yourself with:\n"
-         f"  mvbench eval {pred_path} --root {data}")
+         f"  mvbench eval {listed} --root {data}")
     return {"report": report, "paths": paths, "seconds": seconds, "frame": frame}

@@ -10,7 +10,7 @@ pytest.importorskip("cv2")
 pytest.importorskip("matplotlib")
 
 from mvbench.datasets import load_dataset  # noqa: E402
-from mvbench.demo import demo, predict, predict_geometric, predict_votes  # noqa: E402
+from mvbench.demo import default_methods, demo, predict, predict_geometric, predict_votes  # noqa: E402
 from mvbench.evaluation import evaluate  # noqa: E402
 
 SMALL = {"rig": "wildtrack", "frames": 20, "people": 12, "outside": 4, "scale": 0.25, "seed": 0,
@@ -30,14 +30,24 @@ def test_demo_prints_the_four_metrics_with_confidence_intervals(ran):
     for word in ("MODA", "MODP", "precision", "recall", "95% CI"):
         assert word in text
     doc = json.loads((out / "eval.json").read_text())
-    m = doc["methods"][0]
-    assert m["name"] == "geometric-baseline" and set(m["metrics"]) == {"MODA", "MODP", "precision", "recall"}
-    assert m["ci"]["MODA"][0] <= m["metrics"]["MODA"] <= m["ci"]["MODA"][1]
+    assert {m["name"] for m in doc["methods"]} == set(default_methods())
+    for m in doc["methods"]:
+        assert set(m["metrics"]) == {"MODA", "MODP", "precision", "recall"}
+        assert m["ci"]["MODA"][0] <= m["metrics"]["MODA"] <= m["ci"]["MODA"][1]
+        assert m["name"] in text
+
+
+def test_demo_runs_the_mvchm_baseline_when_torch_is_there(ran):
+    pytest.importorskip("torch")
+    out, res, text = ran
+    assert default_methods()[0] == "mvchm-baseline"
+    assert (out / "mvchm-demo-run" / "model.pt").is_file()
+    assert len(res["report"].methods) == 2 and "P(" in text or "p_a_better" in (out / "eval.json").read_text()
 
 
 def test_demo_writes_everything_and_says_where(ran):
     out, res, text = ran
-    for key in ("data", "predictions", "scores", "bev", "overlay"):
+    for key in ("data", *(f"predictions ({m})" for m in default_methods()), "scores", "bev", "overlay"):
         p = res["paths"][key]
         assert p.exists() and str(p) in text
     assert res["paths"]["bev"].stat().st_size > 10_000 and res["paths"]["overlay"].stat().st_size > 10_000
@@ -49,7 +59,7 @@ def test_demo_reuses_its_cached_dataset(ran):
     out, res, _ = ran
     marker = (out / "data" / "mvbench_synth.json").stat().st_mtime_ns
     lines = []
-    demo(out, bootstrap=50, echo=lines.append, synth_args=SMALL)
+    demo(out, methods=["geometric-baseline"], bootstrap=50, echo=lines.append, synth_args=SMALL)
     assert any("cached" in s for s in lines)
     assert (out / "data" / "mvbench_synth.json").stat().st_mtime_ns == marker
 
@@ -57,8 +67,9 @@ def test_demo_reuses_its_cached_dataset(ran):
 def test_demo_scores_match_mvbench_eval_on_the_written_file(ran):
     out, res, _ = ran
     from mvbench.evaluation.run import evaluate_files
-    rep = evaluate_files([str(res["paths"]["predictions"])], root=str(res["paths"]["data"]), bootstrap=0)
-    assert rep.methods[0].result.metrics == res["report"].methods[0].result.metrics
+    for m in res["report"].methods:
+        rep = evaluate_files([str(res["paths"][f"predictions ({m.name})"])], root=str(res["paths"]["data"]), bootstrap=0)
+        np.testing.assert_equal(rep.methods[0].result.metrics, m.result.metrics)  # NaN == NaN here
 
 
 def test_geometric_baseline_is_near_perfect_on_clean_boxes(ran):

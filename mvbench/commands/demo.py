@@ -9,17 +9,21 @@ import click
               help="Folder for the cached synthetic set (data/), predictions, scores and pictures.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the box noise and the bootstrap.")
 @click.option("--bootstrap", default=1000, show_default=True, type=int, help="Bootstrap resamples for the CIs.")
-def demo_cmd(out, seed, bootstrap):
+@click.option("--method", "methods", multiple=True, metavar="NAME",
+              help="Predictor(s) to run: mvchm-baseline, geometric-baseline, box-clusters (repeatable; "
+                   "default: mvchm-baseline and geometric-baseline, the latter alone without torch).")
+def demo_cmd(out, seed, bootstrap, methods):
     """Run the whole pipeline on a built-in synthetic demo, no download needed.
 
-    Generates (once; cached in OUT/data) a 100-frame Wildtrack-like synthetic set, predicts its
-    test split with mvbench's geometric baseline (noisy annotated boxes -> ground-plane votes
-    of every view -> peaks), scores it as `mvbench eval` does (MODA, MODP, precision, recall with
-    bootstrap confidence intervals), and writes a bird's-eye-view plot and a per-view overlay
-    of one test frame. Prints where everything went.
+    Generates (once; cached in OUT/data) a 100-frame Wildtrack-like synthetic set, trains the
+    reference MvCHM baseline on its train split (small CPU config, cached in OUT/mvchm-demo-run),
+    predicts the test split with it and with the geometric baseline (noisy annotated boxes ->
+    ground-plane votes of every view -> peaks), scores both as `mvbench eval` does (MODA, MODP,
+    precision, recall with bootstrap confidence intervals, paired comparison), and writes a
+    bird's-eye-view plot and a per-view overlay of one test frame. Prints where everything went.
     """
     from ..demo import demo
-    demo(out, seed=seed, bootstrap=bootstrap, echo=click.echo)
+    demo(out, methods=list(methods) or None, seed=seed, bootstrap=bootstrap, echo=click.echo)
 
 
 demo_cmd.name = "demo"
