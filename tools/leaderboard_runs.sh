@@ -20,6 +20,15 @@ RUNS=(
 "mvchm-all-res|MvCHM (released all_res.txt)|J. Ma, Z. Duan, L. Zheng, C. Nguyen. Multiview Detection with Cardboard Human Modeling. ACCV 2024. arXiv:2207.02013.|Jiahao-Ma/MvCHM lib/evaluation/pyeval/all_res.txt (adfc74d); also committed in mvRPN-det in 2021, so possibly not the paper's final output|$P/mvchm_wildtrack/all_res.txt --format mvchm --root $WT"
 "mvaug-model736|MVAug (released model_736 predictions)|M. Engilberge, H. Shi, Z. Wang, P. Fua. Two-level Data Augmentation for Calibrated Multi-view Detection. WACV 2023. arXiv:2210.10756.|cvlab-epfl/MVAug detection_results/model_736/model_736_epoch_6_pred_0.txt (e24e10c)|$P/mvaug_wildtrack/model_736_epoch_6_pred_0.txt --format mvaug --root $WT"
 )
+# the MvCHM baseline's own predictions (mvbench baseline predict; see docs/baseline.md), kept in
+# leaderboard/predictions/ because they are mvbench outputs, not released files
+BL=leaderboard/predictions
+BL_CITE="mvbench reference re-implementation of MvCHM (Ma et al., ACCV 2024), docs/baseline.md"
+BL_NOTE="geometry only (no images here): boxes = the annotated boxes with the oracle noise model (4 px edges, 10 % misses, 5 % false boxes), cpu config, 6 epochs, seed 0; not a detector-based result"
+RUNS+=(
+"mvbench-mvchm-baseline-learned|mvbench MvCHM baseline (learned standing points)|$BL_CITE|$BL_NOTE|$BL/mvbench-mvchm-baseline-learned-wildtrack.txt --format mvdet --root $WT"
+"mvbench-mvchm-baseline-bottom|mvbench MvCHM baseline (box-bottom standing points)|$BL_CITE|$BL_NOTE|$BL/mvbench-mvchm-baseline-bottom-wildtrack.txt --format mvdet --root $WT"
+)
 MVX_RUNS=(
 "mvdet-early-mvx|MVDet (early MultiviewX model, devkit test.txt)|Y. Hou, L. Zheng, S. Gould. Multiview Detection with Feature Perspective Transformation. ECCV 2020. arXiv:2007.07247.|hou-yz/MVDet motchallenge-devkit/test.txt (6ce4b26), an early weak model committed in 2020-03; not the paper's 83.9|$P/mvdet_multiviewx_early/test.txt --format mvdet --gt $P/mvdet_multiviewx_early/gt.txt --dataset multiviewx"
 )
