@@ -41,3 +41,17 @@ def wildtrack_root() -> Path:
 @pytest.fixture(scope="session")
 def predictions_root() -> Path:
     return need_data("predictions")
+
+
+@pytest.fixture(scope="session")
+def wildtrack():
+    """The real Wildtrack dataset, loaded once (read only: do not mutate it in a test)."""
+    from mvbench.datasets import load_dataset
+    return load_dataset(need_data("wildtrack"))
+
+
+@pytest.fixture(scope="session")
+def mvx_plus():
+    """The real MultiviewX+ sample, loaded once (read only)."""
+    from mvbench.datasets import load_dataset
+    return load_dataset(need_data("multiviewx_plus_demo"))

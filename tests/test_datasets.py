@@ -15,11 +15,6 @@ from mvbench.reprojection import foot_point_residuals
 from conftest import need_data
 
 
-@pytest.fixture(scope="module")
-def wildtrack():
-    return mvbench.load_dataset(need_data("wildtrack"))
-
-
 def test_wildtrack_counts_and_split(wildtrack):
     ds = wildtrack
     assert ds.kind == "wildtrack" and len(ds.cameras) == 7 and len(ds.frames) == 400

@@ -23,16 +23,6 @@ def table(rows):
 ROWS = [(5, 1, 10.5, 20.25, 30.0, 80.125, 0.9), (0, 0, 1, 2, 3, 4, 1.0), (5, 0, 100, 200, 150.5, 330, 0.3333)]
 
 
-@pytest.fixture(scope="module")
-def mvx_plus():
-    return load_dataset(need_data("multiviewx_plus_demo"))
-
-
-@pytest.fixture(scope="module")
-def wildtrack():
-    return load_dataset(need_data("wildtrack"))
-
-
 # ---- files -----------------------------------------------------------------------------------
 def test_csv_has_the_documented_header_and_round_trips(tmp_path):
     p = write_detections2d(tmp_path / "d.csv", table(ROWS))

@@ -24,16 +24,6 @@ from test_outside_synth import make_scene
 
 
 @pytest.fixture(scope="module")
-def mvx_plus():
-    return load_dataset(need_data("multiviewx_plus_demo"))
-
-
-@pytest.fixture(scope="module")
-def wildtrack():
-    return load_dataset(need_data("wildtrack"))
-
-
-@pytest.fixture(scope="module")
 def scene_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("scene")
     make_scene(root, frames=3, seed=11)
