@@ -11,32 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..heatmaps import gaussian_kernel, stamp_gaussians  # noqa: F401  (gaussian_kernel: part of this module's API)
 from .pillars import PillarGrid
-
-
-def gaussian_kernel(size: int = 17, sigma: float = 2 ** 0.5) -> np.ndarray:
-    """(size, size) float32 Gaussian with peak 1 at the centre (size odd)."""
-    r = np.arange(size) - size // 2
-    return np.exp(-(r[:, None] ** 2 + r[None, :] ** 2) / (2 * sigma ** 2)).astype(np.float32)
 
 
 def gaussian_targets(xy, pgrid: PillarGrid, sigma: float = 2 ** 0.5, size: int = 17) -> np.ndarray:
     """Target map (nx, ny) float32 for people at world xy (n, 2) metres; people outside the
     pillar grid are ignored."""
-    nx, ny = pgrid.shape
-    out = np.zeros((nx, ny), np.float32)
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    if not len(xy):
-        return out
     gx, gy = pgrid.cell_of(xy)
-    k = gaussian_kernel(size, sigma)
-    r = size // 2
-    for x, y in zip(gx.tolist(), gy.tolist()):
-        if not (0 <= x < nx and 0 <= y < ny):
-            continue
-        x0, x1, y0, y1 = max(0, x - r), min(nx, x + r + 1), max(0, y - r), min(ny, y + r + 1)
-        np.maximum(out[x0:x1, y0:y1], k[x0 - x + r:x1 - x + r, y0 - y + r:y1 - y + r], out=out[x0:x1, y0:y1])
-    return out
+    return stamp_gaussians(gx, gy, pgrid.shape, sigma, size)
 
 
 def focal_loss(logits, target, alpha: float = 2.0, beta: float = 4.0, normalise: str = "centernet"):

@@ -7,27 +7,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..grid import GroundGrid
+from ..heatmaps import stamp_gaussians
 
 
-def gaussian_bev(xy: np.ndarray, grid: GroundGrid, sigma_cells: float = 2 ** 0.5, radius: int = 8) -> np.ndarray:
-    """Occupancy target (nx, ny) float32 on ``grid``: a Gaussian of ``sigma_cells`` (peak 1) at
-    each ground position (metres), combined by max, truncated to a (2·radius+1)² window."""
-    out = np.zeros(grid.shape, dtype=np.float32)
-    if len(xy) == 0:
-        return out
-    c = grid.xy_to_cell(xy, rounding=False)
-    ci = np.floor(c + 0.5).astype(np.int64)  # nearest cell
-    off = np.arange(-radius, radius + 1)
-    for (cx, cy), (fx, fy) in zip(ci, c):
-        xs, ys = cx + off, cy + off
-        kx, ky = (xs >= 0) & (xs < grid.nx), (ys >= 0) & (ys < grid.ny)
-        if not kx.any() or not ky.any():
-            continue
-        g = np.exp(-((xs[kx, None] - fx) ** 2 + (ys[None, ky] - fy) ** 2) / (2 * sigma_cells ** 2))
-        sub = out[np.ix_(xs[kx], ys[ky])]
-        np.maximum(sub, g.astype(np.float32), out=sub)
-        out[np.ix_(xs[kx], ys[ky])] = sub
-    return out
+def gaussian_bev(xy: np.ndarray, grid: GroundGrid, sigma_cells: float = 2 ** 0.5, size: int = 17) -> np.ndarray:
+    """Occupancy target (nx, ny) float32 on ``grid``: a peak-1 Gaussian of ``sigma_cells`` in a
+    ``size``² window at the cell holding each ground position (metres) — the targets the MvCHM
+    baseline trains on."""
+    c = np.floor(grid.xy_to_cell(np.asarray(xy, dtype=np.float64).reshape(-1, 2), rounding=False) + 1e-9)
+    c = c.astype(np.int64)
+    return stamp_gaussians(c[:, 0], c[:, 1], grid.shape, sigma_cells, size)
 
 
 def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = True, image_scale: float = 1.0):
