@@ -338,6 +338,7 @@ def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, ec
     from . import report as rep
     from .datasets import load_dataset
     from .evaluation.run import evaluate_files
+    from .fileio import write_json
     from .formats import write_detections
 
     methods = list(methods or default_methods())
@@ -371,7 +372,7 @@ def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, ec
     echo("")
     paths = {"data": data, **{f"predictions ({m})": p for m, p in zip(methods, pred_paths)}}
     paths["scores"] = out / "eval.json"
-    paths["scores"].write_text(json.dumps(rep.json_document(report), indent=2, sort_keys=True) + "\n")
+    write_json(paths["scores"], rep.json_document(report), force=True)
     t3 = time.perf_counter()
     # the pictures: the first method, on the test frame with the most people
     first = next(i for i, m in enumerate(report.methods) if m.name == methods[0])
