@@ -96,6 +96,55 @@ def test_density_walks_are_closer_to_the_real_train_histogram_than_uniform_walks
     assert tv["wildtrack"] <= 0.10 and tv["wildtrack"] < tv["uniform"] - 0.03
 
 
+def _real_views_by_split(root):
+    from mvbench.datasets import load_dataset
+    from mvbench.views.visibility import ground_points, views_seeing
+    ds = load_dataset(root)
+    out = {}
+    for split in ("train", "test"):
+        xy = ds.ground_truth(ds.split(split))[["x", "y"]].to_numpy()
+        out[split] = (xy, vh.histogram(views_seeing(ds.cameras, ground_points(xy)), 7))
+    return out
+
+
+def test_the_walk_model_reproduces_the_histogram_of_whichever_split_its_density_is_made_from(wildtrack_real):
+    """The generator is faithful to the occupancy it is given: a density made (for this check
+    only, never shipped) from the real TEST split's positions gives synthetic people seen by as
+    many cameras as the real test people (the issue's target, TV <= 0.15; measured pooled over 8
+    seeds: 0.046), and one made from the train split matches the train split (0.065) -- while
+    each is far from the other split (the two real splits are TV 0.387 apart)."""
+    real = _real_views_by_split(wildtrack_real)
+    tv = {}
+    for made_from, (xy, _) in real.items():
+        h = vh.histogram(vh.simulated_views(vh.density_of_positions(xy, made_from), 8), 7)
+        tv[made_from] = {split: vh.tv_distance(h, hist) for split, (_, hist) in real.items()}
+    assert tv["test"]["test"] <= 0.15 and tv["train"]["train"] <= 0.15
+    assert tv["test"]["train"] > 0.25 and tv["train"]["test"] > 0.25
+
+
+def test_make_density_split_test_is_recorded_and_synth_warns_and_marks_the_set(tmp_path, wildtrack_real, capsys):
+    import make_density
+    out = tmp_path / "wt-test.density.json"
+    assert make_density.main([str(wildtrack_real), "--split", "test", "--out", str(out)]) == 0
+    assert "TEST labels" in capsys.readouterr().err
+    doc = json.loads(out.read_text())
+    assert doc["use_test_labels"] is True and doc["inputs"]["annotations"]["split"] == "test"
+    assert doc["inputs"]["annotations"]["frames"] == [1800, 1995] and doc["positions"] == 952
+    assert load_density(out).uses_test_labels and not load_density(shipped_path("wildtrack")).uses_test_labels
+    synth(tmp_path / "s", rig="wildtrack", frames=2, people=4, outside=0, scale=0.1, density=str(out))
+    assert "TEST split" in capsys.readouterr().err
+    assert json.loads((tmp_path / "s" / MARKER).read_text())["args"]["density_uses_test_labels"] is True
+    synth(tmp_path / "d", rig="wildtrack", frames=2, people=4, outside=0, scale=0.1)
+    assert "TEST" not in capsys.readouterr().err
+    assert "density_uses_test_labels" not in json.loads((tmp_path / "d" / MARKER).read_text())["args"]
+    # --frames of a gt.txt must lie in the split asked for
+    gt = tmp_path / "gt.txt"
+    gt.write_text("1800 10 10\n")
+    assert make_density.main(["--gt", str(gt), "--dataset", "wildtrack", "--frames", "0:100", "--split", "test",
+                              "--out", str(tmp_path / "x.density.json")]) == 2
+    assert "only test frames (1800..1995)" in capsys.readouterr().err
+
+
 def test_people_start_and_stay_where_the_density_is_high():
     from mvbench.synth.people import simulate_people
     rig = make_rig("wildtrack")
@@ -207,3 +256,6 @@ def test_views_histogram_tool_prints_both_histograms_and_the_distance(tmp_path, 
     assert vh.main([str(tmp_path / "s"), "--real", str(wildtrack_real)]) == 0
     out = capsys.readouterr().out
     assert "synthetic" in out and "real test" in out and "TV(synthetic, real test)" in out
+    assert vh.main(["--fidelity", "--seeds", "1", "--real", str(wildtrack_real)]) == 0
+    out = capsys.readouterr().out
+    assert "test split (check only)" in out and "frames 1800..1995" in out and "TV to its own source" in out

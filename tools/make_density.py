@@ -8,7 +8,9 @@
 
 Writes ``<name>.density.json`` + ``<name>.density.npy`` (see mvbench/synth/density.py): the probability
 map, the exact command (paths under $MVBENCH_DATA written as ``$MVBENCH_DATA/...``), the SHA-256
-of every input and how many positions went in. Only train frames are read. Same inputs, same
+of every input and how many positions went in. Only train frames are read unless ``--split test``
+asks for the test split's instead (for synthetic crowds placed like that split's: the file then
+says ``use_test_labels: true``, and ``mvbench synth`` warns and records it). Same inputs, same
 file (no timestamps).
 """
 from __future__ import annotations
@@ -53,21 +55,22 @@ def density_grid(area: GroundGrid, cell: float, name: str) -> GroundGrid:
     return GroundGrid((x0, y0), cell, (int(round((x1 - x0) / cell)), int(round((y1 - y0) / cell))), f"{name}@{cell:g}m")
 
 
-def train_positions_of_folder(root: Path):
-    """Train positions (N, 2) m of a dataset folder, its kind name and input provenance."""
+def positions_of_folder(root: Path, split: str = "train"):
+    """Positions (N, 2) m of ``split`` of a dataset folder, its kind name and input provenance."""
     from mvbench.datasets import load_dataset
     from mvbench.masks.generate import _annotation_file, combined_hash
     ds = load_dataset(root)
-    frames = ds.split("train")
+    frames = ds.split(split)
     gt = ds.ground_truth(frames)
     files = [_annotation_file(ds, f) for f in frames]
-    inputs = {"annotations": {"folder": as_user_has_it(root), "split": "train", "frames": [frames[0], frames[-1]],
+    inputs = {"annotations": {"folder": as_user_has_it(root), "split": split, "frames": [frames[0], frames[-1]],
                               "files": len(files), "sha256_of_file_hashes": combined_hash(files)}}
     return gt[["x", "y"]].to_numpy(), get_kind(ds.kind).base, inputs
 
 
-def train_positions_of_gt(path: Path, dataset: str, frames: str):
-    """Positions (N, 2) m of a field-format gt.txt (frame gx gy) in ``frames`` 'a:b' (inclusive)."""
+def positions_of_gt(path: Path, dataset: str, frames: str, split: str = "train"):
+    """Positions (N, 2) m of a field-format gt.txt (frame gx gy) in ``frames`` 'a:b' (inclusive),
+    which must lie in ``split``."""
     from mvbench.evaluation.formats import read_detections
     from mvbench.fileio import sha256_file
     kind = get_kind(dataset)
@@ -75,13 +78,13 @@ def train_positions_of_gt(path: Path, dataset: str, frames: str):
         a, b = (int(v) for v in frames.split(":"))
     except ValueError:
         raise UsageError(f"--frames must be FIRST:LAST, got {frames!r}") from None
-    train = standard_split(kind.name, None, "train")
-    if not (train[0] <= a <= b <= train[-1]):
-        raise UsageError(f"--frames {frames}: only train frames ({train[0]}..{train[-1]}) may be read")
+    allowed = standard_split(kind.name, None, split)
+    if not (allowed[0] <= a <= b <= allowed[-1]):
+        raise UsageError(f"--frames {frames}: only {split} frames ({allowed[0]}..{allowed[-1]}) may be read")
     df = read_detections(path, grid=kind.grid)
     df = df[(df["frame"] >= a) & (df["frame"] <= b)]
     inputs = {"gt": {"file": as_user_has_it(path), "sha256": sha256_file(path), "layout": "frame gx gy (2.5 cm cells)",
-                     "split": "train", "frames": [a, b], "frames_present": int(df["frame"].nunique())}}
+                     "split": split, "frames": [a, b], "frames_present": int(df["frame"].nunique())}}
     return df[["x", "y"]].to_numpy(), kind.base, inputs
 
 
@@ -90,7 +93,9 @@ def main(argv=None) -> int:
     ap.add_argument("root", nargs="?", help="dataset folder (its train split is read)")
     ap.add_argument("--gt", help="a gt.txt (frame gx gy) instead of a folder; needs --dataset and --frames")
     ap.add_argument("--dataset", help="kind of --gt (wildtrack, multiviewx)")
-    ap.add_argument("--frames", help="train frames of --gt, FIRST:LAST inclusive")
+    ap.add_argument("--frames", help="frames of --gt (in --split), FIRST:LAST inclusive")
+    ap.add_argument("--split", choices=("train", "test"), default="train",
+                    help="the split whose positions make the map (test: recorded as use_test_labels)")
     ap.add_argument("--cell", type=float, default=0.2, help="cell of the map (m)")
     ap.add_argument("--sigma", type=float, default=0.4, help="Gaussian smoothing (m)")
     ap.add_argument("--floor", type=float, default=0.01, help="fraction of uniform mass mixed in")
@@ -103,25 +108,28 @@ def main(argv=None) -> int:
         if args.gt:
             if not (args.dataset and args.frames):
                 raise UsageError("--gt needs --dataset and --frames")
-            xy, base, inputs = train_positions_of_gt(Path(args.gt), args.dataset, args.frames)
+            xy, base, inputs = positions_of_gt(Path(args.gt), args.dataset, args.frames, args.split)
         else:
-            xy, base, inputs = train_positions_of_folder(Path(args.root))
+            xy, base, inputs = positions_of_folder(Path(args.root), args.split)
         if not args.cell > 0:
             raise UsageError(f"--cell must be > 0, got {args.cell}")
         grid = density_grid(get_kind(base).grid, args.cell, base)
         prob = occupancy_density(xy, grid, args.sigma, args.floor)
         on = grid.contains(xy)
         argv_rec = [as_user_has_it(a) if Path(a).exists() and a not in ("-",) else a for a in (argv or sys.argv[1:])]
-        meta = {"dataset": base, "method": "train-position occupancy, Gaussian-smoothed, with a uniform floor",
+        meta = {"dataset": base, "method": f"{args.split}-position occupancy, Gaussian-smoothed, with a uniform floor",
                 "parameters": {"cell_m": args.cell, "sigma_m": args.sigma, "floor": args.floor},
                 "command": " ".join(["python tools/make_density.py", *map(_quote, argv_rec)]),
                 "inputs": inputs, "positions": int(len(xy)), "positions_on_grid": int(on.sum()),
-                "use_test_labels": False}
+                "use_test_labels": args.split == "test"}
         p = save_density(args.out, Density(base, grid, prob), meta, force=args.force)
     except MvbenchError as e:
         print(f"make_density: error: {e}", file=sys.stderr)
         return 2
-    print(f"wrote {p}: {len(xy)} train positions on a {grid.nx} x {grid.ny} map of {args.cell:g} m cells")
+    if args.split == "test":
+        print("make_density: warning: made from TEST labels (use_test_labels: true in the file); a synthetic set "
+              "made with it must not train or tune a method scored on that test split", file=sys.stderr)
+    print(f"wrote {p}: {len(xy)} {args.split} positions on a {grid.nx} x {grid.ny} map of {args.cell:g} m cells")
     return 0
 
 

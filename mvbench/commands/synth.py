@@ -40,11 +40,11 @@ D = {k: p.default for k, p in inspect.signature(synth).parameters.items()}
 def synth_cmd(out, quiet, **options):
     """Write a seeded synthetic multiview dataset to OUT in the real on-disk layout.
 
-    Images, OpenCV XML calibrations, annotations_positions/ (positionIDs on the rig's grid, boxes
-    per view, -1 when not visible), annotations_positions_outside/ (MultiviewX+ schema), truth/
-    (exact standing points, occlusion, heights, ids) and mvbench_synth.json. Same arguments and
-    seed give byte-identical files. The last 10 % of frames are the test split. The set appears
-    in OUT only when complete: an interrupted run leaves OUT as it was.
+    Images, OpenCV XML calibrations, annotations_positions/ (positionIDs, boxes per view, -1 when
+    not visible), annotations_positions_outside/ (Wildtrack+ _all.json in cm or MultiviewX+
+    _outside.json in m, as MvCHM's loaders read them), truth/ (exact standing points, occlusion,
+    heights, ids), mvbench_synth.json. Same arguments and seed give byte-identical files. The
+    last 10 % of frames are the test split. OUT appears only when complete.
     """
     def progress(done, total, name):
         if not quiet:

@@ -47,13 +47,18 @@ def occupancy_density(xy, grid: GroundGrid, sigma: float = 0.4, floor: float = 0
 
 
 class Density:
-    """A probability map ``prob`` (nx, ny) on ``grid``: draws start points and steers walkers."""
+    """A probability map ``prob`` (nx, ny) on ``grid``: draws start points and steers walkers.
+    ``uses_test_labels``: made from a test split (its file says ``use_test_labels: true``; never a
+    shipped density): synth warns and records it in the set's marker."""
 
-    def __init__(self, name: str, grid: GroundGrid, prob: np.ndarray):
+    uses_test_labels = False
+
+    def __init__(self, name: str, grid: GroundGrid, prob: np.ndarray, uses_test_labels: bool = False):
         prob = np.asarray(prob, dtype=np.float64)
         if prob.shape != (grid.nx, grid.ny) or not np.all(np.isfinite(prob)) or (prob < 0).any() or prob.sum() <= 0:
             raise DataError(f"density {name}: the array must be ({grid.nx}, {grid.ny}), finite, >= 0, not all 0")
         self.name, self.grid, self.prob = name, grid, prob / prob.sum()
+        self.uses_test_labels = bool(uses_test_labels)
         logp = np.log(self.prob + 1e-12)
         gx, gy = np.gradient(logp, grid.cell)
         self._grad = np.stack([gx, gy], -1)
@@ -68,7 +73,7 @@ class Density:
             raise UsageError(f"--density {self.name}: the map has no mass inside the rig's area {tuple(bbox)}",
                              hint="use the rig's own density or --density uniform")
         out = Density.__new__(Density)
-        out.name, out.grid, out._grad = self.name, self.grid, self._grad
+        out.name, out.grid, out._grad, out.uses_test_labels = self.name, self.grid, self._grad, self.uses_test_labels
         out.prob = self.prob * keep / (self.prob * keep).sum()
         return out
 
@@ -142,7 +147,7 @@ def load_density(path) -> Density:
         prob = np.load(io.BytesIO(read_bytes(arr_path, "density array")), allow_pickle=False)
     except ValueError as e:
         raise DataError(f"not a .npy array: {e}", arr_path) from None
-    return Density(str(doc.get("name", p.stem)), grid, prob)
+    return Density(str(doc.get("name", p.stem)), grid, prob, uses_test_labels=doc.get("use_test_labels") is True)
 
 
 def resolve_density(spec, rig) -> Density | None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -193,6 +194,10 @@ def synth(out, rig: str = "wildtrack", frames: int = 40, people: int = 20, outsi
     R = a.rig
     cams = R.cameras(a.scale)
     custom = tracks is not None
+    if not custom and a.density is not None and a.density.uses_test_labels:
+        print(f"mvbench: warning: --density {density}: made from a TEST split's labels (use_test_labels in its "
+              "file, recorded in this set's marker); a set made with it must not train or tune a method that is "
+              "scored on that test split", file=sys.stderr)
     if not custom:
         rng_people = np.random.default_rng(np.random.SeedSequence([a.seed, 4]).spawn(1)[0])
         tracks = simulate_people(R, a.frames, a.people, a.outside, rng_people, cameras=cams, density=a.density)
@@ -213,6 +218,8 @@ def synth(out, rig: str = "wildtrack", frames: int = 40, people: int = 20, outsi
         args = {"rig": R.name, "frames": a.frames, "people": a.people, "outside": a.outside, "scale": a.scale,
                 "seed": a.seed, "image_format": a.image_format, "boxes": a.boxes, "min_visible": a.min_visible,
                 **({"density": a.density.name} if a.density is not None and not custom else {}),
+                **({"density_uses_test_labels": True} if a.density is not None and a.density.uses_test_labels
+                   and not custom else {}),
                 **({"custom_tracks": True} if custom else {})}
         write_marker(work, R, fnums, cams[0].image_size, args, a.seed, a.boxes)
         commit(work, target)
