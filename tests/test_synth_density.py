@@ -78,21 +78,10 @@ def test_seeded_wildtrack_set_is_seen_by_as_many_cameras_as_the_real_train_split
 def test_density_walks_are_closer_to_the_real_train_histogram_than_uniform_walks(wildtrack_real):
     """Pooled over 8 seeds x 40 frames x 20 people (simulation only; foot points counted as the
     truth's foot_in_image): measured TV to the real train split 0.065 (density) vs 0.111 (uniform)."""
-    from mvbench.synth.people import simulate_people
-    from mvbench.views.visibility import ground_points, views_seeing
     rig = make_rig("wildtrack")
-    cams = rig.cameras(0.1)
     train = vh.histogram(vh.real_views(wildtrack_real, "train"), 7)
-    tv = {}
-    for name in ("wildtrack", "uniform"):
-        d = resolve_density(name, rig)
-        d = d.within(rig.grid.extent) if d is not None else None
-        counts = []
-        for seed in range(8):
-            t = simulate_people(rig, 40, 20, 0, np.random.default_rng(100 + seed), cameras=cams, density=d)
-            xy = t.xy.reshape(-1, 2)
-            counts.append(views_seeing(cams, ground_points(xy[rig.grid.contains(xy)]), distort=False))
-        tv[name] = vh.tv_distance(vh.histogram(np.concatenate(counts), 7), train)
+    tv = {name: vh.tv_distance(vh.histogram(vh.simulated_views(resolve_density(name, rig), 8), 7), train)
+          for name in ("wildtrack", "uniform")}
     assert tv["wildtrack"] <= 0.10 and tv["wildtrack"] < tv["uniform"] - 0.03
 
 
