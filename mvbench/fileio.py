@@ -141,6 +141,18 @@ def write_json(path, obj, force: bool = False, parents: bool = False) -> Path:
     return write_text(path, dumps_json(obj), force, parents)
 
 
+def write_json_and_array(path_json, path_npy, array, doc, force: bool = False) -> Path:
+    """A JSON document and the ``.npy`` array it names (masks, densities): both paths checked
+    before either is written, the array first and the JSON last, each atomically, so a reader
+    never finds a JSON whose array is missing or half-written."""
+    import numpy as np
+    check_writable(path_json, force)
+    check_writable(path_npy, force)
+    with atomic_open(path_npy, "wb", force=True) as f:
+        np.save(f, array, allow_pickle=False)
+    return write_json(path_json, doc, force=True)
+
+
 def prepare_dir(path: str | os.PathLike, force: bool = False, what: str = "output folder") -> Path:
     """An output folder that the command owns: created if absent (its parent must exist)."""
     p = Path(path)

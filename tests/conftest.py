@@ -66,3 +66,14 @@ def mvx_plus():
     """The real MultiviewX+ sample, loaded once (read only)."""
     from mvbench.datasets import load_dataset
     return load_dataset(need_data("multiviewx_plus_demo"))
+
+
+@pytest.fixture()
+def board(tmp_path):
+    """An empty leaderboard folder with the repository's boards and quoted table (no runs)."""
+    import shutil
+    d = tmp_path / "lb"
+    d.mkdir()
+    for name in ("boards.json", "published.csv"):
+        shutil.copy(REPO / "leaderboard" / name, d)
+    return d

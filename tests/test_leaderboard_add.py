@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from mvbench.errors import FormatError, MvbenchError, OutputExistsError, UsageError
+from mvbench.errors import FormatError, OutputExistsError, UsageError
 from mvbench.leaderboard import add, collect, render
 from mvbench.leaderboard.records import load_run, sha256_json
 
@@ -43,16 +43,6 @@ def wt_results(tmp_path_factory):
         paths[k] = d / f"{k}.json"
         paths[k].write_text(json.dumps(doc, indent=1))
     return paths
-
-
-@pytest.fixture()
-def board(tmp_path):
-    """An empty leaderboard folder with the real boards and quoted table."""
-    d = tmp_path / "lb"
-    d.mkdir()
-    shutil.copy(LB / "boards.json", d)
-    shutil.copy(LB / "published.csv", d)
-    return d
 
 
 def _write(tmp_path, doc, name="r.json") -> Path:

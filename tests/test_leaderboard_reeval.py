@@ -35,15 +35,6 @@ def strict_result(tmp_path_factory) -> Path:
     return p
 
 
-@pytest.fixture()
-def board(tmp_path):
-    d = tmp_path / "lb"
-    d.mkdir()
-    shutil.copy(LB / "boards.json", d)
-    shutil.copy(LB / "published.csv", d)
-    return d
-
-
 def _attack(result: dict) -> dict:
     """Counts edited consistently, metrics recomputed from them, CIs widened to hold the new values.
 

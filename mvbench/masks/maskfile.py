@@ -245,24 +245,19 @@ def read_npy(p: Path) -> np.ndarray:
 
 def save_mask(path_json: str | Path, mask: Mask, force: bool = False) -> Path:
     """Write ``<name>.mask.json`` and its ``<name>.npy`` beside it (atomic, no overwrite w/o force)."""
-    from mvbench.fileio import atomic_open, check_writable, write_json
+    from mvbench.fileio import write_json_and_array
 
     pj = Path(path_json)
     if not pj.name.endswith(".mask.json"):
         raise UsageError("mask files are named <name>.mask.json", pj)
     npy = pj.with_name(pj.name[: -len(".mask.json")] + ".npy")
-    check_writable(pj, force)
-    check_writable(npy, force)
-    with atomic_open(npy, "wb", force) as f:
-        np.save(f, mask.array.astype(bool), allow_pickle=False)
     meta = {k: v for k, v in mask.meta.items() if k not in ("grid", "array", "kept_cells", "mvbench_mask")}
     doc = {"mvbench_mask": MASK_VERSION, "dataset": meta.pop("dataset", mask.grid.name or ""),
            "grid": mask.grid.to_dict(), "array": npy.name, "method": meta.pop("method", ""),
            "parameters": meta.pop("parameters", {}), "command": meta.pop("command", ""),
            "inputs": meta.pop("inputs", {}), "use_test_labels": bool(meta.pop("use_test_labels", False)),
            "kept_cells": mask.kept_cells, **meta}
-    write_json(pj, doc, force)
-    return pj
+    return write_json_and_array(pj, npy, mask.array.astype(bool), doc, force)
 
 
 def default_mask_path(dataset: str) -> Path:

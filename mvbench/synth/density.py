@@ -111,21 +111,14 @@ def shipped_path(name: str) -> Path:
 
 def save_density(path_json, density: Density, meta: dict, force: bool = False) -> Path:
     """Write ``<name>.density.json`` and ``<name>.density.npy`` beside it (the JSON last)."""
-    import io
-    from mvbench.fileio import check_writable, write_bytes, write_json
+    from mvbench.fileio import write_json_and_array
     p = Path(path_json)
     if not p.name.endswith(".density.json"):
         raise UsageError("a density file's name must end in .density.json", p)
     npy = p.with_name(p.name[: -len(".json")] + ".npy")
-    check_writable(p, force)
-    check_writable(npy, force)
-    buf = io.BytesIO()
-    np.save(buf, density.prob)
-    write_bytes(npy, buf.getvalue(), force=True)
     doc = {"format": FORMAT, "name": density.name, "grid": density.grid.to_dict(), "array": npy.name,
            "index": "prob[gx, gy]; cell (gx, gy) covers origin + cell * [gx, gx + 1) x [gy, gy + 1)", **meta}
-    write_json(p, doc, force=True)
-    return p
+    return write_json_and_array(p, npy, density.prob, doc, force)
 
 
 def load_density(path) -> Density:
