@@ -280,3 +280,59 @@ def test_run_hash_ignores_formatting_but_not_content(board, wt_results):
     p.write_text(json.dumps(rec))
     with pytest.raises(FormatError, match="hash mismatch"):
         load_run(p)
+
+
+# ---- paths: a published run names its files as anyone with the data has them ---------------------
+def _repo_with_board(tmp_path) -> tuple[Path, Path]:
+    """tmp/repo/leaderboard (the boards, no runs) and tmp/repo/predictions/det.txt (a real file)."""
+    repo = tmp_path / "repo"
+    d = repo / "leaderboard"
+    d.mkdir(parents=True)
+    for f in ("boards.json", "published.csv"):
+        shutil.copy(LB / f, d)
+    pred = repo / "predictions" / "det.txt"
+    pred.parent.mkdir()
+    shutil.copy(need_data("predictions", "mvdet_wildtrack", "test-demo.txt"), pred)
+    return repo, d
+
+
+def test_a_result_naming_files_only_this_machine_has_is_refused(tmp_path):
+    repo, d = _repo_with_board(tmp_path)
+    elsewhere = tmp_path / "elsewhere" / "det.txt"
+    elsewhere.parent.mkdir()
+    shutil.copy(repo / "predictions" / "det.txt", elsewhere)
+    p = _write(tmp_path, _eval([elsewhere], root=str(need_data("wildtrack")), bootstrap=0))
+    with pytest.raises(UsageError, match="only this machine has: .*elsewhere/det.txt"):
+        add(p, d)
+    assert not (d / "runs").exists()
+    r = subprocess.run([sys.executable, "-m", "mvbench", "leaderboard", "--board-dir", str(d), "add", str(p),
+                        "--no-render"], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "$MVBENCH_DATA" in r.stderr
+    doc = _eval([repo / "predictions" / "det.txt"], root=str(need_data("wildtrack")), bootstrap=0)
+    doc["methods"][0]["file"] = str(repo / "leaderboard" / ".." / "predictions" / "det.txt")   # '..' climbs
+    doc["command"] = "mvbench eval ../predictions/det.txt"
+    with pytest.raises(UsageError, match=r"only this machine has: \.\./predictions/det.txt"):
+        add(_write(tmp_path, doc, "climb.json"), d)
+
+
+def test_absolute_paths_inside_the_repository_are_recorded_relative_and_check_rereads_them(tmp_path):
+    from mvbench.leaderboard.check import portability_problems, reevaluation_problems
+    from mvbench.leaderboard.records import load_runs, record_sha256
+    repo, d = _repo_with_board(tmp_path)
+    pred = repo / "predictions" / "det.txt"
+    doc = _eval([pred], root=str(need_data("wildtrack")), bootstrap=0)
+    doc["command"] = f"mvbench eval {pred} --root {need_data('wildtrack')}"
+    [run] = add(_write(tmp_path, doc), d)
+    text = run.read_text()
+    rec = json.loads(text)
+    assert rec["result"]["methods"][0]["file"] == "predictions/det.txt"
+    assert rec["command"] == "mvbench eval predictions/det.txt --root $MVBENCH_DATA/wildtrack"
+    assert str(tmp_path) not in text and rec["result"]["settings"]["root"] == "$MVBENCH_DATA/wildtrack"
+    _, entries = collect(d)
+    assert portability_problems(load_runs(d / "runs")) == [] and reevaluation_problems(d, entries) == []
+    rec["result"]["methods"][0]["file"] = str(pred)        # a run file naming an absolute path
+    rec["result_sha256"] = sha256_json(rec["result"])
+    rec["sha256"] = record_sha256(rec)
+    run.write_text(json.dumps(rec))
+    [problem] = portability_problems(load_runs(d / "runs"))
+    assert str(run) in problem and str(pred) in problem and "only one machine has" in problem

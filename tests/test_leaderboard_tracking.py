@@ -190,3 +190,32 @@ def test_leaderboard_add_records_tracking_inputs(tmp_path, data_env):
     text = "\n".join(render_track_markdown(*collect_tracking(d)))
     assert "### Wildtrack tracking: runs fed ground truth" in text
     assert text.index("runs fed ground truth") < text.index("| 1 | oracle test |")
+
+
+def test_leaderboard_add_records_tracking_paths_as_a_user_has_them(tmp_path, wildtrack_root):
+    """A tracking result scored with absolute paths is recorded with $MVBENCH_DATA/... and paths
+    relative to the folder that holds the leaderboard; one naming a file elsewhere is refused."""
+    from mvbench.leaderboard.add import add
+    from mvbench.tracking.evaluate import track_eval
+    d = _copy_board(tmp_path)
+    for f in ("boards.json", "published.csv"):
+        shutil.copy(LB / f, d / f)
+    (d / RUNS_DIR / MVDET_RUN.name).unlink()
+    track = d / "predictions" / Path(json.loads(MVDET_RUN.read_text())["result"]["methods"][0]["file"]).name
+    doc = track_eval([f"mvdet={track}"], root=str(wildtrack_root), bootstrap=50, command=f"mvbench eval --track {track}")
+    src = tmp_path / "result.json"
+    src.write_text(json.dumps(doc))
+    [run] = add(src, d, name="mvdet-abs-wildtrack-tracking", force=True)
+    rec = json.loads(run.read_text())
+    assert rec["result"]["methods"][0]["file"] == f"leaderboard/predictions/{track.name}"
+    assert rec["result"]["settings"]["root"] == "$MVBENCH_DATA/wildtrack" and str(tmp_path) not in run.read_text()
+    assert track_problems(d) == []
+    other = tmp_path.parent / f"{tmp_path.name}-elsewhere.csv"
+    shutil.copy(track, other)
+    try:
+        doc = track_eval([f"mvdet={other}"], root=str(wildtrack_root), bootstrap=0)
+        src.write_text(json.dumps(doc))
+        with pytest.raises(UsageError, match="only this machine has"):
+            add(src, d, name="mvdet-elsewhere-wildtrack-tracking")
+    finally:
+        other.unlink()

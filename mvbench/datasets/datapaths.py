@@ -33,20 +33,33 @@ def names_data_dir(recorded: str) -> bool:
     return bool(_PREFIX_RE.match(str(recorded)))
 
 
-def portable_path(path) -> str:
-    """``$MVBENCH_DATA/<rel>`` when ``path`` lies under ``$MVBENCH_DATA``, else ``path`` unchanged."""
-    s = str(path)
-    base = data_dir()
-    if base is None or names_data_dir(s) or not s:
-        return s
+def _relative_to(path: str, base) -> str | None:
+    """``path`` relative to ``base`` (posix), through symbolic links too; None when outside it."""
     try:
-        rel = Path(os.path.abspath(s)).relative_to(Path(os.path.abspath(base)))
+        return Path(os.path.abspath(path)).relative_to(Path(os.path.abspath(base))).as_posix()
     except ValueError:
-        try:       # through symbolic links: compare the resolved folders too
-            rel = Path(s).resolve().relative_to(base.resolve())
+        try:
+            return Path(path).resolve().relative_to(Path(base).resolve()).as_posix()
         except (ValueError, OSError):
-            return s
-    return DATA_PREFIX if str(rel) == "." else f"{DATA_PREFIX}/{rel.as_posix()}"
+            return None
+
+
+def portable_path(path, base=None) -> str:
+    """``$MVBENCH_DATA/<rel>`` when ``path`` lies under ``$MVBENCH_DATA``; else, with ``base`` (a
+    folder that whoever re-runs the record works from, e.g. the repository root), an absolute
+    ``path`` under ``base`` as relative to it; else ``path`` unchanged."""
+    s = str(path)
+    if not s or names_data_dir(s):
+        return s
+    d = data_dir()
+    rel = _relative_to(s, d) if d is not None else None
+    if rel is not None:
+        return DATA_PREFIX if rel == "." else f"{DATA_PREFIX}/{rel}"
+    if base is not None and os.path.isabs(s):
+        rel = _relative_to(s, base)
+        if rel is not None and rel != ".":
+            return rel
+    return s
 
 
 def expand_data_path(recorded: str) -> str:
@@ -66,15 +79,15 @@ def expand_data_path(recorded: str) -> str:
     return str(base) + s[m.end():]
 
 
-def _portable_word(word: str) -> str:
+def _portable_word(word: str, base=None) -> str:
     if word.startswith("-") and "=" in word:
         flag, value = word.split("=", 1)
-        return f"{flag}={_portable_word(value)}"
+        return f"{flag}={_portable_word(value, base)}"
     if "=" in word and not word.startswith(("/", ".")):
         name, value = word.split("=", 1)          # NAME=PATH[@FORMAT] of mvbench eval
-        p = portable_path(value)
+        p = portable_path(value, base)
         return f"{name}={p}" if p != value else word
-    return portable_path(word) if ("/" in word or os.sep in word) else word
+    return portable_path(word, base) if ("/" in word or os.sep in word) else word
 
 
 def _quote(word: str) -> str:
@@ -89,17 +102,18 @@ def _quote(word: str) -> str:
     return shlex.quote(word)
 
 
-def portable_command(command):
-    """A recorded command line with every path under ``$MVBENCH_DATA`` written as ``$MVBENCH_DATA/...``.
+def portable_command(command, base=None):
+    """A recorded command line with every path under ``$MVBENCH_DATA`` written as ``$MVBENCH_DATA/...``
+    (and, with ``base``, absolute paths under it relative to it: :func:`portable_path`).
 
     A string is split and re-joined with shell quoting (``$MVBENCH_DATA`` left unquoted, so the line
     can be pasted into a shell); a list of words is mapped word by word.
     """
     if isinstance(command, list):
-        return [_portable_word(str(w)) for w in command]
+        return [_portable_word(str(w), base) for w in command]
     try:
         words = shlex.split(str(command))
     except ValueError:
         return command
-    new = [_portable_word(w) for w in words]
+    new = [_portable_word(w, base) for w in words]
     return command if new == words else " ".join(_quote(w) for w in new)

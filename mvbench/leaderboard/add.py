@@ -8,7 +8,7 @@ from mvbench.datasets.kinds import KINDS, grid_for
 from mvbench.errors import FormatError, OutputExistsError, UsageError
 from mvbench.leaderboard.boards import Board, BoardSet, board_mismatches, load_boards, mask_hashes, normalise_dataset
 from mvbench.leaderboard.folder import DEFAULT_DIR, default_board_dir
-from mvbench.leaderboard.provenance import portable_files, portable_result
+from mvbench.leaderboard.provenance import portable_files, portable_result, refuse_machine_paths
 from mvbench.leaderboard.records import (NAME_RE, RUN_FORMAT, Run, load_run, load_runs, make_record, read_json,
                                          sha256_json, slug, validate_result)
 from mvbench.leaderboard.reeval import locate, need_file, verify_by_reevaluation
@@ -146,7 +146,8 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
     existing run name without ``force``, and run files whose hashes do not match (hand-edited).
     ``inputs``: what the method was given (default ``images``; e.g. ``GT boxes + noise`` for a
     method fed the annotations: such runs are ranked in their own section). Paths under
-    ``$MVBENCH_DATA`` are recorded as ``$MVBENCH_DATA/...`` (see :mod:`mvbench.leaderboard.provenance`).
+    ``$MVBENCH_DATA`` are recorded as ``$MVBENCH_DATA/...``; a result naming paths that only this
+    machine has (absolute ones elsewhere, ``..``) is refused (:mod:`mvbench.leaderboard.provenance`).
     """
     from mvbench.fileio import sha256_file, write_json
 
@@ -162,6 +163,9 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
     validate_result(result, path)
     _verify_self_hash(result, path)
     methods = _chosen_methods(result, method, name, label, path)
+    base = d.absolute().parent                        # where `check` looks for relative paths
+    portable = portable_result(result, base)
+    refuse_machine_paths(portable, path)
     bases = (path.parent,)
     files = _verify_inputs(result, bases, path)
     found = mask_hashes(result, path.parent)
@@ -175,9 +179,9 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
             raise UsageError(f"run name {run_name!r}: use lower-case letters, digits, '.', '_' and '-'", path)
         target = d / "runs" / f"{run_name}.json"
         _refuse_duplicates(existing, planned, target, b, result, m, force, path)
-        rec = make_record(run_name, b.id, portable_result(result), m, label or m["name"], citation, note,
+        rec = make_record(run_name, b.id, portable, m, label or m["name"], citation, note,
                           path.name, sha256_file(path),
-                          {"mask_sha256": sorted(found), "files": portable_files(files), "frames": frames},
+                          {"mask_sha256": sorted(found), "files": portable_files(files, base), "frames": frames},
                           inputs.strip())
         planned.append((target, rec))
     verify_by_reevaluation(result, path, bases)     # last of the checks: the slowest

@@ -28,9 +28,24 @@ def reevaluation_problems(board_dir: Path, entries) -> list[str]:
     return problems
 
 
+def portability_problems(runs) -> list[str]:
+    """One line per run (a detection or tracking run: ``.path``, ``.record``) that names paths only
+    the machine that added it has (:func:`mvbench.leaderboard.provenance.machine_paths`)."""
+    from mvbench.leaderboard.provenance import machine_paths
+
+    out = []
+    for r in runs:
+        bad = machine_paths(r.record["result"])
+        if bad:
+            out.append(f"{r.path}: names paths that only one machine has ({', '.join(bad[:3])}); nobody else can "
+                       "re-check it: record them under $MVBENCH_DATA or inside the repository and add it again")
+    return out
+
+
 def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
-    """Problems with a leaderboard folder: bad/edited runs (raised), runs whose numbers a fresh
-    evaluation does not reproduce and stale renderings (listed).
+    """Problems with a leaderboard folder: bad/edited runs (raised), runs that name paths of one
+    machine only, runs whose numbers a fresh evaluation does not reproduce and stale renderings
+    (listed).
 
     README.md and index.html must equal a fresh rendering byte for byte; the chart must carry the
     fresh data hash (its pixels depend on the matplotlib build, so they are not compared).
@@ -40,12 +55,13 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
     from mvbench.leaderboard.publish import texts
     from mvbench.leaderboard.render import data_hash
 
-    from mvbench.leaderboard.tracking import collect_tracking, track_problems
+    from mvbench.leaderboard.tracking import collect_tracking, load_track_boards, load_track_runs, track_problems
 
     d = Path(board_dir)
     boards, entries = collect(d)
     tracking = collect_tracking(d)
-    problems = reevaluation_problems(d, entries) + track_problems(d)
+    runs = [e.run for e in entries if e.run is not None] + load_track_runs(d, load_track_boards(d))
+    problems = portability_problems(runs) + reevaluation_problems(d, entries) + track_problems(d)
     fresh = texts(boards, entries, "MODA", boards.ids(), "", True, tracking)
     h = data_hash(boards, entries, "MODA", boards.ids())
     for name, data in fresh.items():

@@ -5,32 +5,89 @@
 ``check`` expand them from the environment when they re-read the files
 (:func:`mvbench.datasets.datapaths.expand_data_path`). The numbers and hashes are untouched, so the
 re-evaluation compares exactly as before.
+
+A run must name its files as anyone who has the data has them. ``add`` also writes absolute
+paths inside the folder that holds the leaderboard folder (the repository root) relative to it,
+which is where ``check`` looks for them; :func:`machine_paths` lists what is left that only the
+machine that added it has (absolute paths elsewhere, and relative ones that climb out with
+``..``): ``add`` refuses such a run and ``check`` reports one.
 """
 from __future__ import annotations
 
 import copy
+import shlex
+from pathlib import PurePosixPath, PureWindowsPath
 
-from mvbench.datasets.datapaths import portable_command, portable_path
+from mvbench.datasets.datapaths import names_data_dir, portable_command, portable_path
 
 #: (section, key) of the path-valued fields of an eval result besides its methods' files
 PATH_FIELDS = (("settings", "root"), ("settings", "mask"), ("gt", "root"), ("gt", "path"))
 
 
-def portable_result(result: dict) -> dict:
-    """A copy of an eval result whose recorded paths name ``$MVBENCH_DATA`` instead of its value."""
+def portable_result(result: dict, base=None) -> dict:
+    """A copy of an eval result whose recorded paths name ``$MVBENCH_DATA`` instead of its value,
+    and (with ``base``, the folder holding the leaderboard folder, from which ``check`` re-reads
+    files) absolute paths under ``base`` relative to it."""
     out = copy.deepcopy(result)
     if "command" in out:
-        out["command"] = portable_command(out["command"])
+        out["command"] = portable_command(out["command"], base)
     for section, key in PATH_FIELDS:
         d = out.get(section)
         if isinstance(d, dict) and isinstance(d.get(key), str):
-            d[key] = portable_path(d[key])
+            d[key] = portable_path(d[key], base)
     for m in out.get("methods") or []:
         if isinstance(m, dict) and isinstance(m.get("file"), str):
-            m["file"] = portable_path(m["file"])
+            m["file"] = portable_path(m["file"], base)
     return out
 
 
-def portable_files(status: dict[str, str]) -> dict[str, str]:
+def portable_files(status: dict[str, str], base=None) -> dict[str, str]:
     """``verified.files`` ({recorded path: what was checked}) with portable keys."""
-    return {portable_path(k): v for k, v in status.items()}
+    return {portable_path(k, base): v for k, v in status.items()}
+
+
+def _is_machine_path(word: str) -> bool:
+    if not word or names_data_dir(word):
+        return False
+    if PurePosixPath(word).is_absolute() or PureWindowsPath(word).drive:
+        return True
+    return ".." in PurePosixPath(word.replace("\\", "/")).parts
+
+
+def _command_paths(command) -> list[str]:
+    try:
+        words = shlex.split(command) if isinstance(command, str) else [str(w) for w in command or []]
+    except ValueError:
+        words = str(command).split()
+    out = []
+    for w in words:
+        for part in (w, w.partition("=")[2]):           # --flag=PATH and NAME=PATH as well
+            if ("/" in part or "\\" in part) and _is_machine_path(part):
+                out.append(part)
+                break
+    return out
+
+
+def machine_paths(result: dict) -> list[str]:
+    """The paths a (portable) result names that only one machine has, in order, without repeats."""
+    found = _command_paths(result.get("command"))
+    for section, key in PATH_FIELDS:
+        d = result.get(section)
+        if isinstance(d, dict) and isinstance(d.get(key), str) and _is_machine_path(d[key]):
+            found.append(d[key])
+    for m in result.get("methods") or []:
+        if isinstance(m, dict) and isinstance(m.get("file"), str) and _is_machine_path(m["file"]):
+            found.append(m["file"])
+    return list(dict.fromkeys(found))
+
+
+def refuse_machine_paths(result: dict, path) -> None:
+    """UsageError when a result to be published names paths of this machine only."""
+    from mvbench.errors import UsageError
+    bad = machine_paths(result)
+    if bad:
+        shown = ", ".join(bad[:3]) + (f" (+{len(bad) - 3} more)" if len(bad) > 3 else "")
+        raise UsageError(f"the result names paths that only this machine has: {shown}", path,
+                         hint="keep the data and released predictions under $MVBENCH_DATA (set it before "
+                              "`mvbench eval`) and your own prediction files inside the repository (e.g. "
+                              "leaderboard/predictions/), run `mvbench eval` from the repository root, and add it again")

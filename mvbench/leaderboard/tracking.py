@@ -189,7 +189,11 @@ def add_track(result: dict, path: Path, board_dir: Path, board=None, method=None
     from mvbench.fileio import sha256_file, write_json
     from mvbench.leaderboard.reeval import need_file
 
+    from mvbench.leaderboard.provenance import portable_result, refuse_machine_paths
+
     validate_track_result(result, path)
+    portable = portable_result(result, Path(board_dir).absolute().parent)
+    refuse_machine_paths(portable, path)
     boards = load_track_boards(board_dir)
     existing = load_track_runs(board_dir, boards)
     bases = (path.parent, Path(board_dir).parent)
@@ -222,7 +226,7 @@ def add_track(result: dict, path: Path, board_dir: Path, board=None, method=None
         rec = {"format": RUN_FORMAT, "name": run_name, "board": b["id"],
                "method": {"result_name": m["name"], "name": label or m["name"], "citation": citation, "note": note,
                           "inputs": inputs},
-               "command": result["command"], "result": result, "result_sha256": sha256_json(result)}
+               "command": portable["command"], "result": portable, "result_sha256": sha256_json(portable)}
         rec["sha256"] = record_sha256(rec)
         planned.append((target, rec))
     verify_track(result, path, bases)

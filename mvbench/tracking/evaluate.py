@@ -17,7 +17,6 @@ from. Paths may be written ``$MVBENCH_DATA/...`` (see :func:`expand`).
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -25,20 +24,11 @@ import numpy as np
 from mvbench.errors import UsageError
 from mvbench.tracking.statistics import DEFAULT_BLOCK
 
-#: The variable a recorded path may start with (``$MVBENCH_DATA/wildtrack``): the data folder.
-DATA_VAR = "MVBENCH_DATA"
-
-
 def expand(path) -> str:
-    """A recorded path with ``$MVBENCH_DATA`` replaced by that variable (falling back to
-    ``MVBENCH_TEST_DATA``); a UsageError naming the variable when neither is set."""
-    p = str(path)
-    if "$" + DATA_VAR not in p and "${" + DATA_VAR + "}" not in p:
-        return p
-    base = os.environ.get(DATA_VAR) or os.environ.get("MVBENCH_TEST_DATA")
-    if not base:
-        raise UsageError(f"{p} names ${DATA_VAR}, which is not set", hint=f"export {DATA_VAR}=<the data folder>")
-    return p.replace("${" + DATA_VAR + "}", base).replace("$" + DATA_VAR, base)
+    """A recorded path with a leading ``$MVBENCH_DATA`` replaced by that variable's value
+    (:func:`mvbench.datasets.datapaths.expand_data_path`: a UsageError naming it when unset)."""
+    from mvbench.datasets.datapaths import expand_data_path
+    return expand_data_path(str(path))
 
 
 def gt_tracks_sha256(gt) -> str:
