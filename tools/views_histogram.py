@@ -107,6 +107,10 @@ def fidelity(real: Path, seeds: int) -> None:
     from mvbench.synth.scene import make_rig
     from mvbench.views.visibility import ground_points, views_seeing
     ds = load_dataset(real)
+    if not ds.kind.startswith("wildtrack"):
+        print(f"views_histogram: error: --fidelity simulates the Wildtrack rig; {real} is a {ds.kind} folder",
+              file=sys.stderr)
+        raise SystemExit(2)
     gt = ds.ground_truth(ds.split("train") + ds.split("test"))
     xy = gt[["x", "y"]].to_numpy()
     views = views_seeing(ds.cameras, ground_points(xy))
