@@ -135,7 +135,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
               f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
     mk = _mask(mask, mask_grid, G, mask_mode)
     methods = []
-    from mvbench.evaluation.run import expand_preds
+    from mvbench.evaluation.predfiles import expand_preds
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(gt)] if gt else [], formats=FORMATS):
         methods.append(_score_file(name, path, own_fmt or format, G, compat, float(radius), mk, mask_mode))
     comparisons, boot = _statistics(G, methods, float(radius), compat, bootstrap, seed, block, ci, _warn)
