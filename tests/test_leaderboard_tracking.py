@@ -219,3 +219,33 @@ def test_leaderboard_add_records_tracking_paths_as_a_user_has_them(tmp_path, wil
             add(src, d, name="mvdet-elsewhere-wildtrack-tracking")
     finally:
         other.unlink()
+
+
+def test_the_document_mvbench_eval_track_json_writes_goes_on_the_leaderboard(tmp_path, wildtrack_root):
+    """`mvbench eval --track --json R.json` then `mvbench leaderboard add R.json`: the CLI's
+    document carries the GT tracks' sha256, fits the tracking board, and the leaderboard's
+    re-evaluation (track_eval) gives exactly its numbers; a --compat motmetrics document fits no board."""
+    import subprocess
+    import sys
+    from mvbench.leaderboard.add import add
+    from mvbench.tracking.eval_files import evaluate_tracks
+    from mvbench.tracking.evaluate import track_eval
+    d = _copy_board(tmp_path)
+    for f in ("boards.json", "published.csv"):
+        shutil.copy(LB / f, d / f)
+    (d / RUNS_DIR / MVDET_RUN.name).unlink()
+    track = d / "predictions" / Path(json.loads(MVDET_RUN.read_text())["result"]["methods"][0]["file"]).name
+    out = tmp_path / "r.json"
+    r = subprocess.run([sys.executable, "-m", "mvbench", "eval", "--track", f"mine={track}", "--root",
+                        str(wildtrack_root), "--bootstrap", "100", "--json", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    ref = track_eval([f"mine={track}"], root=str(wildtrack_root), bootstrap=100)
+    assert doc["gt"]["sha256"] == ref["gt"]["sha256"] and doc["methods"][0]["ci"] == ref["methods"][0]["ci"]
+    [run] = add(out, d, inputs="images")
+    assert json.loads(run.read_text())["board"] == "wildtrack-tracking" and track_problems(d) == []
+    mot = evaluate_tracks([f"mine={track}"], root=str(wildtrack_root), compat="motmetrics", bootstrap=0).document()
+    p = tmp_path / "mot.json"
+    p.write_text(json.dumps(mot))
+    with pytest.raises(UsageError, match="compat mode is 'motmetrics'"):
+        add(p, d, name="mine-mot-wildtrack-tracking")

@@ -72,6 +72,11 @@ def validate_track_result(result: Any, path: Path) -> None:
     """The fields a tracking run needs, and numbers that follow from the counts."""
     if not isinstance(result, dict) or result.get("task") != "tracking":
         raise FormatError("not a tracking evaluation document (task 'tracking')", path)
+    s = result.get("settings")
+    compat = s.get("compat", "strict") if isinstance(s, dict) else "strict"
+    if compat != "strict":
+        raise UsageError(f"compat mode is {compat!r}: the tracking boards score strict mvbench metrics", path,
+                         hint="score with `mvbench eval --track ... --json` without --compat")
     for key, kinds in (("mvbench_version", (str,)), ("command", (str,)), ("settings.dataset", (str,)),
                        ("settings.split", (str,)), ("settings.radius", (int, float)), ("settings.gt_jumps", (str,)),
                        ("gt.sha256", (str,)), ("gt.n_points", (int,)), ("methods", (list,))):
@@ -95,6 +100,8 @@ def validate_track_result(result: Any, path: Path) -> None:
 
 def board_mismatches(board: dict, result: dict, m: dict) -> list[str]:
     s, why = result["settings"], []
+    if s.get("mask"):                                   # `mvbench eval --track --json` documents say
+        why.append("scored inside a mask, the boards score the whole area")
     if s["dataset"] != board["dataset"]:
         why.append(f"dataset is {s['dataset']!r}, the board's is {board['dataset']!r}")
     if s["split"] != board["split"]:

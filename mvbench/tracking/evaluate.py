@@ -1,7 +1,8 @@
 """The tracking evaluation document: several track files against one GT, with the bootstrap.
 
-:func:`track_eval` is what ``mvbench eval --track --json`` writes (to be wired by the eval
-command) and what the tracking leaderboard records and re-runs. Shape (stable)::
+:func:`track_eval` is what the tracking leaderboard re-runs to verify a run (``mvbench eval
+--track --json`` writes :mod:`mvbench.tracking.eval_files`' document, with the same numbers and
+the same ``gt.sha256``; ``leaderboard add`` takes either). Shape (stable)::
 
     {"mvbench_version", "task": "tracking", "command",
      "settings": {"dataset", "root", "split", "radius", "gt_jumps", "format", "gt_format",
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.tracking.gt import gt_tracks_sha256
 from mvbench.tracking.statistics import DEFAULT_BLOCK
 
 def expand(path) -> str:
@@ -29,16 +31,6 @@ def expand(path) -> str:
     (:func:`mvbench.datasets.datapaths.expand_data_path`: a UsageError naming it when unset)."""
     from mvbench.datasets.datapaths import expand_data_path
     return expand_data_path(str(path))
-
-
-def gt_tracks_sha256(gt) -> str:
-    """sha256 of a track table as canonical JSON rows [frame, id, x, y] (frame, id order)."""
-    import hashlib
-    import json
-
-    rows = [[int(f), int(i), float(x), float(y)] for f, i, x, y in
-            zip(gt["frame"].tolist(), gt["id"].tolist(), gt["x"].tolist(), gt["y"].tolist())]
-    return hashlib.sha256(json.dumps(rows, separators=(",", ":")).encode("utf-8")).hexdigest()
 
 
 def _named(preds) -> list[tuple[str, str]]:

@@ -97,3 +97,13 @@ def split_jumps(gt, fps: float, max_speed: float = MAX_SPEED):
 def _reachable(xy, f, a: int, b: int, fps: float, max_speed: float) -> bool:
     dt = (f[b] - f[a]) / float(fps)
     return bool(np.hypot(*(xy[b] - xy[a])) <= max_speed * dt)
+
+
+def gt_tracks_sha256(gt) -> str:
+    """sha256 of a track table as canonical JSON rows [frame, id, x, y] (frame, id order)."""
+    import hashlib
+    import json
+
+    rows = [[int(f), int(i), float(x), float(y)] for f, i, x, y in
+            zip(gt["frame"].tolist(), gt["id"].tolist(), gt["x"].tolist(), gt["y"].tolist())]
+    return hashlib.sha256(json.dumps(rows, separators=(",", ":")).encode("utf-8")).hexdigest()
