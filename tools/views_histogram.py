@@ -86,18 +86,25 @@ def density_of_positions(xy, name: str):
 def simulated_views(density, seeds: int, frames: int = 40, people: int = 20) -> np.ndarray:
     """Cameras seeing each inside person's foot point, pooled over ``seeds`` simulations of the
     Wildtrack rig (no rendering; the rule of the truth's ``foot_in_image``). None = uniform."""
+    return np.concatenate([simulated_views_seed(density, s, frames, people) for s in range(seeds)])
+
+
+def per_seed_tv(density, target, seeds: int = 12) -> np.ndarray:
+    """TV to the histogram ``target`` of each single simulated set (40 frames x 20 people), one per seed."""
+    return np.array([tv_distance(histogram(simulated_views_seed(density, s), 7), target) for s in range(seeds)])
+
+
+def simulated_views_seed(density, seed: int, frames: int = 40, people: int = 20) -> np.ndarray:
+    """One simulated set's views per inside person (seed ``100 + seed``, as :func:`simulated_views`)."""
     from mvbench.synth.people import simulate_people
     from mvbench.synth.scene import make_rig
     from mvbench.views.visibility import ground_points, views_seeing
     rig = make_rig("wildtrack")
     cams = rig.cameras(0.1)
     d = density.within(rig.grid.extent) if density is not None else None
-    out = []
-    for seed in range(seeds):
-        t = simulate_people(rig, frames, people, 0, np.random.default_rng(100 + seed), cameras=cams, density=d)
-        xy = t.xy.reshape(-1, 2)
-        out.append(views_seeing(cams, ground_points(xy[rig.grid.contains(xy)]), distort=False))
-    return np.concatenate(out)
+    t = simulate_people(rig, frames, people, 0, np.random.default_rng(100 + seed), cameras=cams, density=d)
+    xy = t.xy.reshape(-1, 2)
+    return views_seeing(cams, ground_points(xy[rig.grid.contains(xy)]), distort=False)
 
 
 def fidelity(real: Path, seeds: int) -> None:
@@ -126,6 +133,7 @@ def fidelity(real: Path, seeds: int) -> None:
         hb = histogram(views[m], 7)
         print(f"  {name:<18} {np.median(views[m]):5.0f}  {100 * np.mean(views[m] <= 2):7.1f} %  "
               f"{tv_distance(hb, h['test']):10.3f}  {tv_distance(hb, histogram(views[~m], 7)):10.3f}")
+    print(f"  all {len(frames)} frames pooled (test included): TV to test {tv_distance(histogram(views, 7), h['test']):.3f}")
     rig = make_rig("wildtrack")
     rows = [("uniform", None, None), ("wildtrack (shipped; train split)", resolve_density("wildtrack", rig), h["train"]),
             ("train split (rebuilt)", density_of_positions(xy[~is_test], "train"), h["train"]),
@@ -139,6 +147,10 @@ def fidelity(real: Path, seeds: int) -> None:
         own_s = "-" if own is None else f"{tv_distance(hs, own):.3f}"
         print(f"  {name:<36} {np.median(v):5.0f}  {100 * np.mean(v <= 2):7.1f} %  {tv_distance(hs, h['train']):10.3f}  "
               f"{tv_distance(hs, h['test']):10.3f}  {own_s:>10}")
+    print("single sets (40 frames x 20 people), 12 seeds each: TV to the split the density was made from")
+    for name, dens, own in rows[1:4]:
+        tv = per_seed_tv(dens, own)
+        print(f"  {name:<36} median {np.median(tv):.3f}  largest {tv.max():.3f}  <= 0.15: {int((tv <= 0.15).sum())} of {tv.size}")
 
 
 def main(argv=None) -> int:
