@@ -165,3 +165,20 @@ def test_a_short_sequence_gets_blocks_short_enough_for_intervals_that_are_not_po
     assert rep["bootstrap"]["block"] == 10 // MIN_BLOCKS
     lo, hi = rep["methods"]["p"]["ci"]["MOTA"]
     assert lo < hi
+
+
+def test_track_ci_lean_tool_measures_the_lean_it_documents(wildtrack_root, capsys):
+    """tools/track_ci_lean.py (docs/tracking.md): on MVDet's Wildtrack tracks the re-fitted IDF1
+    resamples lean above the point estimate, the full-sequence assignment's do not (docs: 64 %
+    vs 47 % of 1 000 resamples)."""
+    import re
+    import sys
+    from pathlib import Path
+    repo = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(repo / "tools"))
+    import track_ci_lean
+    tracks = repo / "leaderboard" / "predictions" / "mvdet-demo-wildtrack.tracks.csv"
+    assert track_ci_lean.main([str(tracks), "--root", str(wildtrack_root), "--resamples", "200"]) == 0
+    out = capsys.readouterr().out
+    share = {m.group(1): float(m.group(2)) for m in re.finditer(r"^(IDF1 \([^)]*\))\s+\S+\s+\S+\s+(\S+)", out, re.M)}
+    assert share["IDF1 (assignment re-fitted)"] > 0.55 and 0.35 < share["IDF1 (full-sequence assignment)"] < 0.55
