@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from mvbench.tracking.metrics import track_metrics
-from mvbench.tracking.statistics import (CI_KEYS, COMPARE_KEYS, DEFAULT_BLOCK, FRAME_COLUMNS, circular_weights,
+from mvbench.tracking.statistics import (CI_KEYS, COMPARE_KEYS, DEFAULT_BLOCK, FRAME_COLUMNS, INTERVAL, circular_weights,
                                          prepare_method, recomputed_metrics, resample, summed_metrics,
                                          track_report)
 
@@ -119,7 +119,8 @@ def test_track_report_json_shape_is_stable():
     gt, pr = _scene(5)
     r = track_report(gt, {"m": pr}, bootstrap=20, seed=0, block=4, ci=90)
     assert set(r) == {"radius", "frames", "bootstrap", "methods", "comparisons"}
-    assert r["bootstrap"] == {"resamples": 20, "seed": 0, "block": 4, "ci": 90.0, "hota": "exact", "circular": True}
+    assert r["bootstrap"] == {"resamples": 20, "seed": 0, "block": 4, "ci": 90.0, "hota": "exact", "circular": True,
+                              "interval": INTERVAL}
     m = r["methods"]["m"]
     assert set(m) == {"metrics", "counts", "ci", "per_frame"}
     assert set(m["ci"]) == set(CI_KEYS)
@@ -182,3 +183,42 @@ def test_track_ci_lean_tool_measures_the_lean_it_documents(wildtrack_root, capsy
     out = capsys.readouterr().out
     share = {m.group(1): float(m.group(2)) for m in re.finditer(r"^(IDF1 \([^)]*\))\s+\S+\s+\S+\s+(\S+)", out, re.M)}
     assert share["IDF1 (assignment re-fitted)"] > 0.55 and 0.35 < share["IDF1 (full-sequence assignment)"] < 0.55
+
+
+def test_identity_and_hota_intervals_are_shifted_back_by_the_resamples_lean_and_clear_ones_are_not():
+    """docs/tracking.md, "Intervals": IDF1/IDP/IDR/HOTA/DetA/AssA/LocA get the percentile interval
+    minus (mean of resamples - point), inside [0, 100]; MOTA and the other sums keep the plain one."""
+    from mvbench.evaluation.statistics import percentile_ci
+    from mvbench.tracking.statistics import SHIFTED_KEYS, shifted_ci
+    v = np.array([60.0, 62.0, 64.0, 66.0, 68.0])
+    lo, hi = percentile_ci(v)
+    assert shifted_ci(v, 61.0) == pytest.approx([lo - 3.0, hi - 3.0])
+    assert shifted_ci(v, float("nan")) == [lo, hi] and shifted_ci(v, None) == [lo, hi]
+    assert shifted_ci(np.array([99.0, 100.0, 100.0]), 90.0)[0] == pytest.approx(99.05 - (99 + 2 / 3 - 90))
+    assert shifted_ci(np.array([1.0, 2.0]), 50.0) == [50.0 - 1.5 + 1.025, 50.0 - 1.5 + 1.975]
+    assert shifted_ci(np.array([98.0, 99.0]), 99.9) == pytest.approx([98.025 + 1.4, 100.0])   # kept <= 100
+    gt, pr = _scene(7, swap_every=8)
+    r = track_report(gt, {"m": pr}, bootstrap=200, seed=3, block=5)
+    preps = [prepare_method(gt, pr, 1.0, r["frames"])]
+    samples, _ = resample(preps, 200, seed=3, block=5)
+    m = r["methods"]["m"]
+    for k in SHIFTED_KEYS:
+        assert m["ci"][k] == pytest.approx(shifted_ci(samples[0][k], m["metrics"][k]))
+    for k in ("MOTA", "MOTP", "MODA", "precision", "recall"):
+        assert m["ci"][k] == pytest.approx(percentile_ci(samples[0][k]))
+    lean = np.mean(samples[0]["IDF1"]) - m["metrics"]["IDF1"]
+    assert lean > 0 and m["ci"]["IDF1"][1] < percentile_ci(samples[0]["IDF1"])[1]
+
+
+def test_track_ci_coverage_tool_runs_and_prints_every_metric(capsys):
+    """tools/track_ci_coverage.py (the coverage table of docs/tracking.md), on a tiny budget."""
+    import re
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import track_ci_coverage
+    assert track_ci_coverage.main(["--clips", "3", "--truth-clips", "4", "--resamples", "30", "--frames", "20"]) == 0
+    out = capsys.readouterr().out
+    rows = {m.group(1): [float(x) for x in m.group(2).split(" / ")]
+            for m in re.finditer(r"^(MOTA|IDF1|HOTA|DetA|AssA)\s.*?(\d\.\d{3} / \d\.\d{3} / \d\.\d{3})$", out, re.M)}
+    assert set(rows) == set(track_ci_coverage.METRICS) and all(0 <= c <= 1 for v in rows.values() for c in v)

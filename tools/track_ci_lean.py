@@ -8,8 +8,9 @@ for short splits). For IDF1, HOTA, DetA and AssA it prints the point estimate, t
 mean, the share of resamples above the point and the 95 % percentile interval, with HOTA's
 matching re-solved per resample ('exact', the default) and held fixed ('fixed'); and IDF1 with
 the full sequence's id assignment held fixed (each frame's IDTP under that assignment, summed with
-the resample's weights). A share far above 0.5 means the percentile interval sits above the
-estimate (docs/tracking.md, "Intervals are percentile intervals and need not be centred").
+the resample's weights). A share far above 0.5 means the plain percentile interval sits above the
+estimate, which is why mvbench shifts these metrics' intervals by the lean (docs/tracking.md,
+"Intervals"; the shifted intervals are what `mvbench eval --track` reports).
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ def main(argv=None) -> int:
     from mvbench.tracking.files import read_tracks
     from mvbench.tracking.gt import split_jumps
     from mvbench.tracking.statistics import (DEFAULT_BLOCK, circular_weights, effective_block, prepare_method,
-                                             recomputed_metrics)
+                                             recomputed_metrics, shifted_ci)
     from mvbench.tracking.tracker import FRAME_RATES
 
     ds = load_dataset(a.root)
@@ -47,7 +48,7 @@ def main(argv=None) -> int:
     idf1_fixed = [100 * 2 * (w @ t["idtp"]) / (w @ t["gt"] + w @ t["pred"]) for w in W]
     print(f"{a.tracks} on {a.root} ({a.split}, {len(frames)} frames), {a.resamples} circular-block resamples of "
           f"{block} frames, seed {a.seed}")
-    print(f"{'metric':<34} {'point':>7} {'mean':>7} {'above':>6}  95 % percentile interval")
+    print(f"{'metric':<34} {'point':>7} {'mean':>7} {'above':>6}  95 % percentile interval -> shifted by the lean")
     rows = [("IDF1 (assignment re-fitted)", [e["IDF1"] for e in exact], point["IDF1"]),
             ("IDF1 (full-sequence assignment)", idf1_fixed, point["IDF1"])]
     for key in ("HOTA", "DetA", "AssA"):
@@ -56,7 +57,8 @@ def main(argv=None) -> int:
     for name, v, pt in rows:
         v = np.asarray(v, dtype=np.float64)
         lo, hi = np.percentile(v, [2.5, 97.5])
-        print(f"{name:<34} {pt:7.2f} {v.mean():7.2f} {np.mean(v > pt):6.2f}  [{lo:.2f}, {hi:.2f}]")
+        sl, sh = shifted_ci(v, pt)
+        print(f"{name:<34} {pt:7.2f} {v.mean():7.2f} {np.mean(v > pt):6.2f}  [{lo:.2f}, {hi:.2f}] -> [{sl:.2f}, {sh:.2f}]")
     return 0
 
 

@@ -79,8 +79,10 @@ def table(report) -> str:
              "  ".join(h.ljust(w) for h, w in zip(head, widths)), "  ".join("-" * w for w in widths)]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
     if have_ci:
-        lines.append(f"CIs: moving-block frame bootstrap, {s['bootstrap']} resamples, seed {s['seed']}, "
-                     f"{s['ci']:g}%" + (f", blocks of {s['block']} frames" if s.get("block") else ""))
+        kind = "circular-block" if s.get("circular") else "moving-block"
+        lines.append(f"CIs: {kind} frame bootstrap, {s['bootstrap']} resamples, seed {s['seed']}, {s['ci']:g}%"
+                     + (f", blocks of {s['block']} frames" if s.get("block") else "")
+                     + ("; IDF1 and HOTA intervals shifted back by the resamples' lean" if s.get("interval") else ""))
     if report.comparisons:
         lines.append("paired bootstrap, P(A > B):")
         for c in report.comparisons:

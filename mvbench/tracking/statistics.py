@@ -40,6 +40,12 @@ DEFAULT_BLOCK = 10
 #: Metrics that get an interval (ratios and MOTP_m; the counts IDSW, Frag, MT/PT/ML get none).
 CI_KEYS = ("MOTA", "MOTP", "MOTP_m", "IDF1", "IDP", "IDR", "HOTA", "DetA", "AssA", "LocA",
            "MODA", "MODP", "precision", "recall")
+#: Metrics recomputed per resample (a global id assignment, HOTA's global association): their
+#: resamples lean above the point estimate, so their intervals are shifted back by the lean
+#: (:func:`shifted_ci`; docs/tracking.md, "Intervals").
+SHIFTED_KEYS = ("IDF1", "IDP", "IDR", "HOTA", "DetA", "AssA", "LocA")
+#: How the intervals are made, as recorded in a report's ``bootstrap.interval``.
+INTERVAL = "percentile; IDF1, IDP, IDR, HOTA, DetA, AssA, LocA shifted by the resamples' lean"
 #: Metrics compared pairwise: P(A > B) over the paired resamples.
 COMPARE_KEYS = ("MOTA", "IDF1", "HOTA")
 #: Columns of the per-frame table (counts of the whole evaluation, frame by frame).
@@ -162,6 +168,23 @@ def resample(preps: list[Prepared], n_boot: int, seed: int = 0, block: int = DEF
     return out, mode
 
 
+def shifted_ci(samples, point, level: float = 95.0) -> list[float | None]:
+    """The percentile interval of ``samples`` moved by their lean, mean(samples) - ``point``, and
+    kept inside [0, 100]: re-fitting the id assignment (IDF1) and the global association (HOTA)
+    to each resample makes resamples score higher than the sequence itself; the lean estimates
+    by how much (the bootstrap's own bias estimate). On simulated clips with a known expected
+    value this brought the 95 % intervals' coverage from 0.73-0.87 to 0.91-0.96 where blocks
+    are many enough (``python tools/track_ci_coverage.py``). Plain percentile when ``point`` is
+    undefined."""
+    lo, hi = percentile_ci(samples, level)
+    s = np.asarray(samples, dtype=np.float64)
+    s = s[~np.isnan(s)]
+    if lo is None or point is None or not np.isfinite(point):
+        return [lo, hi]
+    lean = float(s.mean()) - float(point)
+    return [float(np.clip(lo - lean, 0.0, 100.0)), float(np.clip(hi - lean, 0.0, 100.0))]
+
+
 def _json_number(v):
     v = float(v)
     return None if np.isnan(v) else v
@@ -209,7 +232,8 @@ def track_report(gt_tracks, preds: dict, radius: float = 1.0, bootstrap: int = 1
     samples, mode = resample(preps, bootstrap, seed, block, hota, circular) if bootstrap else ([], None)
     methods = {}
     for i, (name, p) in enumerate(zip(preds, preps)):
-        ci_d = {k: percentile_ci(samples[i][k], ci) for k in CI_KEYS} if samples else {}
+        ci_d = {k: (shifted_ci(samples[i][k], p.score.metrics.get(k), ci) if k in SHIFTED_KEYS
+                    else percentile_ci(samples[i][k], ci)) for k in CI_KEYS} if samples else {}
         methods[name] = {"metrics": p.score.metrics, "counts": p.score.counts, "ci": ci_d,
                          "per_frame": [{c: (int(v) if c not in ("dist_sum", "det_sim") else float(v))
                                         for c, v in zip(FRAME_COLUMNS, row)}
@@ -226,5 +250,5 @@ def track_report(gt_tracks, preds: dict, radius: float = 1.0, bootstrap: int = 1
     return {"radius": float(preps[0].radius) if preps else float(radius),
             "frames": [int(f) for f in np.asarray(frames)],
             "bootstrap": {"resamples": bootstrap, "seed": seed, "block": block, "ci": ci, "hota": mode,
-                          "circular": bool(circular)},
+                          "circular": bool(circular), "interval": INTERVAL if bootstrap else None},
             "methods": methods, "comparisons": comparisons}
