@@ -54,11 +54,13 @@ def test_an_edited_tracking_metric_is_refused_on_load(tmp_path):
         load_track_run(d / RUNS_DIR / MVDET_RUN.name)
 
 
-def test_a_hand_edited_tracking_run_file_is_refused(tmp_path):
+@pytest.mark.parametrize("field,value", [("note", "edited"), ("inputs", "GT boxes + noise")])
+def test_a_hand_edited_tracking_run_file_is_refused(tmp_path, field, value):
+    """The note and the inputs are part of the hashed run."""
     d = _copy_board(tmp_path)
     p = d / RUNS_DIR / MVDET_RUN.name
     rec = json.loads(p.read_text())
-    rec["method"]["note"] = "edited"
+    rec["method"][field] = value
     p.write_text(json.dumps(rec))
     with pytest.raises(FormatError, match="hash mismatch"):
         load_track_run(p)
@@ -129,14 +131,10 @@ def test_every_shipped_tracking_run_states_its_inputs():
     assert load_track_run(paths[0]).record["method"]["inputs"]      # the hashes still verify
 
 
-def test_tracking_inputs_are_part_of_the_hashed_run(tmp_path):
+def test_tracking_inputs_must_be_text(tmp_path):
     d = _copy_board(tmp_path)
     p = d / RUNS_DIR / MVDET_RUN.name
     rec = json.loads(p.read_text())
-    rec["method"]["inputs"] = "GT boxes + noise"
-    p.write_text(json.dumps(rec))
-    with pytest.raises(FormatError, match="hash mismatch"):
-        load_track_run(p)
     rec["method"]["inputs"] = 3
     rec["sha256"] = record_sha256(rec)
     p.write_text(json.dumps(rec))
