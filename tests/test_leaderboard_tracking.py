@@ -12,7 +12,7 @@ from mvbench.errors import FormatError, UsageError
 from mvbench.leaderboard.records import record_sha256, sha256_json
 from mvbench.leaderboard.tracking import (BOARDS_FILE, RUNS_DIR, board_mismatches, collect_tracking, load_track_boards,
                                           load_track_run, render_track_markdown, track_problems)
-from mvbench.tracking.evaluate import expand
+from mvbench.datasets.datapaths import expand_data_path as expand
 
 LB = Path(__file__).resolve().parents[1] / "leaderboard"
 MVDET_RUN = LB / RUNS_DIR / "mvdet-demo-wildtrack-tracking.json"

@@ -43,13 +43,14 @@ def main(argv=None) -> None:
     os.chdir(Path(__file__).resolve().parents[1])
     os.environ.setdefault("MVBENCH_DATA", os.environ.get("MVBENCH_TEST_DATA", "../shared/data"))
     from mvbench.leaderboard.add import leaderboard_add
-    from mvbench.tracking.evaluate import expand, track_eval
+    from mvbench.datasets.datapaths import expand_data_path
+    from mvbench.tracking.evaluate import track_eval
     from mvbench.tracking.run import track_file
 
     with tempfile.TemporaryDirectory() as tmp:
         for name, label, cite, note, det, fmt, inputs in RUNS:
             out = f"leaderboard/predictions/{name}-wildtrack.tracks.csv"
-            track_file(expand(det), out, root=expand(ROOT), format=fmt, force=True)
+            track_file(expand_data_path(det), out, root=expand_data_path(ROOT), format=fmt, force=True)
             cmd = (f"mvbench track {det} --format {fmt} --root {ROOT} --out {out} && "
                    f"mvbench eval --track {name}={out} --root {ROOT}")
             doc = track_eval([f"{name}={out}"], root=ROOT, command=cmd)

@@ -22,6 +22,7 @@ or ../shared/data/wildtrack (the test data).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -89,22 +90,27 @@ def simulated_views(density, seeds: int, frames: int = 40, people: int = 20) -> 
     return np.concatenate([simulated_views_seed(density, s, frames, people) for s in range(seeds)])
 
 
-def per_seed_tv(density, target, seeds: int = 12) -> np.ndarray:
-    """TV to the histogram ``target`` of each single simulated set (40 frames x 20 people), one per seed."""
-    return np.array([tv_distance(histogram(simulated_views_seed(density, s), 7), target) for s in range(seeds)])
+@functools.lru_cache(maxsize=1)
+def _wildtrack_rig():
+    """The synthetic Wildtrack rig and its cameras at scale 0.1 (made once)."""
+    from mvbench.synth.scene import make_rig
+    rig = make_rig("wildtrack")
+    return rig, rig.cameras(0.1)
 
 
 def simulated_views_seed(density, seed: int, frames: int = 40, people: int = 20) -> np.ndarray:
     """One simulated set's views per inside person (seed ``100 + seed``, as :func:`simulated_views`)."""
     from mvbench.synth.people import simulate_people
-    from mvbench.synth.scene import make_rig
     from mvbench.views.visibility import ground_points, views_seeing
-    rig = make_rig("wildtrack")
-    cams = rig.cameras(0.1)
+    rig, cams = _wildtrack_rig()
     d = density.within(rig.grid.extent) if density is not None else None
     t = simulate_people(rig, frames, people, 0, np.random.default_rng(100 + seed), cameras=cams, density=d)
     xy = t.xy.reshape(-1, 2)
     return views_seeing(cams, ground_points(xy[rig.grid.contains(xy)]), distort=False)
+
+
+#: single sets whose spread --fidelity reports (seeds 0..SINGLE_SETS-1)
+SINGLE_SETS = 12
 
 
 def fidelity(real: Path, seeds: int) -> None:
@@ -141,15 +147,18 @@ def fidelity(real: Path, seeds: int) -> None:
     rows += [(f"{name} (check only)", density_of_positions(xy[m], name), histogram(views[m], 7)) for name, m in sel.items()]
     print(f"simulated, {seeds} seeds x 40 frames x 20 people; density made from:")
     print("  " + f"{'':<36} median  <=2 views  TV to train  TV to test  TV to its own source")
-    for name, dens, own in rows:
-        v = simulated_views(dens, seeds)
+    singles = []
+    for i, (name, dens, own) in enumerate(rows):
+        runs = [simulated_views_seed(dens, s) for s in range(max(seeds, SINGLE_SETS if 1 <= i <= 3 else 0))]
+        v = np.concatenate(runs[:seeds])
         hs = histogram(v, 7)
         own_s = "-" if own is None else f"{tv_distance(hs, own):.3f}"
         print(f"  {name:<36} {np.median(v):5.0f}  {100 * np.mean(v <= 2):7.1f} %  {tv_distance(hs, h['train']):10.3f}  "
               f"{tv_distance(hs, h['test']):10.3f}  {own_s:>10}")
-    print("single sets (40 frames x 20 people), 12 seeds each: TV to the split the density was made from")
-    for name, dens, own in rows[1:4]:
-        tv = per_seed_tv(dens, own)
+        if 1 <= i <= 3:       # the shipped density, the rebuilt train one, the test one
+            singles.append((name, np.array([tv_distance(histogram(r, 7), own) for r in runs[:SINGLE_SETS]])))
+    print(f"single sets (40 frames x 20 people), {SINGLE_SETS} seeds each: TV to the split the density was made from")
+    for name, tv in singles:
         print(f"  {name:<36} median {np.median(tv):.3f}  largest {tv.max():.3f}  <= 0.15: {int((tv <= 0.15).sum())} of {tv.size}")
 
 

@@ -55,12 +55,12 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
     from mvbench.leaderboard.publish import texts
     from mvbench.leaderboard.render import data_hash
 
-    from mvbench.leaderboard.tracking import collect_tracking, load_track_boards, load_track_runs, track_problems
+    from mvbench.leaderboard.tracking import collect_tracking, track_problems
 
     d = Path(board_dir)
     boards, entries = collect(d)
-    tracking = collect_tracking(d)
-    runs = [e.run for e in entries if e.run is not None] + load_track_runs(d, load_track_boards(d))
+    tracking = collect_tracking(d)                       # (boards, runs)
+    runs = [e.run for e in entries if e.run is not None] + list(tracking[1])
     problems = portability_problems(runs) + reevaluation_problems(d, entries) + track_problems(d)
     fresh = texts(boards, entries, "MODA", boards.ids(), "", True, tracking)
     h = data_hash(boards, entries, "MODA", boards.ids())

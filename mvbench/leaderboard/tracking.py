@@ -121,7 +121,8 @@ def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
     """The document a fresh :func:`track_eval` with the recorded settings gives."""
     from mvbench.errors import MvbenchError
     from mvbench.leaderboard.reeval import need_file
-    from mvbench.tracking.evaluate import expand, track_eval
+    from mvbench.datasets.datapaths import expand_data_path
+    from mvbench.tracking.evaluate import track_eval
 
     s, gt = result["settings"], result.get("gt") or {}
     preds = [f"{m['name']}={need_file(m['file'], 'track file', bases, path)}" for m in result["methods"]]
@@ -129,10 +130,10 @@ def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
                             "circular") if s.get(k) is not None}
     if s.get("root"):
         root = s["root"]
-        if expand(root) == root:
+        if expand_data_path(root) == root:
             root = need_file(root, "dataset folder", bases, path)
-        elif not Path(expand(root)).exists():
-            raise UsageError(f"cannot re-evaluate: dataset folder {root} ({expand(root)}) is not found", path)
+        elif not Path(expand_data_path(root)).exists():
+            raise UsageError(f"cannot re-evaluate: dataset folder {root} ({expand_data_path(root)}) is not found", path)
         kw["root"] = root
     else:
         kw["dataset"] = s["dataset"]

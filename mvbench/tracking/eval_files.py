@@ -179,7 +179,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict") -> Track
     """
     from mvbench.datasets import find_dataset_root, load_dataset
     from mvbench.fileio import sha256_file
-    from mvbench.tracking.gt import gt_tracks_sha256, split_jumps
+    from mvbench.tracking.gt import split_jumps
     from mvbench.tracking.run import _dataset
     from mvbench.tracking.tracker import FRAME_RATES
 
@@ -209,8 +209,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict") -> Track
         changes = rep.to_dict("records")
     if keep:                                     # mot_bev.py: the GT frames (of every sequence)
         frames = every if every is not None else np.unique(np.asarray(g["frame"], np.int64))
-    info.update({"n_points": int(len(g)), "n_ids": int(g["id"].nunique()), "changes": len(changes),
-                 "sha256": gt_tracks_sha256(g)})
+    info.update({"n_points": int(len(g)), "n_ids": int(g["id"].nunique()), "changes": len(changes)})
     return TrackGT(g, grid, kind, frames, info, changes)
 
 

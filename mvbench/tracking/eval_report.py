@@ -26,7 +26,10 @@ def _num(v):
 
 
 def json_document(report) -> dict:
+    """The ``--json`` document. ``gt.sha256`` (what the tracking boards accept) is computed here,
+    not when scoring: hashing the GT table costs ~0.3 s on 150 000 rows and only the JSON needs it."""
     from mvbench._version import __version__
+    from mvbench.tracking.gt import gt_tracks_sha256
 
     methods = []
     for m in report.ranked():
@@ -41,7 +44,7 @@ def json_document(report) -> dict:
             d["sequences"] = {str(q): {k: _num(v) for k, v in sm.items()} for q, sm in m.sequences.items()}
         methods.append(d)
     return {"mvbench_version": __version__, "task": "tracking", "command": report.command, "settings": report.settings,
-            "gt": report.gt_info, "gt_changes": [{k: _num(v) if k != "kind" else v for k, v in c.items()}
+            "gt": {**report.gt_info, "sha256": gt_tracks_sha256(report.gt)}, "gt_changes": [{k: _num(v) if k != "kind" else v for k, v in c.items()}
                                                  for c in report.gt_changes],
             "methods": methods, "comparisons": report.comparisons}
 

@@ -14,7 +14,7 @@ the same ``gt.sha256``; ``leaderboard add`` takes either). Shape (stable)::
 
 ``gt.sha256`` is the sha256 of the scored GT track table (after the jump split) as canonical
 JSON rows ``[frame, id, x, y]``: it names the tracks scored, whatever file or folder they came
-from. Paths may be written ``$MVBENCH_DATA/...`` (see :func:`expand`).
+from. Paths may be written ``$MVBENCH_DATA/...`` (:func:`mvbench.datasets.datapaths.expand_data_path`).
 """
 from __future__ import annotations
 
@@ -22,23 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
+from mvbench.datasets.datapaths import expand_data_path
 from mvbench.errors import UsageError
 from mvbench.tracking.gt import gt_tracks_sha256
 from mvbench.tracking.statistics import DEFAULT_BLOCK
-
-def expand(path) -> str:
-    """A recorded path with a leading ``$MVBENCH_DATA`` replaced by that variable's value
-    (:func:`mvbench.datasets.datapaths.expand_data_path`: a UsageError naming it when unset)."""
-    from mvbench.datasets.datapaths import expand_data_path
-    return expand_data_path(str(path))
-
 
 def _named(preds) -> list[tuple[str, str]]:
     out = []
     for p in preds:
         s = str(p)
-        name, _, path = s.partition("=") if "=" in s and not Path(expand(s)).exists() else ("", "", s)
-        out.append((name or Path(expand(path)).stem, path))
+        name, _, path = s.partition("=") if "=" in s and not Path(expand_data_path(s)).exists() else ("", "", s)
+        out.append((name or Path(expand_data_path(path)).stem, path))
     names = [n for n, _ in out]
     if len(set(names)) != len(names):
         raise UsageError("two track files have the same method name", hint="name them NAME=PATH")
@@ -50,12 +44,12 @@ def _ground_truth(dataset, root, gt, split, gt_format, grid, kind):
 
     if gt is not None:
         from mvbench.fileio import sha256_file
-        g = read_tracks(expand(gt), gt_format, grid=grid)
-        return g, None, {"path": str(gt), "file_sha256": sha256_file(expand(gt)), "split": "all frames of the GT file"}
+        g = read_tracks(expand_data_path(gt), gt_format, grid=grid)
+        return g, None, {"path": str(gt), "file_sha256": sha256_file(expand_data_path(gt)), "split": "all frames of the GT file"}
     if root is None and dataset is None:
         raise UsageError("no ground truth: pass dataset=, root= or gt=")
     from mvbench.datasets import find_dataset_root, load_dataset
-    r = find_dataset_root(dataset, None) if root is None else Path(expand(root))
+    r = find_dataset_root(dataset, None) if root is None else Path(expand_data_path(root))
     ds = load_dataset(r, kind=kind)
     return ds.ground_truth(split), ds.split(split), {"root": str(root) if root is not None else str(r),
                                                       "split": split}
@@ -79,20 +73,20 @@ def track_eval(preds, dataset=None, root=None, gt=None, split="test", format="au
     named = _named(preds)
     if not named:
         raise UsageError("no track files to score")
-    kind, grid = _dataset(dataset, None if root is None else expand(root))
+    kind, grid = _dataset(dataset, None if root is None else expand_data_path(root))
     g, frames, info = _ground_truth(dataset, root, gt, split, gt_format, grid, kind)
     changes = 0
     if gt_jumps == "split" and kind is not None and kind.rstrip("+") in FRAME_RATES:
         g, rep = split_jumps(g, FRAME_RATES[kind.rstrip("+")])
         changes = int(len(rep))
-    tracks = {n: read_tracks(expand(p), format, grid=grid) for n, p in named}
+    tracks = {n: read_tracks(expand_data_path(p), format, grid=grid) for n, p in named}
     rep = track_report(g, tracks, radius, bootstrap, seed, block, ci, frames, hota, circular)
     scored = np.asarray(rep["frames"], np.int64)
     methods = []
     for n, p in named:
         m = rep["methods"][n]
         outside = int((~np.isin(np.asarray(tracks[n]["frame"], np.int64), scored)).sum())
-        methods.append({"name": n, "file": str(p), "format": format, "sha256": sha256_file(expand(p)),
+        methods.append({"name": n, "file": str(p), "format": format, "sha256": sha256_file(expand_data_path(p)),
                         "frames": int(scored.size), "metrics": m["metrics"], "counts": m["counts"], "ci": m["ci"],
                         "pred_rows_outside_frames": outside})
     return {"mvbench_version": __version__, "task": "tracking",

@@ -177,11 +177,9 @@ def shifted_ci(samples, point, level: float = 95.0) -> list[float | None]:
     are many enough (``python tools/track_ci_coverage.py``). Plain percentile when ``point`` is
     undefined."""
     lo, hi = percentile_ci(samples, level)
-    s = np.asarray(samples, dtype=np.float64)
-    s = s[~np.isnan(s)]
     if lo is None or point is None or not np.isfinite(point):
         return [lo, hi]
-    lean = float(s.mean()) - float(point)
+    lean = float(np.nanmean(samples)) - float(point)
     return [float(np.clip(lo - lean, 0.0, 100.0)), float(np.clip(hi - lean, 0.0, 100.0))]
 
 
