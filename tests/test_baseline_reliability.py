@@ -341,12 +341,17 @@ def test_fuzzed_checkpoints_load_or_raise_mvbench_errors(trained, wildtrack, tmp
     ck = tmp_path / "fuzz.pt"
     for case in range(FUZZ_CASES):
         ck.write_bytes(_mutate(data, rng))
-        try:
-            Predictor.from_checkpoint(ck).predict_frame(wildtrack, 1800)
-        except MvbenchError:
-            pass
-        except Exception as e:  # pragma: no cover - the failure report
-            pytest.fail(f"seed {FUZZ_SEED}, case {case}: {type(e).__name__}: {e}")
+        _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, f"seed {FUZZ_SEED}, case {case}")
+
+
+def _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, label: str) -> None:
+    """Load checkpoint ``ck`` and predict a frame: an MvbenchError is fine, anything else fails."""
+    try:
+        Predictor.from_checkpoint(ck).predict_frame(wildtrack, 1800)
+    except MvbenchError:
+        pass
+    except Exception as e:  # pragma: no cover - the failure report
+        pytest.fail(f"{label}: {type(e).__name__}: {e}")
 
 
 STRANGE = [None, -1, 0, math.nan, math.inf, "x", [], {}, 10**12, True, 2.5, [1, "a"], {"a": 1}, [-1, 5], [3],
@@ -369,12 +374,7 @@ def test_checkpoints_with_strange_values_load_or_raise_mvbench_errors(trained, w
         key = sorted(where)[int(rng.integers(len(where)))]
         where[key] = STRANGE[int(rng.integers(len(STRANGE)))]
         torch.save(c, ck)
-        try:
-            Predictor.from_checkpoint(ck).predict_frame(wildtrack, 1800)
-        except MvbenchError:
-            pass
-        except Exception as e:  # pragma: no cover - the failure report
-            pytest.fail(f"seed {FUZZ_SEED}, case {case} ({key} = {where[key]!r}): {type(e).__name__}: {e}")
+        _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, f"seed {FUZZ_SEED}, case {case} ({key} = {where[key]!r})")
 
 
 def test_an_all_zero_heatmap_decodes_to_finite_positions_without_warnings():

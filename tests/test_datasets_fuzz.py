@@ -100,14 +100,20 @@ def test_calibration_xml_readers_survive_mutations_plain_bare_and_base64(tmp_pat
     fuzz(src, tmp_path / src.name, read, rel, 3 + len(rel) % 7, MUTANTS // 2)
 
 
-def test_a_whole_dataset_load_survives_mutated_calibrations(tmp_path):
-    """Through load_dataset (depth sign detection, Camera construction) too."""
-    from mvbench.datasets import load_dataset
+def _one_frame_wildtrack(tmp_path) -> Path:
+    """tmp/wt: the real Wildtrack calibrations and annotation frame 0 (a small loadable folder)."""
     src = need_data("wildtrack")
     root = tmp_path / "wt"
     shutil.copytree(src / "calibrations", root / "calibrations")
     (root / "annotations_positions").mkdir()
     shutil.copy(src / "annotations_positions" / "00000000.json", root / "annotations_positions")
+    return root
+
+
+def test_a_whole_dataset_load_survives_mutated_calibrations(tmp_path):
+    """Through load_dataset (depth sign detection, Camera construction) too."""
+    from mvbench.datasets import load_dataset
+    root = _one_frame_wildtrack(tmp_path)
     target = root / "calibrations" / "extrinsic" / "extr_CVLab3.xml"
     orig = tmp_path / "extr_CVLab3.xml"
     shutil.copy(target, orig)
@@ -146,11 +152,7 @@ def test_roi_reader_survives_mutations(tmp_path):
 def test_a_whole_dataset_load_survives_a_mutated_synth_marker(tmp_path):
     from mvbench.datasets import load_dataset
     from mvbench.grid import WILDTRACK_GRID
-    src = need_data("wildtrack")
-    root = tmp_path / "wt"
-    shutil.copytree(src / "calibrations", root / "calibrations")
-    (root / "annotations_positions").mkdir()
-    shutil.copy(src / "annotations_positions" / "00000000.json", root / "annotations_positions")
+    root = _one_frame_wildtrack(tmp_path)
     orig = tmp_path / "marker.json"
     orig.write_text(json.dumps({"kind": "wildtrack", "grid": WILDTRACK_GRID.to_dict(), "image_size": [1920, 1080],
                                 "seed": 0}, indent=2))

@@ -202,12 +202,18 @@ def test_ap_bootstrap_resample_equals_ap_of_the_resampled_frames():
         assert (math.isnan(want) and math.isnan(samples[b])) or samples[b] == pytest.approx(want, abs=1e-9)
 
 
+def _noisy_scored(seed: int, frames: int, per_frame: int, side: float, noise: float):
+    """GT frames and points (``per_frame`` a frame, uniform in a ``side`` m square) and one scored
+    prediction per GT point, moved by ``noise`` m, with a uniform random score."""
+    rng = np.random.default_rng(seed)
+    gf = np.repeat(np.arange(frames), per_frame)
+    gxy = rng.random((gf.size, 2)) * side
+    pxy = gxy + rng.normal(0, noise, gxy.shape)
+    return gf, gxy, pxy, rng.random(gf.size)
+
+
 def test_ap_bootstrap_ci_is_seeded_and_brackets_ap():
-    rng = np.random.default_rng(7)
-    gf = np.repeat(np.arange(40), 5)
-    gxy = rng.random((gf.size, 2)) * 10
-    pxy = gxy + rng.normal(0, 0.2, gxy.shape)
-    ps = rng.random(gf.size)
+    gf, gxy, pxy, ps = _noisy_scored(7, 40, 5, 10, 0.2)
     ap = average_precision(gf, gxy, gf, pxy, ps)
     a = ap_bootstrap_ci(ap, n_boot=200, seed=1)
     assert a == ap_bootstrap_ci(ap, n_boot=200, seed=1)
@@ -416,11 +422,7 @@ def test_ap_bootstrap_draws_the_same_frames_as_the_moda_bootstrap():
     from mvbench.evaluation.scored import _resampled_aps
     from mvbench.evaluation.statistics import CHUNK, _weights, paired_bootstrap, resampled_metrics
 
-    rng = np.random.default_rng(3)
-    gf = np.repeat(np.arange(30), 4)
-    gxy = rng.random((gf.size, 2)) * 8
-    pxy = gxy + rng.normal(0, 0.3, gxy.shape)
-    ps = rng.random(gf.size)
+    gf, gxy, pxy, ps = _noisy_scored(3, 30, 4, 8, 0.3)
     ap = average_precision(gf, gxy, gf, pxy, ps)
     counts = evaluate(df(gf, gxy), df(gf, pxy)).counts_matrix()
     n_boot, seed, block = 150, 4, 2

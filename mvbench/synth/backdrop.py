@@ -48,31 +48,29 @@ def camera_rays(cam: Camera, u, v) -> np.ndarray:
     return xn @ cam.R_eff  # = (R_eff^T @ xn^T)^T
 
 
+def _staggered(x, y, a: float, b: float, joint: float, salt: int):
+    """Running-bond tiles of a x b m (every other row shifted by half a tile): each point's
+    in-tile coordinates (fu, fv) in [0, 1), a per-tile random value and the joints ``joint`` m wide."""
+    row = np.floor(y / b)
+    xs = x + 0.5 * a * (row % 2)
+    col = np.floor(xs / a)
+    fu, fv = xs / a - col, y / b - row
+    gap = (np.minimum(fu, 1 - fu) * a < joint) | (np.minimum(fv, 1 - fv) * b < joint)
+    return fu, fv, hash01(col, row, salt), gap
+
+
 def _ground_colour(env: Environment, x, y) -> np.ndarray:
     """Paving texture (N, 3) in linear [0, 1] RGB at ground points, with the area border line."""
     s = env.salt
     if env.style == "cobbles":
-        a, b = 0.30, 0.30
-        row = np.floor(y / b)
-        xs = x + 0.5 * a * (row % 2)
-        col = np.floor(xs / a)
-        fu, fv = xs / a - col, y / b - row
-        rnd = hash01(col, row, s + 11)
+        fu, fv, rnd, gap = _staggered(x, y, 0.30, 0.30, 0.012, s + 11)
         base = np.array([0.55, 0.54, 0.52]) * (0.78 + 0.34 * rnd)[:, None]
         # rounded stones: darker towards each stone's rim
         rim = np.clip(1 - 2.2 * np.maximum(np.abs(fu - 0.5), np.abs(fv - 0.5)) ** 3, 0, 1)
         col_rgb = base * (0.62 + 0.38 * rim)[:, None]
-        gap = (np.minimum(fu, 1 - fu) * a < 0.012) | (np.minimum(fv, 1 - fv) * b < 0.012)
     else:
-        a, b = 1.20, 0.60
-        row = np.floor(y / b)
-        xs = x + 0.5 * a * (row % 2)
-        col = np.floor(xs / a)
-        fu, fv = xs / a - col, y / b - row
-        rnd = hash01(col, row, s + 7)
-        tint = np.array([0.66, 0.64, 0.60]) * (0.88 + 0.18 * rnd)[:, None]
-        col_rgb = tint
-        gap = (np.minimum(fu, 1 - fu) * a < 0.015) | (np.minimum(fv, 1 - fv) * b < 0.015)
+        _, _, rnd, gap = _staggered(x, y, 1.20, 0.60, 0.015, s + 7)
+        col_rgb = np.array([0.66, 0.64, 0.60]) * (0.88 + 0.18 * rnd)[:, None]
     grain = value_noise(x, y, 0.11, s + 3) * 0.7 + value_noise(x, y, 1.7, s + 5) * 0.3
     col_rgb = col_rgb * (0.86 + 0.22 * grain)[:, None]
     col_rgb[gap] *= 0.55
