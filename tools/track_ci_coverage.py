@@ -1,6 +1,6 @@
 """Coverage of the tracking bootstrap intervals on a simulated process with a known expected value.
 
-    python tools/track_ci_coverage.py [--clips 150] [--truth-clips 400] [--resamples 300] [--frames 40]
+    python tools/track_ci_coverage.py [--clips 300] [--truth-clips 600] [--resamples 400] [--frames 40] [--switch-rate 0.03]
 
 A clip is a seeded simulation of the Wildtrack rig (mvbench.synth.people, the shipped density,
 20 people, ``--frames`` annotated frames 0.5 s apart) scored against a noisy tracker made from
@@ -87,9 +87,9 @@ def point_and_resamples(seed: int, frames: int, n_boot: int, switch_rate: float 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--clips", type=int, default=150)
-    ap.add_argument("--truth-clips", type=int, default=400)
-    ap.add_argument("--resamples", type=int, default=300)
+    ap.add_argument("--clips", type=int, default=300)
+    ap.add_argument("--truth-clips", type=int, default=600)
+    ap.add_argument("--resamples", type=int, default=400)
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--switch-rate", type=float, default=0.03, help="per track and frame")
     a = ap.parse_args(argv)
