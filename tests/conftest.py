@@ -1,4 +1,4 @@
-"""Shared fixtures: where the real data lives (../shared/data or $MVBENCH_TEST_DATA)."""
+"""Shared fixtures: where the real data lives (tests/data in the repository, or $MVBENCH_TEST_DATA)."""
 from __future__ import annotations
 
 import os
@@ -10,8 +10,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _data_root() -> Path:
+    """tests/data (the real files the suite reads, copied with their sources: tests/data/SOURCES.md);
+    MVBENCH_TEST_DATA names another folder of the same layout."""
     env = os.environ.get("MVBENCH_TEST_DATA")
-    return Path(env) if env else REPO.parent / "shared" / "data"
+    return Path(env).resolve() if env else REPO / "tests" / "data"
 
 
 DATA = _data_root()

@@ -281,3 +281,38 @@ def test_mask_command_records_paths_under_mvbench_data(tmp_path, monkeypatch):
     imp = meta["parameters"]["import"]
     assert imp["path"] == "$MVBENCH_DATA/wildtrack/masks/n_mask.npy"
     assert imp["source"].startswith("Jiahao-Ma/MvCHM@adfc74dd") and len(imp["sha256"]) == 64
+
+
+def test_test_data_matches_its_checksums_and_sources():
+    """tests/data holds exactly the files SHA256SUMS lists, byte for byte, and SOURCES.md names each
+    top-level data folder (a clean clone carries the real data its tests read)."""
+    import hashlib
+
+    root = REPO / "tests" / "data"
+    listed = {}
+    for n, line in enumerate((root / "SHA256SUMS").read_text(encoding="utf-8").splitlines(), 1):
+        digest, _, name = line.partition("  ")
+        assert len(digest) == 64 and name, f"SHA256SUMS:{n}: not 'sha256  path'"
+        listed[name] = digest
+    present = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
+    present -= {"SHA256SUMS", "SOURCES.md"}
+    assert present == set(listed), (f"unlisted: {sorted(present - set(listed))[:5]}, "
+                                    f"missing: {sorted(set(listed) - present)[:5]}")
+    bad = [n for n, d in listed.items() if hashlib.sha256((root / n).read_bytes()).hexdigest() != d]
+    assert not bad, f"{len(bad)} file(s) differ from SHA256SUMS: {bad[:5]}"
+    sources = (root / "SOURCES.md").read_text(encoding="utf-8")
+    tops = {n.split("/")[0] for n in listed}
+    assert tops and all(f"## {t}/" in sources for t in tops), tops
+
+
+def test_ci_runs_the_readme_test_command_verbatim_on_the_repository_data():
+    """README's second set-up command is the one .ci/run calls, and CI's leaderboard check reads the
+    in-repository data (a clean clone has nothing beside it)."""
+    lines = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
+    start = next(i for i, l in enumerate(lines) if l.startswith("Run the tests"))
+    command = next(l.strip() for l in lines[start:] if l.startswith("    "))
+    assert "pytest" in command and "MVBENCH_REQUIRE_TEST_DATA=1" in command
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8")
+    assert "{ " + command + "; } || exit 1" in ci
+    assert 'MVBENCH_DATA="${MVBENCH_DATA:-$PWD/tests/data}" mvbench leaderboard check' in ci
+    assert "../shared" not in ci

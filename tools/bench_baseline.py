@@ -7,7 +7,7 @@
     python tools/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
     python tools/bench_baseline.py train-memory [--config cpu] [--frames 8]
 
-``cardboard``: 7 views (the real Wildtrack rig when ../shared/data is present, else a synthetic
+``cardboard``: 7 views (the real Wildtrack rig when tests/data is present, else a synthetic
 ring of 7 cameras), 25 people standing in the area, boxes = the 1080p image boxes of a
 0.5 x 0.5 x 1.75 m person, RGB images of 1920 x 1080, sample rate 0.3: median wall time of
 ``build_cardboards`` over repeated runs. Target: < 50 ms.
@@ -32,7 +32,7 @@ sys.path.insert(0, str(REPO))
 def wildtrack_like_rig():
     """The real Wildtrack cameras when available, else 7 synthetic cameras around the area."""
     from mvbench.grid import WILDTRACK_GRID
-    root = REPO.parent / "shared" / "data" / "wildtrack"
+    root = REPO / "tests" / "data" / "wildtrack"
     if root.is_dir():
         from mvbench.datasets import load_dataset
         ds = load_dataset(root)
@@ -236,11 +236,11 @@ def main(argv=None):
     rv.add_argument("--pred", required=True)
     b = sub.add_parser("inference")
     b.add_argument("--ckpt", required=True)
-    b.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
+    b.add_argument("--root", default=str(REPO / "tests" / "data" / "wildtrack"))
     b.add_argument("--frames", type=int, default=20)
     b.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     c = sub.add_parser("train-memory")
-    c.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "wildtrack"))
+    c.add_argument("--root", default=str(REPO / "tests" / "data" / "wildtrack"))
     c.add_argument("--config", default=DEFAULT_CONFIG, choices=list(CONFIGS))
     c.add_argument("--frames", type=int, default=8)
     c.add_argument("--threads", type=int, default=None)

@@ -18,7 +18,7 @@ import numpy as np
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resamples", type=int, default=1000)
-    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", "../shared/data"))
+    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
     ap.add_argument("--hota", default="exact")
     ap.add_argument("--skip-large", action="store_true")
     a = ap.parse_args(argv)

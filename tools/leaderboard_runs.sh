@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Re-create the computed runs in leaderboard/runs/ from the real prediction files in
-# $MVBENCH_DATA/predictions (default: the test data ../shared/data; see its SOURCES.md): score each
+# $MVBENCH_DATA/predictions (default: the test data tests/data; see its SOURCES.md): score each
 # with `mvbench eval --json` (strict and matlab modes; Wildtrack with and without the MvCHM border
 # mask), then `mvbench leaderboard add` it. The runs record paths under $MVBENCH_DATA as
 # `$MVBENCH_DATA/...` and the dataset as `--dataset NAME`, and cite each released file as
@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FORCE=${1:-}
-export MVBENCH_DATA=${MVBENCH_DATA:-../shared/data}
+export MVBENCH_DATA=${MVBENCH_DATA:-tests/data}
 P=$MVBENCH_DATA/predictions
 WT="--dataset wildtrack"
 MASK="--mask $MVBENCH_DATA/wildtrack/masks/n_mask.npy --mask-grid mvchm-wildtrack --mask-mode pred-only"

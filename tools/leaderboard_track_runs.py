@@ -4,7 +4,7 @@ scored with the tracking evaluation (1 000 bootstrap resamples, seed 0) and adde
 `mvbench leaderboard add` with what the detections were made from (`--inputs`: "images" for
 the released detectors, "GT boxes + noise" for the baseline fed the annotated boxes, which the
 board ranks apart). Paths are recorded as $MVBENCH_DATA/... (set MVBENCH_DATA to the data
-folder; default here: $MVBENCH_TEST_DATA or ../shared/data).
+folder; default here: $MVBENCH_TEST_DATA or tests/data).
 
     python tools/leaderboard_track_runs.py [--force]
 """
@@ -41,7 +41,7 @@ def main(argv=None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     force = "--force" in argv
     os.chdir(Path(__file__).resolve().parents[1])
-    os.environ.setdefault("MVBENCH_DATA", os.environ.get("MVBENCH_TEST_DATA", "../shared/data"))
+    os.environ.setdefault("MVBENCH_DATA", os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
     from mvbench.leaderboard.add import leaderboard_add
     from mvbench.datasets.datapaths import expand_data_path
     from mvbench.tracking.evaluate import track_eval

@@ -41,7 +41,7 @@ def report(name, gt, frames, blocks=(3, 5, 8, 10, 15, 20)) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", "../shared/data"))
+    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
     a = ap.parse_args(argv)
     from mvbench.datasets import load_dataset
     from mvbench.tracking.gt import split_jumps

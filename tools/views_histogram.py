@@ -17,7 +17,7 @@ densities made the same way from each real split and from each 40-frame block of
 sequence (never written anywhere, never a default) -- and prints each one's TV to the real train
 and test splits and to the split or block it was made from. It also prints how far each
 40-frame block of the real sequence is from the test split. Default real folder: $MVBENCH_TEST_DATA/wildtrack
-or ../shared/data/wildtrack (the test data).
+or tests/data/wildtrack (the test data).
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ import numpy as np
 
 
 def default_real() -> Path:
-    base = os.environ.get("MVBENCH_TEST_DATA") or str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")
+    base = os.environ.get("MVBENCH_TEST_DATA") or str(Path(__file__).resolve().parents[1] / "tests" / "data")
     return Path(base) / "wildtrack"
 
 
