@@ -93,7 +93,26 @@ def main(argv=None) -> None:
         sys.exit(2 if e.exit_code in (1, 2) else e.exit_code)
     except click.exceptions.Exit as e:
         sys.exit(e.exit_code)
+    except ImportError as e:             # a library of an optional extra that no check caught
+        from mvbench.extras import extra_of_import_error, missing_message
+        top = extra_of_import_error(e)
+        if top is None:
+            raise
+        click.echo(f"mvbench: error: {missing_message(_command_words(argv), [top])}", err=True)
+        sys.exit(2)
     except BrokenPipeError:
         sys.exit(0)
     except KeyboardInterrupt:
         sys.exit(130)
+
+
+def _command_words(argv) -> str:
+    """'mvbench baseline train' for the arguments of a command line (the command and subcommand)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    words = ["mvbench"]
+    if args and args[0] in COMMANDS:
+        words.append(args[0])
+        cmd = cli.get_command(None, args[0])
+        if isinstance(cmd, click.Group) and len(args) > 1 and args[1] in cmd.list_commands(None):
+            words.append(args[1])
+    return " ".join(words)

@@ -214,3 +214,19 @@ def test_calib_from_an_interrupted_synth_folder_is_refused(tmp_path):
         check_calibration(root, calib_from=other)
     with pytest.raises(DataError, match="incomplete"):
         check_calibration(root, calib_from=other / "calibrations")
+
+
+def test_a_missing_dataset_folder_is_named_once_per_place_looked(tmp_path, monkeypatch):
+    from mvbench.datasets.layout import find_dataset_root
+    from mvbench.errors import DataError
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MVBENCH_DATA", str(tmp_path / "elsewhere"))
+    (tmp_path / "elsewhere").mkdir()
+    with pytest.raises(DataError) as e:
+        find_dataset_root("wildtrack")
+    msg = str(e.value)
+    looked = msg.split("looked in ", 1)[1].split(" (", 1)[0].split(", ")
+    assert len(looked) == len(set(looked)) >= 2, msg
+    assert "data/wildtrack" in looked and str(tmp_path / "elsewhere" / "wildtrack") in looked
+    assert "\n" not in msg and "MVBENCH_DATA" in msg

@@ -6,6 +6,7 @@ import time
 import numpy as np
 
 from mvbench.errors import DataError, UsageError
+from mvbench.extras import require
 
 #: the splits a prediction can cover (see :meth:`mvbench.datasets.Dataset.split`)
 SPLITS = ("train", "test", "all")
@@ -126,6 +127,7 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
     ``all_scores``: every heatmap peak with probability >= ``decode.ALL_SCORES_FLOOR``, with its
     score (a '.txt' file gets a 4th column, the score), for AP and the threshold protocol of
     ``mvbench eval`` instead of the peaks above the chosen threshold."""
+    require("mvbench baseline predict", "torch")
     _check_predict_args(ckpt, split, out, threshold, seed, threads, force)
     if all_scores and threshold is not None:
         raise UsageError("--all-scores and --threshold exclude each other",

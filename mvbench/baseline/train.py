@@ -29,6 +29,7 @@ from mvbench.baseline.config import CONFIGS, DEFAULT_CONFIG, check_number, make_
 from mvbench.baseline.pipeline import FramePipeline, box_seed, collate, heatmap, point_seed
 from mvbench.datasets.layout import split_train_val  # noqa: F401  (re-exported: the rule lives with the splits)
 from mvbench.errors import OutputExistsError, UsageError
+from mvbench.extras import require
 from mvbench.views.standing import StandingRegressor, projected_truth
 
 #: the files a run folder holds
@@ -301,6 +302,7 @@ def baseline_train(root, out=None, config: str | None = None, epochs: int | None
     ``out/model.pt``. ``config``: a name of :data:`CONFIGS` (default 'cpu'; with ``resume``
     the run's own); the other options override its fields (None: the config's); ``overrides``:
     any other config field (e.g. ``batch=4``)."""
+    require("mvbench baseline train", "torch")
     check_run_numbers(epochs, seed, max_frames, threads, lr)
     noise = {k: v for k, v in (("jitter", jitter), ("miss", miss), ("false", false)) if v is not None}
     given = dict(appearance=False if no_appearance else None, standing=standing, height=height,

@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mvbench.calib.check import FOOT_MODELS, PERSON_HEIGHT
+from mvbench.extras import require
 
 SPLITS = ("all", "train", "test")
 
@@ -22,6 +23,10 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
     from mvbench.datasets import load_dataset
     from mvbench.fileio import check_distinct_outputs, is_stdout, write_json
     _check_options(kind, split, foot_model, person_height, bev_cell, images, plots)
+    if plots:
+        require("mvbench check-calib --plots", "matplotlib")
+    if images:
+        require("mvbench check-calib --images", "cv2")
     distortion = False if ignore_distortion else None
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics, distortion=distortion)
     f = _overlay_frame(ds, split, frame) if images else None

@@ -66,18 +66,16 @@ def find_dataset_root(name: str, root=None) -> Path:
         return p
     known = KINDS.get(name.lower())
     names = [name] + list(known.folder_names if known else ()) + ([name.rstrip("+") + "_plus"] if name.endswith("+") else [])
+    names = list(dict.fromkeys(names))                  # each folder named once in the message
     from mvbench.datasets.datapaths import DATA_ENV, data_dir
     bases = [data_dir()] if data_dir() is not None else []
     bases.append(Path("data"))
-    tried = []
-    for b in bases:
-        for n in names:
-            p = b / n
-            tried.append(str(p))
-            if p.is_dir():
-                return p
-    raise DataError(f"no folder for dataset {name!r}; looked in {', '.join(tried[:6])}"
-                    + (" ..." if len(tried) > 6 else ""), hint=f"pass --root PATH or set {DATA_ENV}")
+    tried = list(dict.fromkeys(str(b / n) for b in bases for n in names))
+    for p in map(Path, tried):
+        if p.is_dir():
+            return p
+    raise DataError(f"no folder for dataset {name!r}; looked in {', '.join(tried)}",
+                    hint=f"pass --root PATH or set {DATA_ENV}")
 
 
 def detect_kind(root: Path) -> str:

@@ -27,6 +27,11 @@ def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = 
     ``positions`` (n, 2) metres, ``bev`` (nx, ny) Gaussian target on the grid coarsened by
     ``bev_factor`` (4 → 10 cm on Wildtrack/MultiviewX).
     """
+    from mvbench.extras import require
+
+    require("the torch adapter (torch_dataset)", "torch")
+    if images and ds.has_images:
+        require("the torch adapter's images (torch_dataset(images=True))", "cv2", instead="images=False")
     import torch
     from torch.utils.data import Dataset as TorchDataset
 

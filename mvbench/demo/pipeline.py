@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.extras import available, require
 from mvbench.views.visibility import PERSON_HEIGHT, count_seeing_person
 
 DEFAULT_OUT = "mvbench-demo"
@@ -176,8 +177,7 @@ PREDICTORS = {MVCHM: predict_mvchm, METHOD: predict_votes, "box-clusters": predi
 
 def default_methods() -> list[str]:
     """The MvCHM baseline and the geometric baseline when torch is installed, else the latter."""
-    import importlib.util
-    return [MVCHM, METHOD] if importlib.util.find_spec("torch") else [METHOD]
+    return [MVCHM, METHOD] if available("torch") else [METHOD]
 
 
 def predict(ds, frames, method: str = METHOD, seed: int = 0):
@@ -292,6 +292,7 @@ def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, ec
         raise UsageError(f"--bootstrap must be a whole number >= 0, got {bootstrap!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise UsageError(f"--seed must be a whole number >= 0, got {seed!r}")
+    require("mvbench demo", "cv2")
     methods = list(methods or default_methods())
     for m in methods:
         if m not in PREDICTORS:

@@ -220,8 +220,12 @@ def _check_options(ci, bootstrap, radius) -> None:
 
 def _check_outputs(outputs: dict, force: bool) -> None:
     """Every output writable and distinct, before anything is read or written."""
+    from mvbench.extras import require
     from mvbench.fileio import check_distinct_outputs, check_writable, is_stdout
 
+    for opt in ("--plot", "--plot-curves"):
+        if outputs.get(opt):
+            require(f"mvbench eval {opt}", "matplotlib")
     check_distinct_outputs(outputs)
     for opt, p in outputs.items():
         if p and is_stdout(p) and opt in ("--plot", "--plot-curves"):

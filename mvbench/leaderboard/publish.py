@@ -83,8 +83,11 @@ def render(board_dir: str | Path = DEFAULT_DIR, out: str | Path | None = None,
     temporary file first and all are moved into place at the end, so a failure leaves the old
     rendering whole.
     """
+    from mvbench.extras import require
     from mvbench.fileio import atomic_open, check_writable, read_bytes
 
+    if chart:
+        require("mvbench leaderboard (its chart, leaderboard.png)", "matplotlib", instead="--no-chart")
     board_dir, out = Path(board_dir), Path(out) if out is not None else Path(board_dir)
     rel = os.path.relpath(board_dir.resolve(), out.resolve()).replace(os.sep, "/")
     link_root = "" if rel == "." else rel + "/"

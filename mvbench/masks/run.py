@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mvbench.extras import require
 from mvbench.masks.generate import DEFAULTS
 
 D = DEFAULTS
@@ -22,6 +23,8 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     from mvbench.datasets.kinds import get_kind
     from mvbench.fileio import check_distinct_outputs, check_writable, is_stdout, write_json
     from mvbench.masks.generate import _check_methods, generate_mask, output_grid
+    if preview and not dry_run:
+        require("mvbench mask (its preview PNG)", "matplotlib", instead="--no-preview")
     methods = _check_methods((methods,) if isinstance(methods, str) else methods)
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics)
     if calib_from is not None:

@@ -10,6 +10,7 @@ import numpy as np
 
 from mvbench.datasets.kinds import OUTSIDE_DIR
 from mvbench.errors import DataError, OutputExistsError, UsageError
+from mvbench.extras import require
 from mvbench.fileio import check_readable, check_writable, prepare_dir, sha256_file, write_bytes, write_json
 from mvbench.outside.frames import annotate_frames
 from mvbench.outside.model import OutsideParams
@@ -97,6 +98,8 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
     params = _settings(params, min_views, extent, min_confidence, body_radius, smooth, track_gate, min_score,
                        det_format)
     stand = standing_point_fn(standing_point)
+    if review is not None:
+        require("mvbench annotate-outside --review", "matplotlib")
     check_readable(detections, "detections file")
     ds = load_dataset(root, kind=kind)
     dets = read_detections2d(detections, fmt=det_format, mapping=mapping, n_views=ds.n_views,

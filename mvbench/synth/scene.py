@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.extras import require
 from mvbench.synth.files import (MARKER, TRUTH_README, Rendered, encode_ids, encode_rgb,  # noqa: F401 (re-exported)
                                  read_id_mask, read_truth_frame, write_calibrations, write_file, write_frames,
                                  write_marker, write_truth_tables)
@@ -186,6 +187,7 @@ def synth(out, rig: str = "wildtrack", frames: int = 40, people: int = 20, outsi
     of ``out`` are created.
     """
     t_start = time.perf_counter()
+    require("mvbench synth", "cv2")
     a = check_args(rig, frames, people, outside, scale, seed, image_format, boxes, min_visible, tracks, density)
     try:
         target = plan_target(out, bool(force))

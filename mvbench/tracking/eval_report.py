@@ -139,9 +139,6 @@ def check_outputs(outputs: dict, force: bool) -> None:
     """Every output writable and distinct (and --plot drawable), before anything is read."""
     from mvbench.evaluation.run import _check_outputs
     _check_outputs(outputs, force)
-    if outputs.get("--plot"):
-        from mvbench.imageio import pyplot
-        pyplot()                      # matplotlib present, before anything is read
 
 
 def command_line(args: dict) -> str:
