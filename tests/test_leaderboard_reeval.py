@@ -129,6 +129,7 @@ def test_render_failure_leaves_the_old_rendering_whole(board, strict_result, mon
     def broken(*a, **k):
         raise RuntimeError("chart crashed")
     monkeypatch.setattr(chart, "render_chart", broken)
+    monkeypatch.setattr("mvbench.extras.require", lambda *a, **k: None)   # matplotlib or not: the chart fails
     with pytest.raises(RuntimeError, match="chart crashed"):
         render(board, chart=True)
     assert {n: (board / n).read_bytes() for n in before} == before

@@ -127,11 +127,11 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
     ``all_scores``: every heatmap peak with probability >= ``decode.ALL_SCORES_FLOOR``, with its
     score (a '.txt' file gets a 4th column, the score), for AP and the threshold protocol of
     ``mvbench eval`` instead of the peaks above the chosen threshold."""
-    require("mvbench baseline predict", "torch")
     _check_predict_args(ckpt, split, out, threshold, seed, threads, force)
     if all_scores and threshold is not None:
         raise UsageError("--all-scores and --threshold exclude each other",
                          hint="--all-scores keeps every peak; mvbench eval --threshold scores it at one")
+    require("mvbench baseline predict", "torch")
     frames = None if frames is None else _frame_list(frames)
     from mvbench.baseline.decode import ALL_SCORES_FLOOR, detections_table, write_predictions
     from mvbench.baseline.model import select_device

@@ -23,14 +23,14 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
     from mvbench.datasets import load_dataset
     from mvbench.fileio import check_distinct_outputs, is_stdout, write_json
     _check_options(kind, split, foot_model, person_height, bev_cell, images, plots)
-    if plots:
-        require("mvbench check-calib --plots", "matplotlib")
-    if images:
-        require("mvbench check-calib --images", "cv2")
     distortion = False if ignore_distortion else None
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics, distortion=distortion)
     f = _overlay_frame(ds, split, frame) if images else None
     check_distinct_outputs({"--json": json_out, "--plots": plots})
+    if plots:
+        require("mvbench check-calib --plots", "matplotlib")
+    if images:
+        require("mvbench check-calib --images", "cv2")
     _check_outputs(ds, json_out, plots, f, force)
     rep = check_calibration(root, calib_from=calib_from, intrinsics=intrinsics, distortion=distortion, split=split,
                             bev_cell=bev_cell, dataset=ds, model=foot_model, person_height=person_height)

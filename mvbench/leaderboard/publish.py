@@ -86,13 +86,13 @@ def render(board_dir: str | Path = DEFAULT_DIR, out: str | Path | None = None,
     from mvbench.extras import require
     from mvbench.fileio import atomic_open, check_writable, read_bytes
 
-    if chart:
-        require("mvbench leaderboard (its chart, leaderboard.png)", "matplotlib", instead="--no-chart")
     board_dir, out = Path(board_dir), Path(out) if out is not None else Path(board_dir)
     rel = os.path.relpath(board_dir.resolve(), out.resolve()).replace(os.sep, "/")
     link_root = "" if rel == "." else rel + "/"
     # without a new chart, README still shows the one already there (check() reports it if stale)
     makers = _makers(board_dir, datasets, metric, link_root, chart, chart or (out / CHART).exists())
+    if chart:
+        require("mvbench leaderboard (its chart, leaderboard.png)", "matplotlib", instead="--no-chart")
     for name in makers:
         p = out / name
         check_writable(p, force=True, parents=True)

@@ -23,8 +23,6 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     from mvbench.datasets.kinds import get_kind
     from mvbench.fileio import check_distinct_outputs, check_writable, is_stdout, write_json
     from mvbench.masks.generate import _check_methods, generate_mask, output_grid
-    if preview and not dry_run:
-        require("mvbench mask (its preview PNG)", "matplotlib", instead="--no-preview")
     methods = _check_methods((methods,) if isinstance(methods, str) else methods)
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics)
     if calib_from is not None:
@@ -34,6 +32,8 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     if methods != ["import"]:
         output_grid(ds.grid, cell)             # a bad --cell is refused before any file is looked at
     out, npy, png = _output_paths(out, name, dataset)
+    if preview and not dry_run:
+        require("mvbench mask (its preview PNG)", "matplotlib", instead="--no-preview")
     if not dry_run:
         for p in [out, npy] + ([png] if preview else []):
             check_writable(p, force)

@@ -98,8 +98,6 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
     params = _settings(params, min_views, extent, min_confidence, body_radius, smooth, track_gate, min_score,
                        det_format)
     stand = standing_point_fn(standing_point)
-    if review is not None:
-        require("mvbench annotate-outside --review", "matplotlib")
     check_readable(detections, "detections file")
     ds = load_dataset(root, kind=kind)
     dets = read_detections2d(detections, fmt=det_format, mapping=mapping, n_views=ds.n_views,
@@ -111,6 +109,8 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
     out_dir, paths, targets = _targets(ds, frame_list, out, review)
     for t in targets:  # refuse before computing or writing anything
         check_writable(t, force, parents=True)
+    if review is not None:
+        require("mvbench annotate-outside --review", "matplotlib")
     replaced = _replaced(paths, force)
     _make_dirs({out_dir} | ({Path(review)} if review is not None else set()))
     with np.errstate(all="ignore"), warnings.catch_warnings():
