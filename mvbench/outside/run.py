@@ -66,11 +66,15 @@ def _replaced(paths: dict, force: bool) -> list[Path]:
     return replaced
 
 
-def _make_dirs(dirs) -> None:
-    """Create the output folders (their parents must exist: a typo is not silently a new tree)."""
-    for d in dirs:  # check them all before creating any
+def _check_parents(dirs) -> None:
+    """The output folders' parents must exist: a typo is not silently a new tree."""
+    for d in dirs:
         if not d.exists() and not d.parent.is_dir():
             raise UsageError(f"the folder {str(d.parent)!r} does not exist", d, hint="create it first")
+
+
+def _make_dirs(dirs) -> None:
+    """Create the output folders (after :func:`_check_parents` passed for all of them)."""
     for d in sorted(dirs):
         try:
             prepare_dir(d)
@@ -109,10 +113,12 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
     out_dir, paths, targets = _targets(ds, frame_list, out, review)
     for t in targets:  # refuse before computing or writing anything
         check_writable(t, force, parents=True)
+    replaced = _replaced(paths, force)
+    dirs = {out_dir} | ({Path(review)} if review is not None else set())
+    _check_parents(dirs)
     if review is not None:
         require("mvbench annotate-outside --review", "matplotlib")
-    replaced = _replaced(paths, force)
-    _make_dirs({out_dir} | ({Path(review)} if review is not None else set()))
+    _make_dirs(dirs)
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         results = annotate_frames(ds, dets, frame_list, params, stand, tracking, track_gate, smooth)
