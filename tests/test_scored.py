@@ -10,8 +10,10 @@ import pytest
 
 from conftest import need_data
 from mvbench.errors import MvbenchError, UsageError
+from mvbench.evaluation.matching import candidate_pairs
 from mvbench.evaluation.scored import (ORACLE_LABEL, ap_bootstrap_ci, ap_resamples, average_precision,
-                                       choose_threshold, mean_ap, oracle_threshold, threshold_curve)
+                                       choose_threshold, mean_ap, oracle_threshold, prepare, threshold_curve)
+from mvbench.evaluation.scored_matching import DENSE_MAX_GT, threshold_deltas
 from mvbench.evaluation.scoring import evaluate
 from mvbench.evaluation.statistics import resample_weights
 from mvbench.evaluation.threshold_protocol import protocol_record, scored_report, threshold_from_validation
@@ -228,6 +230,57 @@ def test_curve_equals_strict_scoring_at_every_threshold_on_random_cases():
     for case in range(160):
         gf, gxy, pf, pxy, ps = random_case(rng, crowded=case % 2 == 0)
         brute_force_curve_matches(gf, gxy, pf, pxy, ps, radius=1.0 if case % 5 == 0 else 0.5)
+
+
+def _deltas(gf, gxy, pf, pxy, ps, radius, dense_max_gt):
+    inp = prepare(gf, gxy, pf, pxy, ps, np.unique(np.r_[gf, pf]), "error")
+    gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, radius)
+    sim = np.clip(1.0 - d / radius, 0.0, 1.0)
+    return threshold_deltas(gi, pj, d, sim, inp.rank, inp.score.size, dense_max_gt=dense_max_gt)
+
+
+def test_curve_incremental_search_equals_the_dense_bellman_ford():
+    # the dense Bellman-Ford (every block dense: the algorithm before the incremental search)
+    # is the oracle; every block through the Dijkstra search, and the default split, must give
+    # the same TP change per prediction, and the same similarity change to the bit where no two
+    # matchings have equal distance (off the grid); on the 2.5 cm grid equal-distance optima
+    # may differ, so the summed similarity agrees to rounding
+    rng = np.random.default_rng(23)
+    for case in range(120):
+        exact = case % 4 == 2
+        if case % 2:
+            gf, gxy, pf, pxy, ps = random_case(rng, crowded=True)
+        else:                                                      # one or two big components
+            ng, npr = int(rng.integers(20, 70)), int(rng.integers(20, 90))
+            nf, side = int(rng.integers(1, 3)), float(rng.choice([1.0, 2.0, 3.0]))
+            gf, pf = rng.integers(0, nf, ng), rng.integers(0, nf, npr)
+            gxy, pxy = rng.random((ng, 2)) * side, rng.random((npr, 2)) * side
+            if not exact:
+                gxy, pxy = np.round(gxy * 40) / 40, np.round(pxy * 40) / 40
+            ps = np.round(rng.random(npr), 2)
+        radius = 1.0 if case % 5 == 0 else 0.5
+        dense = _deltas(gf, gxy, pf, pxy, ps, radius, np.inf)
+        for split in (0, DENSE_MAX_GT):
+            dtp, dsim = _deltas(gf, gxy, pf, pxy, ps, radius, split)
+            assert np.array_equal(dtp, dense[0]), case
+            if exact:
+                assert np.array_equal(dsim, dense[1]), case
+            np.testing.assert_allclose(np.cumsum(dsim), np.cumsum(dense[1]), rtol=0, atol=1e-12)
+
+
+def test_curve_of_one_crowded_frame_equals_strict_scoring():
+    # 700 GT and 700 predictions in 2 m x 2 m: one component (the dense search took ~16 s)
+    rng = np.random.default_rng(5)
+    n = 700
+    gf, gxy, pf, pxy, ps = (np.zeros(n, np.int64), rng.random((n, 2)) * 2, np.zeros(n, np.int64),
+                            rng.random((n, 2)) * 2, np.round(rng.random(n), 3))
+    curve = threshold_curve(gf, gxy, pf, pxy, ps)
+    for t in (0.5, float(ps.min())):
+        keep = ps >= t
+        r = evaluate(df(gf, gxy), df(pf[keep], pxy[keep]))
+        point = curve.at(t)
+        assert (point["TP"], point["FP"], point["FN"]) == (r.counts["TP"], r.counts["FP"], r.counts["FN"])
+        assert point["MODP"] == pytest.approx(r.metrics["MODP"], abs=1e-9)
 
 
 @pytest.fixture(scope="module")

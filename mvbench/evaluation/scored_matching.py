@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from mvbench.evaluation.incremental_matching import EPS, solve_component
 from mvbench.evaluation.matching import connected_components
 
-#: Improvements below this many metres are float noise of equal-distance alternatives.
-EPS = 1e-12
+#: Components whose dense block would be wider than this many GTs are solved one by one with
+#: Dijkstra's search (``incremental_matching``) instead of the dense Bellman-Ford.
+DENSE_MAX_GT = 64
 
 
 def score_order(score: np.ndarray) -> np.ndarray:
@@ -102,12 +104,14 @@ def greedy_tp(gi: np.ndarray, pj: np.ndarray, d: np.ndarray, rank: np.ndarray,
 
 
 def threshold_deltas(gi: np.ndarray, pj: np.ndarray, d: np.ndarray, sim: np.ndarray,
-                     rank: np.ndarray, n_pred: int) -> tuple[np.ndarray, np.ndarray]:
+                     rank: np.ndarray, n_pred: int, dense_max_gt: float = DENSE_MAX_GT
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Per prediction: the change in strict TP and in summed similarity when it is added.
 
     Predictions are added in ``rank`` order; summing the deltas of the predictions ranked
     1..k gives the strict optimum of those k predictions. ``sim`` is the per-edge similarity
-    (1 - d / radius, clipped), ``d`` the distance that the matching minimises.
+    (1 - d / radius, clipped), ``d`` the distance that the matching minimises. Blocks wider
+    than ``dense_max_gt`` GTs are solved component by component with the same result.
     """
     dtp = np.zeros(n_pred, np.int64)
     dsim = np.zeros(n_pred)
@@ -127,6 +131,14 @@ def threshold_deltas(gi: np.ndarray, pj: np.ndarray, d: np.ndarray, sim: np.ndar
         slot[members] = np.arange(members.size)
         e = np.flatnonzero(slot[comp] >= 0)
         shape = (members.size, int(n_g[members].max()), int(n_p[members].max()))
+        if shape[1] > dense_max_gt:
+            for c in members:
+                ec = e[comp[e] == c]
+                btp, bsim = solve_component(gloc[ec], ploc[ec], d[ec], sim[ec], int(n_g[c]), int(n_p[c]), shape[1])
+                pid = np.full(int(n_p[c]), -1, np.int64)
+                pid[ploc[ec]] = pj[ec]
+                dtp[pid], dsim[pid] = btp, bsim
+            continue
         D = np.full(shape, np.inf)
         S = np.zeros(shape)
         pid = np.full(shape[::2], -1, np.int64)
