@@ -209,6 +209,33 @@ def read_text(path, what: str = "file") -> str:
         raise FormatError(f"not UTF-8 text (byte {e.start})", path) from None
 
 
+#: The longest line (bytes, newline excluded) that a text or CSV table may hold: a row of a
+#: detection, ground-truth or 2D-detections table is a handful of numbers, and a line of a
+#: million numbers is a wrong or damaged file that costs seconds and gigabytes to split.
+MAX_LINE_BYTES = 4096
+
+
+def check_line_lengths(data: bytes | str, path, what: str = "a table line") -> None:
+    """FormatError naming the file and its first line longer than :data:`MAX_LINE_BYTES`;
+    one vectorised pass over the newlines, before any parser splits the lines."""
+    import numpy as np
+
+    from mvbench.errors import FormatError
+
+    if len(data) <= MAX_LINE_BYTES:
+        return
+    if isinstance(data, str):
+        data = data.encode("utf-8", "surrogatepass")
+    b = np.frombuffer(data, np.uint8)
+    lengths = np.diff(np.r_[np.flatnonzero(b == 10), b.size], prepend=-1) - 1
+    long = np.flatnonzero(lengths > MAX_LINE_BYTES)
+    if long.size:
+        i = int(long[0])
+        raise FormatError(f"line of {int(lengths[i])} bytes, longer than the {MAX_LINE_BYTES} "
+                          f"bytes {what} may have", path, i + 1,
+                          hint="one record per line, a few numbers each: is this the right file?")
+
+
 class _NotFinite(ValueError):
     """A JSON number token that is NaN, an infinity or overflows a float."""
 

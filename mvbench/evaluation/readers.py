@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -85,10 +86,22 @@ def _read_text(p: Path, layout: Layout) -> RawTable:
 
 
 def _read_csv(p: Path) -> RawTable:
+    import io
+
     import pandas as pd
 
+    from mvbench.fileio import check_line_lengths, read_bytes
+
+    data = read_bytes(p, "detection file")
+    check_line_lengths(data, p, "a CSV row")
     try:
-        df = pd.read_csv(p, comment="#", skipinitialspace=True)
+        with warnings.catch_warnings():          # a row longer than the header would lose fields
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            df = pd.read_csv(io.BytesIO(data), comment="#", skipinitialspace=True, index_col=False)
+    except pd.errors.ParserWarning:
+        line, n_head, n_row = _row_wider_than_header(data)
+        raise FormatError(f"{n_row} fields where the header has {n_head}", p, line,
+                          hint="the header must name every column: frame,x,y[,score][,id] (metres)") from None
     except pd.errors.EmptyDataError:
         raise FormatError("empty CSV: expected a header line 'frame,x,y[,score][,id]'", p) from None
     except (pd.errors.ParserError, UnicodeDecodeError) as e:
@@ -116,6 +129,21 @@ def _read_csv(p: Path) -> RawTable:
         out[c] = col
     return RawTable(str(p), out["frame"], out["x"], out["y"], out.get("score"), out.get("id"),
                     unit="m", single_line=len(df) == 1)
+
+
+def _row_wider_than_header(data: bytes) -> tuple[int | None, int, int]:
+    """(line, header fields, its fields) of the first CSV row with more fields than the header
+    (comments and trailing empty fields left out); line None when none is found."""
+    n_head = None
+    for lineno, line in enumerate(data.split(b"\n"), 1):
+        fields = line.split(b"#", 1)[0].strip().rstrip(b", ").split(b",")
+        if fields == [b""]:
+            continue
+        if n_head is None:
+            n_head = len(fields)
+        elif len(fields) > n_head:
+            return lineno, n_head, len(fields)
+    return None, n_head or 0, 0
 
 
 #: The versions of the ``mvbench_detections`` JSON schema this reader knows.

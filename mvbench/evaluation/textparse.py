@@ -141,9 +141,10 @@ def read_text_table(p: Path, layout) -> np.ndarray:
     """
     import sys
 
-    from mvbench.fileio import read_bytes
+    from mvbench.fileio import check_line_lengths, read_bytes
 
     data = read_bytes(p, "detection file")
+    check_line_lengths(data, p, "a detection line")
     if "pandas" in sys.modules or len(data) > PANDAS_BYTES:
         arr = None if b"#" in data or b"_" in data else _parse_pandas(data)
     else:

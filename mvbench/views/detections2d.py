@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mvbench.errors import FormatError, UsageError
-from mvbench.fileio import read_text, write_text
+from mvbench.fileio import check_line_lengths, read_text, write_text
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -180,6 +180,7 @@ def read_detections2d(path, fmt: str | None = None, mapping=None, n_views: int |
     if fmt not in FORMATS:
         raise UsageError(f"unknown detections format {fmt!r}", hint="use csv, json or coco")
     if fmt == "csv":
+        check_line_lengths(text, path, "a CSV row")
         df, first = _read_csv(path, text), 2
     elif fmt == "json":
         df, first = _read_json(path, text), None
