@@ -1,7 +1,18 @@
 """The one exception family of mvbench: every user-facing failure is an MvbenchError."""
 from __future__ import annotations
 
+import re
 from os import PathLike
+
+#: numpy scalar reprs (``np.float64(0.5)``, ``np.int64(3)``, ``np.True_``, ``np.str_('a')``)
+#: and the Python literal each stands for.
+_NUMPY_REPR = re.compile(r"\bnp\.(?:(?:u?int|float|complex|longdouble|str|bytes)\w*\(([^()]*)\)|(True|False)_)")
+
+
+def plain_numbers(text: str) -> str:
+    """``text`` with every numpy scalar repr replaced by the plain literal it holds: messages
+    show numbers as numbers (``got 0.5``), whatever type the caller's value had."""
+    return _NUMPY_REPR.sub(lambda m: m.group(1) if m.group(1) is not None else m.group(2), text)
 
 
 class MvbenchError(Exception):
@@ -28,7 +39,7 @@ class MvbenchError(Exception):
         text = where + self.detail
         if self.hint:
             text += f" ({self.hint})"
-        return text.replace("\n", " ")
+        return plain_numbers(text.replace("\n", " "))
 
 
 class DataError(MvbenchError):

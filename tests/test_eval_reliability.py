@@ -330,7 +330,8 @@ def test_overflowing_frame_number_is_refused_and_printed_as_written(tmp_path, fr
     with pytest.raises(FormatError, match="too large") as e:
         read_detections(p)
     msg = str(e.value)
-    assert ":2" in msg and "-9223372036854775808" not in msg and f"{float(frame):g}" in msg
+    assert ":2" in msg and "-9223372036854775808" not in msg and str(int(float(frame))) in msg
+    assert "out of range" in msg and "0 to 9007199254740991" in msg
     j = tmp_path / "f.json"
     j.write_text('{"mvbench_detections": 1, "columns": {"frame": [%s], "x": [1.0], "y": [2.0]}}' % frame)
     with pytest.raises(FormatError, match="too large"):

@@ -33,8 +33,12 @@ def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = (),
             name, s = s.split("=", 1)
         if "@" in s and not _lexists(s):
             head, tail = s.rsplit("@", 1)
-            if tail.lower() in (formats or (*PRESETS, *ALIASES)) or tail.lower() == "auto":
+            known = ("auto", *(formats or (*PRESETS, *ALIASES)))
+            if tail.lower() in known:
                 s, fmt = head, tail.lower()
+            elif _lexists(head):
+                raise UsageError(f"unknown format {tail!r} after '@' in {s!r}", head,
+                                 hint="known formats: " + ", ".join(known))
         p = Path(s)
         if p.is_dir():
             files, problems = folder_entries(p, PRED_SUFFIXES)

@@ -239,8 +239,11 @@ def _check_frames_column(raw: RawTable, p: Path, kind: str) -> None:
     bad = (f < 0) | (f != np.floor(f)) | (f >= MAX_FRAME)
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
-        what = "negative" if f[r] < 0 else "non-integer" if f[r] != np.floor(f[r]) else "too large a"
         line = f"record {r}" if kind == "json" else _line_of_row(p, r, skip_header=kind == "csv")
+        if f[r] >= MAX_FRAME:
+            raise FormatError(f"frame number {int(f[r])} is too large (out of range)", p, line,
+                              hint=f"frame numbers run from 0 to {MAX_FRAME - 1} (2^53 - 1)")
+        what = "negative" if f[r] < 0 else "non-integer"
         raise FormatError(f"{what} frame number {f[r]:g}", p, line,
                           hint="frames are the dataset's own non-negative integer frame numbers")
     raw.frame = f.astype(np.int64)

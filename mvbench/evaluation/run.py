@@ -225,7 +225,7 @@ def _check_outputs(outputs: dict, force: bool) -> None:
     check_distinct_outputs(outputs)
     for opt, p in outputs.items():
         if p and is_stdout(p) and opt in ("--plot", "--plot-curves"):
-            raise UsageError("--plot - : a PNG is not written to standard output", hint="give a file name")
+            raise UsageError(f"{opt} - : a PNG is not written to standard output", hint="give a file name")
         if p and not is_stdout(p):
             check_writable(p, force)
 

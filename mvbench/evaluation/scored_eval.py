@@ -19,6 +19,7 @@ import numpy as np
 
 from mvbench.errors import UsageError
 from mvbench.evaluation.scored import MAP_RADII
+from mvbench.views.frames import check_range
 
 #: At most this many curve points go into the JSON (evenly spaced, the oracle's and the last kept).
 CURVE_POINTS = 1000
@@ -92,6 +93,7 @@ def _parse_frames(text):
             for part in text.split(","):
                 if ":" in part:
                     a, b = (int(v) for v in part.split(":"))
+                    check_range(a, b, "--val-frames", part)
                     out.append(("range", a, b))
                 elif part.strip():
                     out.append(int(part))

@@ -60,6 +60,9 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
 def _output_paths(out, name, dataset: str) -> tuple[Path, Path, Path]:
     """(<stem>.mask.json, <stem>.npy, <stem>.png); by default annotations/<dataset>[-<name>]."""
     from mvbench.errors import UsageError
+    if out is not None and name is not None:
+        raise UsageError("--name and --out exclude each other",
+                         hint=f"--name N writes annotations/{dataset}-N.mask.json; --out names the file itself")
     if out is None:
         out = Path("annotations") / f"{dataset}{'-' + name if name else ''}.mask.json"
     out = Path(out)

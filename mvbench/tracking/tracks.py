@@ -28,6 +28,9 @@ def _integers(v: np.ndarray, name: str, path, lines) -> np.ndarray:
     bad = ~np.isfinite(f) | (f != np.round(f)) | (f < 0) | (np.abs(f) > 2 ** 53)
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
+        if f[r] > 2 ** 53:
+            raise FormatError(f"column {name}: {int(f[r])} is out of range", path, _where(lines, r),
+                              hint=f"{name}s run from 0 to {2 ** 53} (2^53)")
         raise FormatError(f"column {name}: {v[r]!r} is not a non-negative integer", path, _where(lines, r),
                           hint=f"{name}s are non-negative integers")
     return f.astype(np.int64)

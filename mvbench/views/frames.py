@@ -16,7 +16,12 @@ def parse_frames(spec: str | None, available) -> list[int] | None:
         try:
             if "-" in part:
                 a, b = (int(x) for x in part.split("-", 1))
-                out.extend(f for f in avail if a <= f <= b)
+                check_range(a, b, "--frames", part)
+                inside = [f for f in avail if a <= f <= b]
+                if not inside:
+                    raise UsageError(f"--frames {part!r}: no annotated frame in this range",
+                                     hint=f"frames run {avail[0]}..{avail[-1]}" if avail else None)
+                out.extend(inside)
                 continue
             f = int(part)
         except ValueError:
@@ -26,6 +31,14 @@ def parse_frames(spec: str | None, available) -> list[int] | None:
                              hint=f"frames run {avail[0]}..{avail[-1]}" if avail else None)
         out.append(f)
     return sorted(set(out))
+
+
+def check_range(a: int, b: int, option: str, part: str) -> None:
+    """The inclusive frame range ``a`` to ``b`` (typed as ``part`` after ``option``): refused
+    when it runs backwards, since it would select nothing."""
+    if b < a:
+        raise UsageError(f"{option} {part.strip()!r}: the range runs backwards and holds no frame",
+                         hint=f"write the lower frame first ({b} to {a})")
 
 
 def select_frames(frames, available) -> list[int] | None:
