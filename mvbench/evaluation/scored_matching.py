@@ -15,7 +15,9 @@ Two questions; an edge whose GT and prediction have no other edge is a match in 
   else the alternating path ending at a matched prediction that lowers the total distance the
   most, else no change. Connected components of the candidate graph never interact; they are
   padded into dense blocks of similar size and searched all at once, one round per prediction
-  rank within the component.
+  rank within the component; a block wider than ``DENSE_MAX_GT`` GTs (a crowded frame, where
+  the dense search costs GT^3 per prediction) is solved component by component with
+  Dijkstra's search instead (``incremental_matching``), with the same result.
 """
 from __future__ import annotations
 
