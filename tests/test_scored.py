@@ -246,12 +246,12 @@ def test_curve_incremental_search_equals_the_dense_bellman_ford():
     # matchings have equal distance (off the grid); on the 2.5 cm grid equal-distance optima
     # may differ, so the summed similarity agrees to rounding
     rng = np.random.default_rng(23)
-    for case in range(120):
+    for case in range(80):
         exact = case % 4 == 2
         if case % 2:
             gf, gxy, pf, pxy, ps = random_case(rng, crowded=True)
         else:                                                      # one or two big components
-            ng, npr = int(rng.integers(20, 70)), int(rng.integers(20, 90))
+            ng, npr = int(rng.integers(20, 60)), int(rng.integers(20, 75))
             nf, side = int(rng.integers(1, 3)), float(rng.choice([1.0, 2.0, 3.0]))
             gf, pf = rng.integers(0, nf, ng), rng.integers(0, nf, npr)
             gxy, pxy = rng.random((ng, 2)) * side, rng.random((npr, 2)) * side

@@ -4,14 +4,14 @@ The same questions and answers as ``scored_matching._solve_block`` (adding predi
 optimal matching M, the new optimum is M xor P for one alternating path P from v: the cheapest
 augmenting path if a free GT is reachable, else the alternating path ending at a matched
 prediction that lowers the total distance most, else no change), found with Dijkstra's search
-on reduced costs instead of a dense Bellman-Ford: every node keeps a potential (GT ``pg``,
-prediction ``pp``, the sink of free GTs ``pt``) such that ``d + pp[p] - pg[g] >= 0`` on every
-edge not in M, ``pg[g] - d - pp[p] = 0`` on every edge of M and ``pg[g] - pt >= 0`` for every
-free GT; after each change the potentials move by the search's distances (capped at the
-target's), which keeps those inequalities. The search stops as soon as the cheapest free GT is
-settled, so it visits only the neighbourhood that the new prediction can change; when every GT
-that any added prediction reaches is matched, no augmenting path exists and the search for the
-best replacement stops once no unsettled GT can beat the best one found.
+on reduced costs instead of a dense Bellman-Ford. Every GT keeps a potential ``pg`` (and the
+sink that every free GT leads to, ``pt``) such that, with a matched prediction's potential
+pinned to ``pg[g] - d`` of its GT g, every edge costs ``d + pp[p] - pg[g] >= 0`` and every
+free GT ``pg[g] - pt >= 0``; after each change the potentials move by the search's distances
+(capped at the target's), which keeps those inequalities. The search stops as soon as the
+cheapest free GT is settled, so it visits only the neighbourhood that the new prediction can
+change; when every GT that an added prediction reaches is matched, no augmenting path exists
+and the search for the best replacement stops once no unsettled GT can beat the best found.
 
 A prediction left unmatched never gets matched later (no alternating path can enter it), and
 a GT once matched stays matched, so neither needs tracking. The summed similarity is re-summed
@@ -37,27 +37,19 @@ def solve_component(gl: np.ndarray, pl: np.ndarray, d: np.ndarray, s: np.ndarray
     mg = np.full(n_g, -1, np.int64)          # prediction matched to each GT
     dm = np.zeros(n_g)                       # distance of each GT's matched edge
     sm = np.zeros(width)                     # similarity of each GT's matched edge (0: free)
-    pg, pp, pt = np.zeros(n_g), np.zeros(n_p), 0.0
+    pg, pt = np.zeros(n_g), 0.0
     live = np.zeros(n_g, bool)               # GTs adjacent to an added prediction
     dtp = np.zeros(n_p, np.int64)
     dsim = np.zeros(n_p)
     total = 0.0
     for v in range(n_p):
-        eg, ed, es = gl[start[v]:start[v + 1]], d[start[v]:start[v + 1]], s[start[v]:start[v + 1]]
-        live[eg] = True
-        pp[v] = np.max(pg[eg] - ed)
-        step = _search(v, eg, ed, es, gl, d, s, start, mg, dm, pg, pp, pt,
-                       saturated=not (live & (mg < 0)).any())
+        edges = slice(start[v], start[v + 1])
+        live[gl[edges]] = True
+        step = _search(v, edges, gl, d, s, start, mg, dm, pg, pt, saturated=not (live & (mg < 0)).any())
         if step is None:
             continue
         end, target, dist, done, prev, prev_d, prev_s, augment = step
-        cap = np.where(done, np.minimum(dist, target), target)
-        reach = np.flatnonzero(done & (mg >= 0))
-        lift = np.full(n_p, target)
-        lift[mg[reach]] = np.minimum(dist[reach] + pg[reach] - dm[reach] - pp[mg[reach]], target)
-        lift[v] = 0.0
-        pg += cap
-        pp += lift
+        pg += np.where(done, np.minimum(dist, target), target)
         pt += target
         _flip(mg, dm, sm, prev, prev_d, prev_s, end, v)
         new_total = sm.sum()
@@ -67,7 +59,7 @@ def solve_component(gl: np.ndarray, pl: np.ndarray, d: np.ndarray, s: np.ndarray
     return dtp, dsim
 
 
-def _search(v, eg, ed, es, gl, d, s, start, mg, dm, pg, pp, pt, saturated: bool):
+def _search(v, edges, gl, d, s, start, mg, dm, pg, pt, saturated: bool):
     """Dijkstra from prediction v on reduced costs; None when the matching does not change.
 
     Returns (end GT, the target's reduced distance, reduced distance per GT, settled GTs, the
@@ -75,22 +67,25 @@ def _search(v, eg, ed, es, gl, d, s, start, mg, dm, pg, pp, pt, saturated: bool)
     each GT was reached by, whether the path augments).
     """
     n_g = mg.size
+    eg, ed = gl[edges], d[edges]
+    pv = np.max(pg[eg] - ed)                 # v's potential: its cheapest edge costs 0
     dist = np.full(n_g, np.inf)
-    dist[eg] = ed + pp[v] - pg[eg]
+    dist[eg] = ed + pv - pg[eg]
     key = dist.copy()                        # dist of the unsettled GTs, inf once settled
     done = np.zeros(n_g, bool)
     prev = np.full(n_g, -1, np.int64)
     prev_d, prev_s = np.zeros(n_g), np.zeros(n_g)
-    prev_d[eg], prev_s[eg] = ed, es
+    prev_d[eg], prev_s[eg] = ed, s[edges]
+    exit_cost = pg - dm                      # a matched GT's prediction's potential
     best_aug, aug_end = np.inf, -1           # reduced distance to the free-GT sink
     best_alt, alt_end, alt_key = np.inf, -1, 0.0   # true change of the total distance
-    floor = np.min(pp[mg[mg >= 0]]) if saturated and (mg >= 0).any() else 0.0
+    floor = np.min(exit_cost[mg >= 0]) if saturated and (mg >= 0).any() else 0.0
     while True:
         g = int(np.argmin(key))
         k = key[g]
         if k == np.inf or k >= best_aug:
             break
-        if saturated and k - pp[v] + floor >= min(best_alt, -EPS):
+        if saturated and k + floor - pv >= min(best_alt, -EPS):
             break                            # no unsettled GT can lead to a better replacement
         done[g], key[g] = True, np.inf
         u = mg[g]
@@ -98,12 +93,11 @@ def _search(v, eg, ed, es, gl, d, s, start, mg, dm, pg, pp, pt, saturated: bool)
             if k + pg[g] - pt < best_aug:
                 best_aug, aug_end = k + pg[g] - pt, g
             continue
-        du = k + pg[g] - dm[g] - pp[u]           # the matched edge's reduced cost is 0
-        if du - pp[v] + pp[u] < best_alt:
-            best_alt, alt_end, alt_key = du - pp[v] + pp[u], g, du
+        if k + exit_cost[g] - pv < best_alt:     # free u: the path's change of total distance
+            best_alt, alt_end, alt_key = k + exit_cost[g] - pv, g, k
         lo, hi = start[u], start[u + 1]
         nb = gl[lo:hi]
-        cand = du + d[lo:hi] + pp[u] - pg[nb]
+        cand = k + exit_cost[g] + d[lo:hi] - pg[nb]
         better = (cand < dist[nb]) & ~done[nb]
         nb = nb[better]
         dist[nb] = key[nb] = cand[better]
