@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from mvbench.errors import FormatError, UsageError
+from mvbench.errors import FormatError, UsageError, plain_numbers
 from mvbench.evaluation.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
 from mvbench.evaluation.metrics import METRICS
 from mvbench.evaluation.options import _parse_origin, _parse_sweep
@@ -178,6 +178,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     warnings: list[str] = []
 
     def _warn(msg):
+        msg = plain_numbers(msg)
         warnings.append(msg)
         if warn is not None:
             warn(msg)
