@@ -12,7 +12,8 @@ best of ``--repeat`` runs:
 - 1 000 bootstrap resamples of AP                         (reported, no target)
 
 Each line gives the best wall time and the CPU time of that run (on a shared machine the CPU
-time is the steadier figure).
+time is the steadier figure). The worst case of the curve, one crowded frame that is a single
+component, has its own benchmark: tools/bench_scored_crowded.py.
 
 Usage: python tools/bench_scored.py [--frames 5000] [--people 30] [--repeat 3] [--bootstrap 1000]
 """
