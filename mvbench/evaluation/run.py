@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from mvbench.errors import FormatError, UsageError
+from mvbench.errors import FormatError, UsageError, plain_numbers
 from mvbench.evaluation.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
 from mvbench.evaluation.metrics import METRICS
 from mvbench.evaluation.options import _parse_origin, _parse_sweep
@@ -178,6 +178,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     warnings: list[str] = []
 
     def _warn(msg):
+        msg = plain_numbers(msg)
         warnings.append(msg)
         if warn is not None:
             warn(msg)
@@ -229,7 +230,7 @@ def _check_outputs(outputs: dict, force: bool) -> None:
     check_distinct_outputs(outputs)
     for opt, p in outputs.items():
         if p and is_stdout(p) and opt in ("--plot", "--plot-curves"):
-            raise UsageError("--plot - : a PNG is not written to standard output", hint="give a file name")
+            raise UsageError(f"{opt} - : a PNG is not written to standard output", hint="give a file name")
         if p and not is_stdout(p):
             check_writable(p, force)
 
