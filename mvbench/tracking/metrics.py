@@ -96,8 +96,6 @@ def identity(fd: FrameData, weights=None, per_frame: bool = False, pairs=None):
     ``weights``: how many times each evaluated frame counts (a bootstrap resample; the totals
     become weighted sums). ``per_frame``: instead, the IDTP of each frame (the pairs of the
     assignment found in it). ``pairs``: :func:`id_pairs` of ``fd``, when already computed."""
-    from scipy.optimize import linear_sum_assignment
-
     fw = None if weights is None else np.asarray(weights, np.float64)[fd.g_fi]
     n_gt = fd.g_id.size if fw is None else float(fw.sum())
     n_pr = fd.p_id.size if weights is None else float(np.asarray(weights, np.float64)[fd.p_fi].sum())
@@ -108,18 +106,46 @@ def identity(fd: FrameData, weights=None, per_frame: bool = False, pairs=None):
         if fw is None:
             cnt = cnt.astype(np.int64)
         g, p, cnt = _top_columns(uniq // fd.n_pid, uniq % fd.n_pid, cnt)
-        rows, r = np.unique(g, return_inverse=True)
-        cols, c = np.unique(p, return_inverse=True)
-        w = np.zeros((rows.size, cols.size))
-        w[r, c] = cnt
-        a, b = linear_sum_assignment(w, maximize=True)
-        idtp = w[a, b].sum()
-        idtp = int(idtp) if fw is None else float(idtp)
-        chosen = rows[a] * fd.n_pid + cols[b]
+        a, b, won = _max_assignment(g, p, cnt)
+        idtp = int(won.sum()) if fw is None else float(won.sum())
+        chosen = a * fd.n_pid + b
     if per_frame:
         hit = np.isin(fd.g_id[fd.gi] * fd.n_pid + fd.p_id[fd.pj], chosen) if fd.gi.size else np.zeros(0, bool)
         return np.bincount(fd.g_fi[fd.gi[hit]], minlength=fd.frames.size)
     return {"IDTP": idtp, "IDFP": n_pr - idtp, "IDFN": n_gt - idtp}
+
+
+def _max_assignment(g: np.ndarray, p: np.ndarray, w: np.ndarray):
+    """The one-to-one GT id -> prediction id assignment of maximum total weight over the
+    weighted id pairs (g[k], p[k], w[k] > 0): (GT ids, prediction ids, weights) of its pairs.
+
+    Solved per connected component of the pair graph (ids that never share a gated pair cannot
+    compete), so memory follows the largest component, not GT ids x prediction ids; a component
+    of one pair is taken as it is, the others go through one dense solve each.
+    """
+    from scipy.optimize import linear_sum_assignment
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rows, r = np.unique(g, return_inverse=True)
+    cols, c = np.unique(p, return_inverse=True)
+    graph = coo_matrix((np.ones(r.size), (r, c + rows.size)), shape=(rows.size + cols.size,) * 2)
+    _, comp = connected_components(graph, directed=False)
+    ec = comp[r]                                         # each pair's component
+    size = np.bincount(ec)
+    single = size[ec] == 1
+    out = [(g[single], p[single], w[single])]
+    multi = np.flatnonzero(~single)
+    multi = multi[np.argsort(ec[multi], kind="stable")]
+    for k in np.split(multi, np.flatnonzero(np.diff(ec[multi])) + 1) if multi.size else ():
+        rr, ri = np.unique(r[k], return_inverse=True)
+        cc, ci = np.unique(c[k], return_inverse=True)
+        m = np.zeros((rr.size, cc.size))
+        m[ri, ci] = w[k]
+        a, b = linear_sum_assignment(m, maximize=True)
+        ok = m[a, b] > 0
+        out.append((rows[rr[a[ok]]], cols[cc[b[ok]]], m[a[ok], b[ok]]))
+    return tuple(np.concatenate(x) for x in zip(*out))
 
 
 def _top_columns(g: np.ndarray, p: np.ndarray, w: np.ndarray):
