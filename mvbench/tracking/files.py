@@ -17,6 +17,7 @@ from __future__ import annotations
 import io
 import json
 import re
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,7 @@ import numpy as np
 from mvbench.errors import FormatError, UsageError
 from mvbench.fileio import atomic_open, read_text
 from mvbench.grid import GroundGrid
-from mvbench.tracking.tracks import as_tracks
+from mvbench.tracking.tracks import as_tracks, exact_integers
 
 FORMATS = ("auto", "csv", "json", "earlybird", "tracktacular")
 #: Columns of the BEV MOT text after the optional sequence column: frame, id, x, y, score.
@@ -84,6 +85,27 @@ def _numeric(body: str, path, first_line: int, ncols: int) -> np.ndarray:
     return a
 
 
+def _integer_columns(body: str, a: np.ndarray, cols: dict, path, lines) -> dict:
+    """{name: column} of the frame / id columns ``cols`` (name -> column index) of a numeric body.
+
+    float64 holds every integer below 2^53 exactly, so such a column goes on as parsed (the
+    track table checks it); a column with a larger value is re-read exactly from its tokens.
+    """
+    out, rows = {}, None
+    for name, k in cols.items():
+        v = a[:, k]
+        if not (np.abs(v) >= 2 ** 53).any():
+            out[name] = v
+            continue
+        if rows is None:
+            rows = [ln for ln in body.split("\n") if ln.strip()]
+            if len(rows) != a.shape[0]:
+                raise FormatError("cannot tell the rows apart to read the integers exactly", path,
+                                  hint="one row per line, separated by newlines")
+        out[name] = exact_integers([r.split(",")[k] for r in rows], name, path, lines)
+    return out
+
+
 def _first_line(text: str) -> tuple[int, str, int]:
     """(0-based line number, stripped text, offset after it) of the first non-empty line; the
     rest of the file is not split (a large file is read once)."""
@@ -123,22 +145,34 @@ def _read_csv(path, text: str, keep_order: bool):
                           hint="the header must be frame,id,x,y[,score] (metres)")
     body = text[body_start:]
     a = _numeric(body, path, hl + 2, len(cols))
-    return as_tracks({c: a[:, k] for k, c in enumerate(cols)}, path, _Lines(text, hl + 1), keep_order)
+    lines = _Lines(text, hl + 1)
+    table = {c: a[:, k] for k, c in enumerate(cols)}
+    table.update(_integer_columns(body, a, {"frame": 0, "id": 1}, path, lines))
+    return as_tracks(table, path, lines, keep_order)
 
 
 def _json_number(v, path, where: str):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if isinstance(v, bool) or not isinstance(v, (int, float, Decimal)):
         raise FormatError(f"{v!r} is not a number", path, where)
     return v
+
+
+def _json_float(token: str):
+    """A JSON number with a fraction or exponent: a float, or, from 2^53 on (where a float no
+    longer holds every integer), the exact Decimal, so that a frame or id is read exactly."""
+    f = float(token)
+    return f if abs(f) < 2 ** 53 else Decimal(token)
 
 
 def _read_json(path, text: str, keep_order: bool):
     def bad_constant(c):
         raise FormatError(f"{c} is not a finite number", path)
     try:
-        doc = json.loads(text, parse_constant=bad_constant)
+        doc = json.loads(text, parse_constant=bad_constant, parse_float=_json_float)
     except json.JSONDecodeError as e:
         raise FormatError(f"invalid JSON: {e.msg}", path, e.lineno) from None
+    except (ValueError, RecursionError) as e:       # an integer of over 4 300 digits; deep nesting
+        raise FormatError(f"invalid JSON: {str(e).splitlines()[0][:80]}", path) from None
     if not isinstance(doc, dict) or doc.get("mvbench_tracks") != 1 or not isinstance(doc.get("tracks"), list):
         raise FormatError("not an mvbench tracks JSON", path,
                           hint='expected {"mvbench_tracks": 1, "tracks": [{"frame", "id", "x", "y"[, "score"]}]}')
@@ -152,7 +186,17 @@ def _read_json(path, text: str, keep_order: bool):
         for k in keys:
             cols[k].append(_json_number(r[k], path, f"tracks[{i}].{k}"))
     names = [f"tracks[{i}]" for i in range(len(recs))]
-    return as_tracks({k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}, path, names, keep_order)
+    table = {k: exact_integers(v, k, path, [f"{n}.{k}" for n in names]) if k in ("frame", "id")
+             else _json_floats(v, path, k) for k, v in cols.items()}
+    return as_tracks(table, path, names, keep_order)
+
+
+def _json_floats(values: list, path, key: str) -> np.ndarray:
+    try:
+        return np.asarray([float(v) for v in values], dtype=np.float64)
+    except OverflowError:
+        i = next(i for i, v in enumerate(values) if abs(v) > 1e308)
+        raise FormatError("number too large for a float", path, f"tracks[{i}].{key}") from None
 
 
 def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence, keep_order: bool):
@@ -161,6 +205,7 @@ def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence,
     off = 1 if seq_col else 0
     a = _numeric(text, path, 1, _MOT_COLS + off)
     lines = _Lines(text)
+    ints = _integer_columns(text, a, {"frame": off, "id": 1 + off}, path, lines)
     rows = np.arange(a.shape[0])
     if seq_col and a.shape[0]:
         seqs = np.unique(a[:, 0])
@@ -177,7 +222,8 @@ def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence,
         raise FormatError("columns 3-6 and 10 must be -1 (a BEV track has no image box)", path,
                           lines[int(rows[bad[0]])], hint="is this an image-plane MOT file?")
     xy = grid.cell_to_xy(a[:, [_MOT["x"] + off, _MOT["y"] + off]])
-    cols = {"frame": a[:, off], "id": a[:, 1 + off], "x": xy[:, 0], "y": xy[:, 1], "score": a[:, 6 + off]}
+    cols = {"frame": ints["frame"][rows], "id": ints["id"][rows], "x": xy[:, 0], "y": xy[:, 1],
+            "score": a[:, 6 + off]}
     return as_tracks(cols, path, _Remap(lines, rows), keep_order=keep_order)
 
 
@@ -248,7 +294,7 @@ def tracks_text(df, format: str = "csv", grid: GroundGrid | None = None, sequenc
         c = grid.xy_to_cell(t[["x", "y"]].to_numpy(), rounding=False)
         score = t["score"].to_numpy() if has_score else np.ones(len(t))
         lead = f"{float(sequence):f}," if fmt == "tracktacular" else ""
-        return "".join(f"{lead}{f:f},{i:f},-1.000000,-1.000000,-1.000000,-1.000000,{s:f},{x:f},{y:f},-1.000000\n"
+        return "".join(f"{lead}{f}.000000,{i}.000000,-1.000000,-1.000000,-1.000000,-1.000000,{s:f},{x:f},{y:f},-1.000000\n"
                        for f, i, s, x, y in zip(t["frame"].tolist(), t["id"].tolist(), score.tolist(),
                                                 c[:, 0].tolist(), c[:, 1].tolist()))
     raise UsageError(f"cannot write track format {format!r}", hint="use csv, json, earlybird or tracktacular")

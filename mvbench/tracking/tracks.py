@@ -14,6 +14,10 @@ from mvbench.errors import FormatError
 
 COLUMNS = ("frame", "id", "x", "y")
 OPTIONAL = ("score",)
+#: Frames and ids are integers 0 .. MAX_INTEGER (int64); float64 holds them exactly below 2^53 only.
+MAX_INTEGER = 2 ** 63 - 1
+_EXACT_FLOAT = 2 ** 53
+_RANGE_HINT = "frames and ids are integers 0 .. 2^63 - 1"
 
 
 def _where(lines: Sequence | None, row: int):
@@ -24,13 +28,63 @@ def _where(lines: Sequence | None, row: int):
 def _integers(v: np.ndarray, name: str, path, lines) -> np.ndarray:
     if v.dtype == np.bool_:
         raise FormatError(f"column {name}: booleans are not {name} numbers", path, _where(lines, 0))
+    if v.dtype.kind in "iu":
+        big = v > MAX_INTEGER if v.dtype.kind == "u" else np.zeros(v.shape, bool)
+        bad = big | (v < 0)
+        if bad.any():
+            r = int(np.flatnonzero(bad)[0])
+            what = "is beyond 2^63 - 1" if big[r] else "is not a non-negative integer"
+            raise FormatError(f"column {name}: {v[r]} {what}", path, _where(lines, r), hint=_RANGE_HINT)
+        return v.astype(np.int64)
     f = np.asarray(v, dtype=np.float64)
-    bad = ~np.isfinite(f) | (f != np.round(f)) | (f < 0) | (np.abs(f) > 2 ** 53)
+    bad = ~np.isfinite(f) | (f != np.round(f)) | (f < 0) | (np.abs(f) >= _EXACT_FLOAT)
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
+        if np.isfinite(f[r]) and f[r] >= _EXACT_FLOAT:
+            raise FormatError(f"column {name}: {v[r]!r} is 2^53 or more, which a float cannot hold exactly",
+                              path, _where(lines, r), hint=f"give them as integers (int64): {_RANGE_HINT}")
         raise FormatError(f"column {name}: {v[r]!r} is not a non-negative integer", path, _where(lines, r),
                           hint=f"{name}s are non-negative integers")
     return f.astype(np.int64)
+
+
+def exact_integers(values, name: str, path=None, lines: Sequence | None = None) -> np.ndarray:
+    """An int64 column from Python numbers or decimal tokens, each read exactly (never through a
+    float64, which rounds integers from 2^53 on); a FormatError names the first value that is
+    not an integer in 0 .. 2^63 - 1."""
+    from decimal import Decimal, InvalidOperation
+
+    if all(type(v) is int for v in values):
+        try:
+            a = np.asarray(values, dtype=np.int64)
+            return _integers(a, name, path, lines)
+        except OverflowError:
+            pass                                  # the loop below names the value
+    out = np.empty(len(values), np.int64)
+    for r, v in enumerate(values):
+        try:
+            d = v if type(v) is int else Decimal(v.strip() if isinstance(v, str) else v)
+        except (InvalidOperation, TypeError, ValueError):
+            d = None
+        text = v.strip() if isinstance(v, str) else repr(v)
+        if d is None or isinstance(v, bool) or (not isinstance(d, int) and not d.is_finite()) or d < 0:
+            raise FormatError(f"column {name}: {text} is not a non-negative integer", path, _where(lines, r),
+                              hint=f"{name}s are non-negative integers")
+        if d > MAX_INTEGER:
+            raise FormatError(f"column {name}: {text} is beyond 2^63 - 1", path, _where(lines, r), hint=_RANGE_HINT)
+        if not isinstance(d, int) and d != d.to_integral_value():
+            raise FormatError(f"column {name}: {text} is not a non-negative integer", path, _where(lines, r),
+                              hint=f"{name}s are non-negative integers")
+        out[r] = int(d)
+    return out
+
+
+def _float_array(a, name: str, path) -> np.ndarray:
+    """``a`` as float64; an integer too large for a float is a FormatError, not an OverflowError."""
+    try:
+        return np.asarray(a, dtype=np.float64)
+    except OverflowError:
+        raise FormatError(f"column {name}: a number too large for a float", path) from None
 
 
 def _floats(v: np.ndarray, name: str, path, lines) -> np.ndarray:
@@ -68,7 +122,7 @@ def as_tracks(table, path=None, lines: Sequence | None = None, keep_order: bool 
             if bad or a.dtype.kind not in "O":
                 r = bad[0] if bad else 0
                 raise FormatError(f"column {c}: {a[r]!r} is not a number", path, _where(lines, r))
-            raw[c] = a.astype(np.float64)
+            raw[c] = exact_integers(a.tolist(), c, path, lines) if c in ("frame", "id") else _float_array(a, c, path)
     out = {"frame": _integers(raw["frame"], "frame", path, lines),
            "id": _integers(raw["id"], "id", path, lines)}
     for c in ("x", "y", *OPTIONAL):
