@@ -89,10 +89,13 @@ def gt_hit_fraction(gt, pred, radius: float = 0.5) -> float | None:
 
 
 def check_area(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str = "predictions",
-               split_frames=None, warn=None) -> None:
+               split_frames=None, warn=None, advice=None) -> None:
     """Error when most points lie outside ``grid`` (naming the reading that fits); warn on a few.
 
     ``warn`` is a callable taking one message (the CLI prints it); ``None`` ignores warnings.
+    ``advice``: a callable turning the options of the reading that fits (``--axes yx``) into
+    what the hint tells the user to do (default: pass them); files without such options
+    (track files) word it their own way.
     """
     n = len(df["frame"])
     if n == 0:
@@ -107,9 +110,10 @@ def check_area(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str = 
     area = f"the {grid.name or 'grid'} area (x {x0:g}..{x1:g} m, y {y0:g}..{y1:g} m)"
     if ins < 0.5:
         alts = suggest_layouts(raw, layout, grid, split_frames=split_frames)
-        hint = (f"read with {alts[0][0]}, {alts[0][1]:.0%} are inside; pass {alts[0][0]} (for one file "
-                "of several: PATH@FORMAT)"
-                + (f" (or a preset: {', '.join(_presets_matching(layout, alts[0][0]))})" if _presets_matching(layout, alts[0][0]) else "")
+        hint = (f"read with {alts[0][0]}, {alts[0][1]:.0%} are inside; "
+                + (advice(alts[0][0]) if advice is not None else f"pass {alts[0][0]} (for one file "
+                   "of several: PATH@FORMAT)"
+                   + (f" (or a preset: {', '.join(_presets_matching(layout, alts[0][0]))})" if _presets_matching(layout, alts[0][0]) else ""))
                 if alts else "check --format/--axes/--unit and --dataset")
         raise FormatError(f"{n_out} of {n} {what} ({1 - ins:.0%}) lie outside {area} when read as "
                           f"{layout.describe()}", raw.path, hint=hint)
@@ -118,10 +122,11 @@ def check_area(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str = 
 
 
 def check_spread(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str = "predictions",
-                 split_frames=None) -> None:
+                 split_frames=None, advice=None) -> None:
     """Error when >= 20 points all fall in a box under 5 % of the area's width and height.
 
-    That is what metres read as grid cells (or cells read as metres) look like.
+    That is what metres read as grid cells (or cells read as metres) look like. ``advice``: as
+    in :func:`check_area`.
     """
     n = len(df["frame"])
     if n < 20:
@@ -133,9 +138,41 @@ def check_spread(df, raw: RawTable, layout: Layout, grid: GroundGrid, what: str 
         return
     alts = [a for a in suggest_layouts(raw, layout, grid, split_frames=split_frames)
             if _spread_ok(raw, layout, grid, a[0], split_frames)]
-    hint = f"pass {alts[0][0]}" if alts else "check --unit (grid, cm, m, cell=<metres>)"
+    hint = ((advice(alts[0][0]) if advice is not None else f"pass {alts[0][0]}") if alts
+            else "check --unit (grid, cm, m, cell=<metres>)")
     raise FormatError(f"all {n} {what} lie within {wx:.2f} m x {wy:.2f} m when read as "
                       f"{layout.describe()}: that looks like the wrong unit", raw.path, hint=hint)
+
+
+def check_fit(raw: RawTable, layout: Layout, grid: GroundGrid, gt, matched: int, n: int, radius: float,
+              split_frames=None, what: str = "predictions", advice=None, below: float = 0.2) -> None:
+    """Error when only ``matched`` of ``n`` (>= 20) points match ``gt`` as read (under ``below``,
+    20 %) and another axis/unit reading puts >= 50 % of them, and twice the share as read, within
+    ``radius`` of a GT point of their frame: swapped axes that still fit the area, or the wrong
+    unit. ``advice``: as in :func:`check_area` (default: pass the options, or --no-check)."""
+    if n < 20 or matched >= below * n:
+        return
+    alts = [a for a in suggest_layouts(raw, layout, grid, gt, radius, split_frames) if a[2] >= 2 * matched / n]
+    if alts:
+        opts, ins, hit = alts[0]
+        raise FormatError(f"only {matched} of {n} {what} match GT as read "
+                          f"({layout.describe()}); read with {opts}, {hit:.0%} lie within {radius:g} m of a GT point",
+                          raw.path, hint=(advice(opts) if advice is not None
+                                          else f"pass {opts} (or --no-check to score the file as read)"))
+
+
+def frame_convention(frames, scored) -> str | None:
+    """How frame numbers ``frames`` that are not among the ``scored`` frames may be numbered:
+    'indices into the split' (0 .. n - 1), 'offsets from the split's first frame', or None."""
+    f = np.asarray(frames, np.int64)
+    sf = np.unique(np.asarray(scored, np.int64))
+    if f.size == 0 or sf.size == 0:
+        return None
+    if f.min() >= 0 and f.max() < sf.size:
+        return "0-based indices into the split"
+    if np.isin(f + sf[0], sf).all():
+        return "offsets from the split's first frame"
+    return None
 
 
 def _spread_ok(raw, layout, grid, opts, split_frames) -> bool:

@@ -287,19 +287,13 @@ def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring
 
 def _refuse_if_another_layout_fits(raw, lay, pdf, res: EvalResult, sc: _Scoring, path) -> None:
     """Few matches: if another axis/unit reading matches GT well, the file was read wrongly."""
-    from mvbench.evaluation.checks import suggest_layouts
+    from mvbench.evaluation.checks import check_fit
 
     G = sc.G
     gf = np.asarray(G.df["frame"])
     keep = np.isin(gf, pdf["frame"])
     gt_frames = {"frame": gf[keep], "x": np.asarray(G.df["x"])[keep], "y": np.asarray(G.df["y"])[keep]}
-    alts = suggest_layouts(raw, lay, G.grid, gt_frames, sc.radius, G.split_frames)
-    if alts:
-        opts, ins, hit = alts[0]
-        n = len(pdf["frame"])
-        raise FormatError(f"only {res.counts['TP']} of {n} predictions match GT as read "
-                          f"({lay.describe()}); read with {opts}, {hit:.0%} lie within {sc.radius:g} m of a GT point",
-                          path, hint=f"pass {opts} (or --no-check to score the file as read)")
+    check_fit(raw, lay, G.grid, gt_frames, res.counts["TP"], len(pdf["frame"]), sc.radius, G.split_frames)
 
 
 def _bootstrap(methods: list[MethodResult], bootstrap: int, seed: int, block: int, compat: str,

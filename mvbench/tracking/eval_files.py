@@ -24,7 +24,7 @@ from mvbench.tracking.metrics import DEFAULT_RADIUS, METRIC_KEYS
 
 #: Options of ``mvbench eval`` that only detection files have (parameter, its default).
 DETECTION_ONLY = (("axes", None), ("unit", None), ("frames", None), ("origin", None), ("sweep", None),
-                  ("allow_extra_frames", False), ("no_check", False), ("plot_frame", None),
+                  ("plot_frame", None),
                   ("score_column", None), ("threshold", None), ("threshold_from", ()), ("val_frames", None),
                   ("plot_curves", None))
 COMPAT_MODES = ("strict", "motmetrics")
@@ -129,7 +129,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
         if warn is not None:
             warn(msg)
 
-    G = load_track_gt(dataset, root, gt, split, gt_format, compat)
+    G = load_track_gt(dataset, root, gt, split, gt_format, compat, check=not no_check, warn=_warn)
     for c in G.changes:
         _warn(f"ground truth id {c['id']} jumps {c['distance']:.2f} m in frames {c['frame_from']} -> "
               f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
@@ -137,7 +137,8 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
     methods = []
     from mvbench.evaluation.predfiles import expand_preds
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(gt)] if gt else [], formats=FORMATS):
-        methods.append(_score_file(name, path, own_fmt or format, G, compat, float(radius), mk, mask_mode))
+        methods.append(_score_file(name, path, own_fmt or format, G, compat, float(radius), mk, mask_mode,
+                                   check=not no_check, allow_extra_frames=allow_extra_frames, warn=_warn))
     comparisons, boot = _statistics(G, methods, float(radius), compat, bootstrap, seed, block, ci, _warn)
     settings = {**_settings(args, G, mk, float(radius)), **{k: v for k, v in boot.items() if k != "resamples"}}
     report = TrackReport(settings, G.info, G.tracks, methods, comparisons,
@@ -169,13 +170,14 @@ def _check_options(a: dict, compat, radius, ci, bootstrap, mask_mode, format) ->
         raise UsageError(f"unknown track format {format!r}", hint="use --format " + "|".join(FORMATS))
 
 
-def load_track_gt(dataset, root, gt, split, gt_format, compat="strict") -> TrackGT:
+def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: bool = True, warn=None) -> TrackGT:
     """The GT tracks: the dataset's annotations (ids split at impossible jumps) or a GT track file.
 
     Frames: a dataset's split (default test); a GT file alone scores every frame of either
     table, or the dataset's split when ``split`` is given too. ``compat='motmetrics'`` keeps
     the GT as given, rows in file order, and scores its frames only (a TrackTacular GT file:
-    the frames of all its sequences, as their loop does).
+    the frames of all its sequences, as their loop does). A GT file without rows is an error;
+    with a grid (``check``) one that looks misread too (:func:`mvbench.tracking.checks.check_tracks`).
     """
     from mvbench.datasets import find_dataset_root, load_dataset
     from mvbench.fileio import sha256_file
@@ -191,6 +193,13 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict") -> Track
             raise UsageError(f"--split {split} with --gt needs the dataset that numbers the split",
                              hint="pass --dataset or --root, or leave --split out (every frame of the GT file)")
         g, every = _gt_file(gt, fmt, grid, keep)
+        if len(g) == 0:
+            raise UsageError("the GT track file has no rows: every prediction would be a false positive", gt,
+                             hint="give the GT tracks, or --dataset/--root for the dataset's annotations")
+        if check:
+            from mvbench.tracking.checks import check_tracks
+            from mvbench.tracking.files import track_format
+            check_tracks(g, gt, track_format(gt, fmt), grid, what="GT rows", warn=warn)
         frames = _split_frames(dataset, root, kind, split) if split is not None and kind is not None else None
         info = {"path": str(gt), "file_sha256": sha256_file(gt), "format": fmt, "dataset": kind,
                 "split": split or "every frame of the GT file"}
@@ -249,10 +258,13 @@ def _inside(t, mk):
     return t[keep].reset_index(drop=True)
 
 
-def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode) -> TrackMethod:
-    """Read and score one track file (rows of other frames than the scored ones are noted)."""
+def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, check: bool = True,
+                allow_extra_frames: bool = False, warn=None) -> TrackMethod:
+    """Read, check and score one track file (rows of other frames than the scored ones are
+    noted; most rows there is an error, see :mod:`mvbench.tracking.checks`)."""
     from mvbench.fileio import sha256_file
-    from mvbench.tracking.files import read_tracks
+    from mvbench.tracking.checks import check_frames, check_tracks
+    from mvbench.tracking.files import read_tracks, track_format
     from mvbench.tracking.metrics import score_tracks
     from mvbench.tracking.run import _is_tracktacular as is_tracktacular
 
@@ -262,11 +274,13 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode) -> T
     if keep and "path" in G.info and is_tracktacular(path, fmt) and mk is None:
         return _tracktacular(name, path, G)
     p = read_tracks(path, fmt, grid=G.grid, keep_order=keep)
+    if check:
+        check_tracks(p, path, track_format(path, fmt), G.grid, G.tracks, radius, warn=warn)
     if mk is not None:
         p = _inside(p, mk)
     notes, out = [], 0
     if G.frames is not None and len(p):
-        out = int((~np.isin(np.asarray(p["frame"]), np.asarray(G.frames))).sum())
+        out = check_frames(p, G.frames, path, allow_extra_frames or keep)
         if out:
             notes.append(f"{out} prediction row(s) in frames that are not scored (ignored)")
     sha = sha256_file(path)

@@ -251,6 +251,19 @@ class _Remap:
         return self.lines[int(self.rows[i])]
 
 
+def _format_name(format) -> str:
+    fmt = (format or "auto").lower()
+    if fmt not in FORMATS:
+        raise UsageError(f"unknown track format {format!r}", hint="use " + "|".join(FORMATS))
+    return fmt
+
+
+def track_format(path, format: str = "auto") -> str:
+    """The format :func:`read_tracks` reads ``path`` as: ``format``, or the one ``auto`` finds."""
+    fmt = _format_name(format)
+    return sniff(path, read_text(path, "track file")) if fmt == "auto" else fmt
+
+
 def read_tracks(path, format: str = "auto", grid: GroundGrid | None = None, sequence=None,
                 keep_order: bool = False):
     """Read a track file into a validated track DataFrame in metres (see the module docstring).
@@ -258,9 +271,7 @@ def read_tracks(path, format: str = "auto", grid: GroundGrid | None = None, sequ
     ``grid`` converts the BEV MOT text's cells to metres; ``sequence`` picks one sequence of a
     TrackTacular file; ``keep_order`` keeps the file's row order within each frame.
     """
-    fmt = (format or "auto").lower()
-    if fmt not in FORMATS:
-        raise UsageError(f"unknown track format {format!r}", hint="use " + "|".join(FORMATS))
+    fmt = _format_name(format)
     text = read_text(path, "track file")
     if fmt == "auto":
         fmt = sniff(path, text)

@@ -126,19 +126,34 @@ def _step(lv: _Live, out: list, frame: int, z: np.ndarray, sc: np.ndarray, dt: f
     return next_key + int(new.size)
 
 
+#: The frame rates the tracker takes (video frames per second): time steps stay finite in the filter.
+FPS_RANGE = (1e-3, 1e4)
+
+
 def _params(fps, gate, min_hits, max_missed, score_threshold) -> TrackerParams:
     try:
         fps = float(fps)
         gate = float(gate)
+        thr = None if score_threshold is None else float(score_threshold)
     except (TypeError, ValueError):
-        raise UsageError(f"fps and gate must be numbers (got {fps!r}, {gate!r})") from None
-    if not (np.isfinite(fps) and fps > 0):
-        raise UsageError(f"fps must be a positive number of video frames per second, not {fps!r}")
+        raise UsageError(f"fps, gate and score_threshold must be numbers (got {fps!r}, {gate!r}, "
+                         f"{score_threshold!r})") from None
+    lo, hi = FPS_RANGE
+    if not (np.isfinite(fps) and lo <= fps <= hi):
+        raise UsageError(f"fps must be a number of video frames per second from {lo:g} to {hi:g}, not {fps!r}",
+                         hint="Wildtrack 10, MultiviewX 2")
     if not (np.isfinite(gate) and gate > 0):
         raise UsageError(f"gate must be a positive distance in metres, not {gate!r}")
-    if int(min_hits) < 1 or int(max_missed) < 0:
-        raise UsageError("min_hits must be >= 1 and max_missed >= 0")
-    thr = None if score_threshold is None else float(score_threshold)
+    if thr is not None and not np.isfinite(thr):
+        raise UsageError(f"score_threshold must be a finite number, not {score_threshold!r}",
+                         hint="leave it out to keep every detection")
+    try:
+        whole = all(not isinstance(v, bool) and float(v).is_integer() for v in (min_hits, max_missed))
+    except (TypeError, ValueError):
+        whole = False
+    if not whole or int(min_hits) < 1 or int(max_missed) < 0:
+        raise UsageError(f"min_hits must be an integer >= 1 and max_missed an integer >= 0 "
+                         f"(got {min_hits!r}, {max_missed!r})")
     return TrackerParams(fps, gate, int(min_hits), int(max_missed), thr)
 
 
