@@ -4,7 +4,9 @@
 digits, signs, separators, brackets and huge exponents), deleted spans and truncations.
 ``assert_total(reader, path, data, seed, n)`` writes each mutant to ``path`` and calls
 ``reader(path)``; anything but a result or an MvbenchError fails with the seed and the mutation,
-so a failure can be replayed.
+so a failure can be replayed. ``field_mutants`` replaces whole fields of a text table (integers
+around 2^53 and 2^63, exponents, junk) and ``assert_same_or_refused`` checks that what a reader
+accepts equals an independent exact reading.
 """
 from __future__ import annotations
 
@@ -54,4 +56,52 @@ def assert_total(reader, path, data: bytes, seed: int, n: int) -> int:
             raise AssertionError(f"{reader.__name__} raised {type(e).__name__} on {label} "
                                  f"(replay: tests/fuzzing.py mutants(data, {seed}, n))\n"
                                  + "".join(traceback.format_exception(e)[-3:])) from None
+    return refused
+
+
+#: values a mutated field may take: integers around 2^53 and 2^63, exponents, signs, junk
+FIELDS = [b"9007199254740993", b"9007199254740992", b"9223372036854775807", b"9223372036854775808",
+          b"18446744073709551617", b"1" + b"0" * 30, b"9.007199254740993e15", b"9.3e18", b"1e19", b"1e400",
+          b"-1", b"-0", b"+7", b"0.5", b"7.000000", b"1e2", b"", b" ", b"nan", b"-inf", b"1_0", b"0x10",
+          b"true", b"null", b'"3"', b"[]", b"{}", b"1.5e-400"]
+
+
+def field_mutants(data: bytes, seed: int, n: int, sep: bytes = b","):
+    """(label, bytes) with 1-3 fields of the data lines replaced by :data:`FIELDS` values (a field
+    is a ``sep``-separated token of a line; JSON values are tokens between ':' and ',' or '}')."""
+    rng = random.Random(seed)
+    lines = data.split(b"\n")
+    for i in range(n):
+        out = list(lines)
+        for _ in range(rng.randint(1, 3)):
+            k = rng.randrange(len(out))
+            toks = out[k].split(sep)
+            if len(toks) < 2:
+                continue
+            j = rng.randrange(len(toks))
+            toks[j] = rng.choice(FIELDS)
+            out[k] = sep.join(toks)
+        yield f"seed={seed} field-mutant={i}", b"\n".join(out)
+
+
+def assert_same_or_refused(reader, reference, same, path, blobs) -> int:
+    """For each (label, bytes) of ``blobs``: ``reader(path)`` either raises a one-line MvbenchError
+    or returns what ``reference(bytes)`` (an independent, exact reading) returns, compared with
+    ``same(got, want)``; return how many were refused. ``reference`` returns None where it cannot
+    read the file, and a reader that accepts such a file fails the test."""
+    refused = 0
+    for label, blob in blobs:
+        path.write_bytes(blob)
+        try:
+            got = reader(path)
+        except MvbenchError as e:
+            refused += 1
+            assert "\n" not in str(e), f"{label}: a multi-line error: {e}"
+            continue
+        except Exception as e:                       # noqa: BLE001 - the point of the test
+            raise AssertionError(f"{reader.__name__} raised {type(e).__name__} on {label}\n"
+                                 + "".join(traceback.format_exception(e)[-3:])) from None
+        want = reference(blob)
+        assert want is not None, f"{label}: read, but the reference cannot read it: {blob[:200]!r}"
+        assert same(got, want), f"{label}: read differently from the exact reference"
     return refused

@@ -86,24 +86,24 @@ def _numeric(body: str, path, first_line: int, ncols: int) -> np.ndarray:
 
 
 def _integer_columns(body: str, a: np.ndarray, cols: dict, path, lines) -> dict:
-    """{name: column} of the frame / id columns ``cols`` (name -> column index) of a numeric body.
-
-    float64 holds every integer below 2^53 exactly, so such a column goes on as parsed (the
-    track table checks it); a column with a larger value is re-read exactly from its tokens.
-    """
-    out, rows = {}, None
-    for name, k in cols.items():
-        v = a[:, k]
-        if not (np.abs(v) >= 2 ** 53).any():
-            out[name] = v
-            continue
-        if rows is None:
-            rows = [ln for ln in body.split("\n") if ln.strip()]
-            if len(rows) != a.shape[0]:
-                raise FormatError("cannot tell the rows apart to read the integers exactly", path,
-                                  hint="one row per line, separated by newlines")
-        out[name] = exact_integers([r.split(",")[k] for r in rows], name, path, lines)
-    return out
+    """{name: int64 column} of the frame / id columns ``cols`` (name -> column index) of the
+    numeric body ``a`` was parsed from, read exactly: through numpy's integer parser when every
+    token is a plain integer, else token by token (``1800.000000``, ``1e3``, ``1.5e-400``, values
+    from 2^53 on, which the float parse rounds)."""
+    if a.shape[0] == 0:
+        return {name: np.zeros(0, np.int64) for name in cols}
+    try:
+        ints = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
+                          usecols=list(cols.values()))
+        return {name: ints[:, j] for j, name in enumerate(cols)}
+    except (ValueError, OverflowError):
+        pass
+    rows = [ln for ln in body.split("\n") if ln.strip()]
+    if len(rows) != a.shape[0]:
+        raise FormatError("cannot tell the rows apart to read the integers exactly", path,
+                          hint="one row per line, separated by newlines")
+    toks = [r.split(",") for r in rows]
+    return {name: exact_integers([t[k] for t in toks], name, path, lines) for name, k in cols.items()}
 
 
 def _first_line(text: str) -> tuple[int, str, int]:
