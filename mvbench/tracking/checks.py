@@ -4,7 +4,7 @@ A track file read with the wrong unit, swapped axes or another frame numbering s
 near 0 (or far below) without any error. :func:`check_tracks` hands the table, as read, to the
 checks of :mod:`mvbench.evaluation.checks` (one implementation for both), so the same mistakes
 give the same one-line errors; :func:`check_frames` refuses a file whose rows mostly lie in
-frames that are not scored. Track files have fixed layouts (no ``--axes``/``--unit``/
+frames that are not scored, :func:`check_gt_rows` a GT file without rows. Track files have fixed layouts (no ``--axes``/``--unit``/
 ``--frames``), so the hints say to convert the file, or ``--no-check`` /
 ``--allow-extra-frames`` to score it as read.
 """
@@ -58,6 +58,14 @@ def check_tracks(t, path, fmt: str, grid, gt=None, radius: float = 1.0, what: st
         hit = gt_hit_fraction(gt, t, radius) or 0.0
         check_fit(raw, lay, grid, gt, int(round(hit * len(t))), len(t), radius, what=what, advice=_advice,
                   below=0.5)
+
+
+def check_gt_rows(g, path) -> None:
+    """UsageError for a GT track file without rows: it could only score every prediction as a
+    false positive (MOTA -inf)."""
+    if len(g) == 0:
+        raise UsageError("the GT track file has no rows: every prediction would be a false positive", path,
+                         hint="give the GT tracks, or --dataset/--root for the dataset's annotations")
 
 
 def check_frames(t, frames, path, allow_extra: bool = False) -> int:

@@ -193,11 +193,9 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
             raise UsageError(f"--split {split} with --gt needs the dataset that numbers the split",
                              hint="pass --dataset or --root, or leave --split out (every frame of the GT file)")
         g, every = _gt_file(gt, fmt, grid, keep)
-        if len(g) == 0:
-            raise UsageError("the GT track file has no rows: every prediction would be a false positive", gt,
-                             hint="give the GT tracks, or --dataset/--root for the dataset's annotations")
+        from mvbench.tracking.checks import check_gt_rows, check_tracks
+        check_gt_rows(g, gt)
         if check:
-            from mvbench.tracking.checks import check_tracks
             from mvbench.tracking.files import track_format
             check_tracks(g, gt, track_format(gt, fmt), grid, what="GT rows", warn=warn)
         frames = _split_frames(dataset, root, kind, split) if split is not None and kind is not None else None

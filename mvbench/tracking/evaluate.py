@@ -44,7 +44,9 @@ def _ground_truth(dataset, root, gt, split, gt_format, grid, kind):
 
     if gt is not None:
         from mvbench.fileio import sha256_file
+        from mvbench.tracking.checks import check_gt_rows
         g = read_tracks(expand_data_path(gt), gt_format, grid=grid)
+        check_gt_rows(g, gt)
         return g, None, {"path": str(gt), "file_sha256": sha256_file(expand_data_path(gt)), "split": "all frames of the GT file"}
     if root is None and dataset is None:
         raise UsageError("no ground truth: pass dataset=, root= or gt=")

@@ -130,7 +130,9 @@ def score_track_file(pred, dataset=None, root=None, gt=None, split="test", forma
     p = read_tracks(pred, format, grid=grid, keep_order=keep)
     frames = None
     if gt is not None:
+        from mvbench.tracking.checks import check_gt_rows
         g = read_tracks(gt, gt_format, grid=grid, keep_order=keep)
+        check_gt_rows(g, gt)
     elif root is not None or dataset is not None:
         from mvbench.datasets import find_dataset_root, load_dataset
         ds = load_dataset(find_dataset_root(dataset, root) if dataset else Path(root), kind=kind)
