@@ -143,11 +143,20 @@ def test_misread_track_files_are_one_line_errors_as_in_detection_eval(capsys, tm
                                                                       mvdet_tracks, how, words, escape):
     path, fmt = _misread(mvdet_tracks, how, tmp_path)
     argv = ["eval", path, "--format", fmt, "--track", "--root", wildtrack_root, "--bootstrap", "0"]
-    assert words in _one_line_error(capsys, argv)
-    out = tmp_path / "scored.json"                 # scored as read on request: the silent number it was
-    assert run(argv + [escape, "--json", out]) == 0
+    out = tmp_path / "scored.json"
+    assert words in _one_line_error(capsys, argv + ["--json", out])
+    assert not out.exists()                        # nothing written on the error
+    assert run(argv + [escape, "--json", out]) == 0    # scored as read on request: the silent number it was
     m = json.loads(out.read_text())["methods"][0]["metrics"]
     assert m["MOTA"] < 10
+
+
+def test_a_misread_gt_track_file_is_a_one_line_error(capsys, tmp_path, wildtrack_root, mvdet_tracks):
+    gt, _ = _misread(mvdet_tracks, "cm", tmp_path)
+    pred = tmp_path / "p.csv"
+    write_tracks(mvdet_tracks, pred)
+    line = _one_line_error(capsys, ["eval", pred, "--track", "--gt", gt, "--root", wildtrack_root, "--bootstrap", "0"])
+    assert "GT rows" in line and "--unit cm" in line
 
 
 def test_a_well_read_track_file_scores_as_before(tmp_path, wildtrack_root):
