@@ -151,7 +151,7 @@ def test_a_whole_number_too_large_is_out_of_range_with_the_range(tmp_path, text,
 
 def test_a_too_large_track_id_is_out_of_range_with_the_range(tmp_path, capsys):
     tracks = tmp_path / "t.csv"
-    tracks.write_text(f"frame,id,x,y\n1,{2 ** 62},2,3\n")
+    tracks.write_text(f"frame,id,x,y\n1,{2 ** 64},2,3\n")       # ids are exact int64: 2^62 is a fine id
     code, err = _cli(["eval", tracks, "--track", "--gt", tracks], capsys)
-    assert code == 2 and f"column id: {2 ** 62} is out of range" in err and f"0 to {2 ** 53}" in err
+    assert code == 2 and f"column id: {2 ** 64} is beyond 2^63 - 1" in err and "0 .. 2^63 - 1" in err
     assert "not a non-negative integer" not in err
