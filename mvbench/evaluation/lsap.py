@@ -44,6 +44,21 @@ def linear_sum_assignment(cost) -> tuple[np.ndarray, np.ndarray]:
     return np.arange(nr, dtype=np.int64), col4row
 
 
+#: the smaller side above which scipy's compiled solver is worth its import (0.3-1 s); below it
+#: this module's restatement answers in less time than the import takes
+SCIPY_ABOVE = 64
+
+
+def solve(cost, maximize: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.optimize.linear_sum_assignment(cost, maximize)``'s answer, the same pairs in the same
+    order: this module's restatement for small matrices, scipy itself for large ones."""
+    c = np.asarray(cost, dtype=np.float64)
+    if c.ndim == 2 and min(c.shape) > SCIPY_ABOVE:
+        from scipy.optimize import linear_sum_assignment as scipy_lsap
+        return scipy_lsap(c, maximize=maximize)
+    return linear_sum_assignment(-c if maximize else c)
+
+
 def _solve(c: np.ndarray, nr: int, nc: int) -> np.ndarray:
     u = np.zeros(nr)
     v = np.zeros(nc)

@@ -67,7 +67,7 @@ def _alignment(fd: FrameData, gi, pj, s, gw=None, pw=None) -> np.ndarray:
 
 def _matches(fd: FrameData, gi, pj, score, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-frame maximum-score matching: (GT rows, prediction rows, similarities) of the pairs."""
-    from scipy.optimize import linear_sum_assignment
+    from mvbench.evaluation.lsap import solve
 
     ng = np.bincount(gi, minlength=fd.g_id.size)
     npr = np.bincount(pj, minlength=fd.p_id.size)
@@ -87,7 +87,7 @@ def _matches(fd: FrameData, gi, pj, score, s) -> tuple[np.ndarray, np.ndarray, n
             sim = np.zeros_like(mat)
             mat[gi[q] - g0, pj[q] - p0] = score[q]
             sim[gi[q] - g0, pj[q] - p0] = s[q]
-            r, c = linear_sum_assignment(-mat)
+            r, c = solve(-mat)
             ok = sim[r, c] > 0
             out.append((r[ok] + g0, c[ok] + p0, sim[r[ok], c[ok]]))
     return tuple(np.concatenate(x) for x in zip(*out))

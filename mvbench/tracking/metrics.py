@@ -123,14 +123,12 @@ def _max_assignment(g: np.ndarray, p: np.ndarray, w: np.ndarray):
     compete), so memory follows the largest component, not GT ids x prediction ids; a component
     of one pair is taken as it is, the others go through one dense solve each.
     """
-    from scipy.optimize import linear_sum_assignment
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from mvbench.evaluation.lsap import solve
+    from mvbench.evaluation.matching import connected_components
 
     rows, r = np.unique(g, return_inverse=True)
     cols, c = np.unique(p, return_inverse=True)
-    graph = coo_matrix((np.ones(r.size), (r, c + rows.size)), shape=(rows.size + cols.size,) * 2)
-    _, comp = connected_components(graph, directed=False)
+    comp = connected_components(r, c + rows.size, rows.size + cols.size)
     ec = comp[r]                                         # each pair's component
     size = np.bincount(ec)
     single = size[ec] == 1
@@ -142,7 +140,7 @@ def _max_assignment(g: np.ndarray, p: np.ndarray, w: np.ndarray):
         cc, ci = np.unique(c[k], return_inverse=True)
         m = np.zeros((rr.size, cc.size))
         m[ri, ci] = w[k]
-        a, b = linear_sum_assignment(m, maximize=True)
+        a, b = solve(m, maximize=True)
         ok = m[a, b] > 0
         out.append((rows[rr[a[ok]]], cols[cc[b[ok]]], m[a[ok], b[ok]]))
     return tuple(np.concatenate(x) for x in zip(*out))
