@@ -55,3 +55,65 @@ def assert_total(reader, path, data: bytes, seed: int, n: int) -> int:
                                  f"(replay: tests/fuzzing.py mutants(data, {seed}, n))\n"
                                  + "".join(traceback.format_exception(e)[-3:])) from None
     return refused
+
+
+# ---------------------------------------------------------------------------------------------
+# field-level mutations of a parsed document (a leaderboard result): types, values, free text
+# ---------------------------------------------------------------------------------------------
+#: values a field is replaced by: other types, out-of-range numbers, multi-line and marked-up text,
+#: paths that climb out or name nothing
+FIELD_VALUES = (None, -1, 0, 1, 2.5, -0.5, 1e308, 10 ** 30, "", "x", "0", "a\nb", "<b>x</b> | y", "\u2028",
+                True, False, [], {}, [1, 2], [None], {"a": 1}, "../x.txt", "$MVBENCH_DATA/none.txt")
+
+
+def _leaf_paths(obj, prefix=()):
+    """Paths (tuples of keys / indices) to every value of a parsed JSON document, containers included;
+    long lists contribute their first three items only."""
+    out = [prefix] if prefix else []
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            out += _leaf_paths(v, prefix + (k,))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj[:3]):
+            out += _leaf_paths(v, prefix + (i,))
+    return out
+
+
+def field_mutants(doc, seed: int, n: int):
+    """(label, mutated copy) of ``doc``: one field replaced by a :data:`FIELD_VALUES` value, or deleted."""
+    import copy
+
+    rng = random.Random(seed)
+    paths = _leaf_paths(doc)
+    for i in range(n):
+        d = copy.deepcopy(doc)
+        path = rng.choice(paths)
+        parent = d
+        for k in path[:-1]:
+            parent = parent[k]
+        if isinstance(parent, dict) and rng.random() < 0.15:
+            del parent[path[-1]]
+            what = "deleted"
+        else:
+            value = copy.deepcopy(rng.choice(FIELD_VALUES))
+            parent[path[-1]] = value
+            what = f"= {value!r:.40}"
+        yield f"seed={seed} mutant={i} {'.'.join(map(str, path))} {what}", d
+
+
+def assert_fields_total(accept, doc, seed: int, n: int) -> int:
+    """Call ``accept(mutant)`` on ``n`` field mutants of ``doc`` (it checks what an accepted mutant
+    gives); return how many were refused with a one-line MvbenchError. Any other exception, or an
+    error message of several lines, fails with the mutation's label (replay: field_mutants(doc, seed, n))."""
+    refused = 0
+    for label, d in field_mutants(doc, seed, n):
+        try:
+            accept(d)
+        except MvbenchError as e:
+            if "\n" in str(e):
+                raise AssertionError(f"{label}: the error is not one line: {str(e)!r:.300}") from None
+            refused += 1
+        except Exception as e:                       # noqa: BLE001 - the point of the test
+            raise AssertionError(f"{accept.__name__} raised {type(e).__name__} on {label}\n"
+                                 + "".join(traceback.format_exception(e)[-3:])) from None
+    return refused

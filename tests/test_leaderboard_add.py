@@ -58,8 +58,10 @@ def test_add_real_result_then_render(board, wt_results):
     src = json.loads(wt_results["strict"].read_text())
     from mvbench.leaderboard.provenance import portable_result
     # the run keeps the result, its data paths written as $MVBENCH_DATA/... (docs/leaderboard.md)
-    assert run.result == portable_result(src) and run.board == "wildtrack-nomask"
-    assert run.record["result_sha256"] == sha256_json(portable_result(src))
+    from mvbench.leaderboard.command import eval_command
+    # the command shown is rebuilt from the verified settings (tests/test_leaderboard_provenance.py)
+    assert run.result == {**portable_result(src), "command": eval_command(run.result)} and run.board == "wildtrack-nomask"
+    assert run.record["result_sha256"] == sha256_json(run.result)
     [e] = [e for e in collect(board)[1] if e.provenance == "computed"]
     assert e.metrics["MODA"] == pytest.approx(src["methods"][0]["metrics"]["MODA"])
     render(board, chart=False)
@@ -228,13 +230,9 @@ def test_result_with_two_methods_adds_two_runs(board, tmp_path):
     root = need_data("wildtrack")
     a = need_data("predictions", "mvdet_wildtrack", "test-demo.txt")
     b = need_data("predictions", "mvrpn_wildtrack", "all_res_f6feb45e.txt")
-    doc = _eval([f"mvdet={a}"], root=str(root))
-    doc2 = _eval([f"mvrpn={b}"], root=str(root), format="mvrpn")
-    doc["methods"] += doc2["methods"]          # as one `mvbench eval` call over two files writes them
+    doc = _eval([f"mvdet={a}", f"mvrpn={b}@mvrpn"], root=str(root))      # one `mvbench eval` call over two files
     # the same file twice in one result is refused, not added twice
-    doc3 = copy.deepcopy(doc2)
-    doc3["methods"][0]["name"] = "copy"
-    doc3["methods"] = doc2["methods"] + doc3["methods"]
+    doc3 = _eval([f"mvrpn={b}@mvrpn", f"copy={b}@mvrpn"], root=str(root))
     with pytest.raises(UsageError, match="are the same predictions"):
         add(_write(tmp_path, doc3, "twice.json"), board)
     assert not (board / "runs").exists() or not list((board / "runs").glob("*.json"))
@@ -326,11 +324,15 @@ def test_absolute_paths_inside_the_repository_are_recorded_relative_and_check_re
     text = run.read_text()
     rec = json.loads(text)
     assert rec["result"]["methods"][0]["file"] == "predictions/det.txt"
-    assert rec["command"] == "mvbench eval predictions/det.txt --root $MVBENCH_DATA/wildtrack"
+    # the command is rebuilt from the verified settings (the format read, the resamples), not taken as given
+    assert rec["command"] == ("mvbench eval predictions/det.txt@mvdet --dataset wildtrack --root "
+                              "$MVBENCH_DATA/wildtrack --bootstrap 0")
     assert str(tmp_path) not in text and rec["result"]["settings"]["root"] == "$MVBENCH_DATA/wildtrack"
     _, entries = collect(d)
     assert portability_problems(load_runs(d / "runs")) == [] and reevaluation_problems(d, entries) == []
     rec["result"]["methods"][0]["file"] = str(pred)        # a run file naming an absolute path
+    from mvbench.leaderboard.command import eval_command
+    rec["command"] = rec["result"]["command"] = eval_command(rec["result"])
     rec["result_sha256"] = sha256_json(rec["result"])
     rec["sha256"] = record_sha256(rec)
     run.write_text(json.dumps(rec))

@@ -152,3 +152,30 @@ def _diff(a, b, where="") -> str:
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
         return "; ".join(filter(None, (_diff(x, y, f"{where}.{i}") for i, (x, y) in enumerate(zip(a, b)))))
     return "" if a == b and type(a) is type(b) else f"{where}: {a!r:.60} -> {b!r:.60}"
+
+
+def test_add_takes_or_refuses_every_field_mutation_of_a_result(board, tmp_path):
+    """Seeded field mutations of a real eval result (types, values, free text, deletions) through
+    ``add``: each is refused with a one-line MvbenchError, or added with the very numbers of the
+    unmutated result (its re-evaluation reproduced them); never another exception."""
+    from conftest import need_data
+    from mvbench.evaluation.run import evaluate_files
+    from mvbench.leaderboard import add
+
+    from fuzzing import assert_fields_total
+
+    pred = need_data("predictions", "mvdet_wildtrack", "test-demo.txt")
+    doc = evaluate_files([str(pred)], dataset="wildtrack", bootstrap=20).document()
+    numbers = lambda m: (m["counts"], m["metrics"], m["ci"], m["frames"])    # noqa: E731
+    want = numbers(doc["methods"][0])
+    src = tmp_path / "mutant.json"
+    accepted = []
+
+    def add_mutant(mutant):
+        src.write_text(json.dumps(mutant))
+        [run] = add(src, board, name="fuzz", force=True)
+        assert numbers(load_run(run).method) == want
+        accepted.append(run)
+
+    refused = assert_fields_total(add_mutant, doc, SEED, 60)
+    assert refused > 0 and refused + len(accepted) == 60

@@ -158,7 +158,7 @@ def test_add_records_paths_under_mvbench_data_and_check_expands_them(tmp_path, m
     assert str(data) not in text and str(tmp_path) not in text
     assert rec["result"]["methods"][0]["file"] == "$MVBENCH_DATA/predictions/mvdet_wildtrack/test-demo.txt"
     assert rec["result"]["gt"]["root"] == "$MVBENCH_DATA/wildtrack"
-    assert rec["command"].startswith("mvbench eval $MVBENCH_DATA/predictions/mvdet_wildtrack/test-demo.txt ")
+    assert rec["command"].startswith("mvbench eval $MVBENCH_DATA/predictions/mvdet_wildtrack/test-demo.txt")
     assert reevaluation_problems(board, collect(board)[1]) == []
     moved = tmp_path / "elsewhere"                     # another user's data folder: same files, other path
     moved.mkdir()

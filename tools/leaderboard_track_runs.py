@@ -51,9 +51,7 @@ def main(argv=None) -> None:
         for name, label, cite, note, det, fmt, inputs in RUNS:
             out = f"leaderboard/predictions/{name}-wildtrack.tracks.csv"
             track_file(expand_data_path(det), out, root=expand_data_path(ROOT), format=fmt, force=True)
-            cmd = (f"mvbench track {det} --format {fmt} --root {ROOT} --out {out} && "
-                   f"mvbench eval --track {name}={out} --root {ROOT}")
-            doc = track_eval([f"{name}={out}"], root=ROOT, command=cmd)
+            doc = track_eval([f"{name}={out}"], root=ROOT)   # `add` records the command line of its settings
             p = Path(tmp) / f"{name}.json"
             p.write_text(json.dumps(doc, indent=1))
             added, _ = leaderboard_add(p, board="wildtrack-tracking", name=f"{name}-wildtrack-tracking", label=label,

@@ -116,4 +116,9 @@ def portable_command(command, base=None):
     except ValueError:
         return command
     new = [_portable_word(w, base) for w in words]
-    return command if new == words else " ".join(_quote(w) for w in new)
+    return command if new == words else shell_join(new)
+
+
+def shell_join(words) -> str:
+    """Words as one shell line (shlex quoting, a leading ``$MVBENCH_DATA`` left for the shell)."""
+    return " ".join(_quote(str(w)) for w in words)

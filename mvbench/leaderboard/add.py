@@ -6,6 +6,7 @@ from typing import Sequence
 
 from mvbench.datasets.kinds import KINDS, grid_for
 from mvbench.errors import FormatError, OutputExistsError, UsageError
+from mvbench.leaderboard.command import eval_command
 from mvbench.leaderboard.boards import Board, BoardSet, board_mismatches, load_boards, mask_hashes, normalise_dataset
 from mvbench.leaderboard.folder import DEFAULT_DIR, default_board_dir
 from mvbench.leaderboard.provenance import portable_files, portable_result, refuse_machine_paths
@@ -13,6 +14,7 @@ from mvbench.leaderboard.records import (NAME_RE, RUN_FORMAT, Run, load_run, loa
                                          sha256_json, slug, validate_result)
 from mvbench.leaderboard.reeval import locate, need_file, verify_by_reevaluation
 from mvbench.leaderboard.rows import IMAGES
+from mvbench.leaderboard.text import one_line
 
 
 def _verify_self_hash(result: dict, path: Path) -> None:
@@ -156,6 +158,9 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
     result, method, label, citation, note, inputs = _read_source(path, method, label, citation, note, inputs)
     if not isinstance(inputs, str) or not inputs.strip():
         raise UsageError("--inputs must name what the method was given (e.g. images, GT boxes + noise)", path)
+    for flag, text in (("--label", label), ("--citation", citation), ("--note", note), ("--inputs", inputs)):
+        if text is not None:
+            one_line(text, flag, path)
     if isinstance(result, dict) and result.get("task") == "tracking":
         from mvbench.leaderboard.tracking import add_track
         return add_track(result, path, d, board=board, method=method, name=name, label=label,
@@ -165,7 +170,8 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
     methods = _chosen_methods(result, method, name, label, path)
     base = d.absolute().parent                        # where `check` looks for relative paths
     portable = portable_result(result, base)
-    refuse_machine_paths(portable, path)
+    refuse_machine_paths(portable, path, base)
+    portable["command"] = eval_command(portable)      # shown: rebuilt from the settings, never as given
     bases = (path.parent,)
     files = _verify_inputs(result, bases, path)
     found = mask_hashes(result, path.parent)

@@ -19,6 +19,7 @@ from mvbench.errors import FormatError, UsageError
 from mvbench.fileio import sha256_file
 from mvbench.datasets.kinds import dataset_aliases
 from mvbench.leaderboard.records import METRICS, MODES, Run, n_frames, read_json
+from mvbench.leaderboard.text import one_line
 
 BOARDS_FORMAT = "mvbench-leaderboard-boards/1"
 PUBLISHED_COLUMNS = ("board", "method", "MODA", "MODP", "precision", "recall", "dataset", "split",
@@ -67,6 +68,8 @@ class BoardSet:
     boards: tuple[Board, ...]
     masks: dict[str, MaskSpec]
     path: Path
+    #: sha256 of published.csv as reviewed (boards.json ``published_sha256``); see :func:`load_published`
+    published_sha256: str | None = None
 
     def get(self, board_id: str) -> Board:
         for b in self.boards:
@@ -107,7 +110,10 @@ def load_boards(board_dir: Path) -> BoardSet:
         boards.append(board)
     if len({b.id for b in boards}) != len(boards):
         raise FormatError("board ids are not unique", path)
-    return BoardSet(tuple(boards), masks, path)
+    pin = raw.get("published_sha256")
+    if pin is not None and not isinstance(pin, str):
+        raise FormatError("'published_sha256' should be the sha256 of published.csv", path)
+    return BoardSet(tuple(boards), masks, path, pin)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -169,6 +175,12 @@ def load_published(board_dir: Path, boards: BoardSet) -> list[Entry]:
     if not path.exists():
         return []
     from mvbench.fileio import read_text
+    got = sha256_file(path)
+    if got != boards.published_sha256:
+        raise FormatError(f"published.csv hashes to {short_hash(got)}, but boards.json pins "
+                          f"{short_hash(boards.published_sha256)}: a quoted number or its source changed",
+                          path, hint="a quoted row changes only with its source (tests/test_leaderboard.py compares "
+                                     "the table with the paper) and a reviewed edit of boards.json's published_sha256")
     with io.StringIO(read_text(path, "published.csv"), newline="") as f:
         reader = csv.DictReader(f)
         missing = [c for c in PUBLISHED_COLUMNS if c not in (reader.fieldnames or [])]
@@ -190,6 +202,12 @@ def load_published(board_dir: Path, boards: BoardSet) -> list[Entry]:
             if mask != board.mask:
                 raise FormatError(f"mask {row['mask']!r} differs from board {board.id!r}'s mask "
                                   f"{board.mask or 'none'!r}", path, line)
+            for col in ("method", "source", "cite_key", "citation", "note", "table_column"):
+                one_line(row[col] or "", f"line {line}: column {col!r}", path)
+            for col in ("source", "citation"):
+                if not (row[col] or "").strip():
+                    raise FormatError(f"quoted row {row['method']!r} on {row['board']!r} has no {col}: every quoted "
+                                      "number names where it was copied from", path, line)
             metrics = {m: _number(row[m], m, path, line) for m in METRICS}
             out.append(Entry(board=board.id, method=row["method"], provenance="quoted", metrics=metrics,
                              mode="paper", mask=mask, citation=row["citation"], cite_key=row["cite_key"],

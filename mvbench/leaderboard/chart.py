@@ -99,3 +99,27 @@ def png_text(data: bytes) -> dict[str, str]:
             break
         pos += 12 + n
     return out
+
+
+#: pictures are "the same" when their sizes are equal and at most this share of pixels differs by
+#: more than :data:`PIXEL_TOL` in a channel (text antialiasing of another FreeType build stays below)
+DIFFERENT_SHARE = 0.02
+PIXEL_TOL = 0.25
+
+
+def same_picture(a: bytes, b: bytes) -> bool:
+    """Do two PNGs show the same picture (same size, nearly every pixel alike)?"""
+    import io
+
+    import numpy as np
+    from matplotlib.image import imread
+
+    try:
+        x, y = imread(io.BytesIO(a), format="png"), imread(io.BytesIO(b), format="png")
+    except (ValueError, OSError, SyntaxError):
+        return False
+    if x.shape != y.shape:
+        return False
+    far = (np.abs(x.astype(float) - y.astype(float)) > PIXEL_TOL).any(axis=-1) if x.ndim == 3 else (
+        np.abs(x.astype(float) - y.astype(float)) > PIXEL_TOL)
+    return float(far.mean()) <= DIFFERENT_SHARE

@@ -28,14 +28,14 @@ def reevaluation_problems(board_dir: Path, entries) -> list[str]:
     return problems
 
 
-def portability_problems(runs) -> list[str]:
+def portability_problems(runs, base=None) -> list[str]:
     """One line per run (a detection or tracking run: ``.path``, ``.record``) that names paths only
     the machine that added it has (:func:`mvbench.leaderboard.provenance.machine_paths`)."""
     from mvbench.leaderboard.provenance import machine_paths
 
     out = []
     for r in runs:
-        bad = machine_paths(r.record["result"])
+        bad = machine_paths(r.record["result"], base)
         if bad:
             out.append(f"{r.path}: names paths that only one machine has ({', '.join(bad[:3])}); nobody else can "
                        "re-check it: record them under $MVBENCH_DATA or inside the repository and add it again")
@@ -61,7 +61,7 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
     boards, entries = collect(d)
     tracking = collect_tracking(d)                       # (boards, runs)
     runs = [e.run for e in entries if e.run is not None] + list(tracking[1])
-    problems = portability_problems(runs) + reevaluation_problems(d, entries) + track_problems(d)
+    problems = portability_problems(runs, d.absolute().parent) + reevaluation_problems(d, entries) + track_problems(d)
     fresh = texts(boards, entries, "MODA", boards.ids(), "", True, tracking)
     h = data_hash(boards, entries, "MODA", boards.ids())
     for name, data in fresh.items():
@@ -75,7 +75,25 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
         problems.append(f"{p}: missing; run `mvbench leaderboard`")
     elif png_text(read_bytes(p)).get(HASH_KEY) != h:
         problems.append(f"{p}: out of date (data sha256 differs); run `mvbench leaderboard`")
+    else:
+        why = chart_differs(read_bytes(p), boards, entries)
+        if why:
+            problems.append(f"{p}: {why}; run `mvbench leaderboard`")
     return problems
+
+
+def chart_differs(committed: bytes, boards, entries) -> str | None:
+    """Why the committed chart is not a drawing of the current data (None: it is). Its embedded
+    data hash is only a label, so the picture itself is compared with a fresh rendering: the same
+    bytes, or the same size with nearly every pixel alike (FreeType builds shift text edges)."""
+    from mvbench.leaderboard.chart import render_chart, same_picture
+    try:
+        fresh = render_chart(boards, entries, "MODA", boards.ids())
+    except ImportError:
+        return "cannot be compared with a fresh drawing: matplotlib is not installed"
+    if committed == fresh:
+        return None
+    return None if same_picture(committed, fresh) else "is not a drawing of the current data (its pixels differ from a fresh rendering)"
 
 
 def leaderboard_check(board_dir: str | Path | None = None) -> list[str]:

@@ -15,6 +15,7 @@ machine that added it has (absolute paths elsewhere, and relative ones that clim
 from __future__ import annotations
 
 import copy
+import os
 import shlex
 from pathlib import PurePosixPath, PureWindowsPath
 
@@ -68,23 +69,56 @@ def _command_paths(command) -> list[str]:
     return out
 
 
-def machine_paths(result: dict) -> list[str]:
-    """The paths a (portable) result names that only one machine has, in order, without repeats."""
-    found = _command_paths(result.get("command"))
+def _recorded_files(result: dict) -> list[str]:
+    """Every path-valued field of a result (not the command line), in order."""
+    out = []
     for section, key in PATH_FIELDS:
         d = result.get(section)
-        if isinstance(d, dict) and isinstance(d.get(key), str) and _is_machine_path(d[key]):
-            found.append(d[key])
-    for m in result.get("methods") or []:
-        if isinstance(m, dict) and isinstance(m.get("file"), str) and _is_machine_path(m["file"]):
-            found.append(m["file"])
+        if isinstance(d, dict) and isinstance(d.get(key), str):
+            out.append(d[key])
+    tf = (result.get("settings") or {}).get("threshold_from")
+    if isinstance(tf, dict):
+        out += [v for v in tf.values() if isinstance(v, str)]
+    out += [m["file"] for m in result.get("methods") or [] if isinstance(m, dict) and isinstance(m.get("file"), str)]
+    return out
+
+
+def _link_target_outside(word: str, base) -> str | None:
+    """Where a recorded path, as found here, resolves through symbolic links when that is outside
+    both the repository ``base`` and ``$MVBENCH_DATA`` (None otherwise): a link in the repository
+    to a file elsewhere names a file only this machine has, as an absolute path would."""
+    from mvbench.datasets.datapaths import data_dir, expand_data_path
+    p = expand_data_path(word) if names_data_dir(word) and data_dir() is not None else word
+    if names_data_dir(p):
+        return None
+    # where add / check find it: as written (relative: from the working folder), else in the repository
+    for cand, where in [(p, os.getcwd())] + ([(os.path.join(base, p), base)] if not os.path.isabs(p) else []):
+        if os.path.lexists(cand):
+            real = os.path.realpath(cand)
+            roots = [os.path.realpath(r) for r in {where, base, data_dir()} if r is not None]
+            inside = any(real == r or real.startswith(r.rstrip(os.sep) + os.sep) for r in roots)
+            return None if inside else real
+    return None
+
+
+def machine_paths(result: dict, base=None) -> list[str]:
+    """The paths a (portable) result names that only one machine has, in order, without repeats;
+    with ``base`` (the repository root) also those that lead out of it through a symbolic link."""
+    found = _command_paths(result.get("command"))
+    files = _recorded_files(result)
+    found += [f for f in files if _is_machine_path(f)]
+    if base is not None:
+        for f in files:
+            real = None if _is_machine_path(f) else _link_target_outside(f, base)
+            if real:
+                found.append(f"{f} (a link to {real})")
     return list(dict.fromkeys(found))
 
 
-def refuse_machine_paths(result: dict, path) -> None:
+def refuse_machine_paths(result: dict, path, base=None) -> None:
     """UsageError when a result to be published names paths of this machine only."""
     from mvbench.errors import UsageError
-    bad = machine_paths(result)
+    bad = machine_paths(result, base)
     if bad:
         shown = ", ".join(bad[:3]) + (f" (+{len(bad) - 3} more)" if len(bad) > 3 else "")
         raise UsageError(f"the result names paths that only this machine has: {shown}", path,

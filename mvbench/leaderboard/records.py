@@ -122,7 +122,9 @@ def validate_result(result: Any, path: Path) -> None:
         raise FormatError("an eval result must be a JSON object", path)
     _get(result, "mvbench_version", path, (str,))
     _check_command(_get(result, "command", path, (str, list)), "command", path)
-    _get(result, "settings", path, (dict,))
+    from mvbench.leaderboard.settings import check_settings
+    from mvbench.leaderboard.text import one_line
+    check_settings(_get(result, "settings", path, (dict,)), path)
     for key in ("dataset", "split", "compat", "radius"):
         _get(result, f"settings.{key}", path)
     _get(result, "settings.split", path, (str,))
@@ -144,7 +146,8 @@ def validate_result(result: Any, path: Path) -> None:
         if name in names:
             raise FormatError(f"method name {name!r} appears twice", path)
         names.add(name)
-        _get(result, f"{p}.file", path, (str,))
+        one_line(_get(result, f"{p}.file", path, (str,)), f"field '{p}.file'", path)
+        one_line(name, f"field '{p}.name'", path)
         notes = _get(result, f"{p}.notes", path, optional=True)
         if notes is not None and (not isinstance(notes, list) or not all(isinstance(n, str) for n in notes)):
             raise FormatError(f"field '{p}.notes' should be a list of strings", path)
@@ -265,16 +268,14 @@ def load_run(path: Path) -> Run:
     validate_result(rec["result"], path)
     if not any(m["name"] == rec["method"]["result_name"] for m in rec["result"]["methods"]):
         raise FormatError(f"method {rec['method']['result_name']!r} is not in the result", path)
+    from mvbench.leaderboard.command import check_command, eval_command
+    check_command(rec, eval_command(rec["result"]), path)
     return Run(path, rec)
 
 
 def _check_wrapper(rec: dict, path: Path) -> None:
     """The run file's own fields (besides the result) have the types the board and renderer use."""
-    for key, kinds in (("method.citation", (str,)), ("method.note", (str,)), ("method.inputs", (str,)),
-                       ("command", (str, list))):
-        if _get(rec, key, path, optional=True) is not None:
-            _get(rec, key, path, kinds)
-    _check_command(rec.get("command", ""), "command", path)
+    check_free_text(rec, path)
     verified = _get(rec, "verified", path, (dict,), optional=True) or {}
     masks = verified.get("mask_sha256") or []
     if not isinstance(masks, list) or not all(isinstance(h, str) for h in masks):
@@ -283,6 +284,16 @@ def _check_wrapper(rec: dict, path: Path) -> None:
     if frames is not None:
         for k in ("first", "last", "count"):
             _get(rec, f"verified.frames.{k}", path, (int,))
+
+
+def check_free_text(rec: dict, path: Path) -> None:
+    """A run file's shown free text (label, citation, note, inputs): strings of one line
+    (:func:`mvbench.leaderboard.text.one_line`); detection and tracking runs alike."""
+    from mvbench.leaderboard.text import one_line
+    for key in ("method.name", "method.citation", "method.note", "method.inputs"):
+        v = _get(rec, key, path, optional=True)
+        if v is not None or key == "method.name":
+            one_line(v, f"field '{key}'", path)
 
 
 def load_runs(runs_dir: Path) -> list[Run]:

@@ -70,29 +70,30 @@ def _split_arg(result: dict) -> str | None:
     return s.get("split") if s.get("compat") == "strict" and s.get("split") in SPLITS else None
 
 
-def _pred_args(result: dict, bases: Sequence[Path], path: Path) -> list[str]:
-    """NAME=PATH[@FORMAT] for every method of the result, so the fresh one names them alike."""
+def _format_suffix(m: dict, fmt: str) -> str:
+    """``@FORMAT`` when a method was read with its own layout (not the result's ``--format``)."""
     from mvbench.evaluation.formats import ALIASES, PRESETS
 
-    fmt = result["settings"].get("format") or "auto"
-    out = []
-    for m in result["methods"]:
-        arg = f"{m['name']}={need_file(m['file'], 'prediction file', bases, path)}"
-        own = str(m.get("format") or "").lower()
-        if own and own != fmt and (own in PRESETS or own in ALIASES):
-            arg += f"@{own}"
-        out.append(arg)
-    return out
+    own = str(m.get("format") or "").lower()
+    return f"@{own}" if own and own != fmt and (own in PRESETS or own in ALIASES) else ""
 
 
-def eval_options(result: dict, bases: Sequence[Path], path: Path) -> dict:
-    """Keyword options of :func:`mvbench.evaluation.run.evaluate_files` that reproduce ``result``."""
+def recorded_options(result: dict) -> tuple[list[str], dict]:
+    """(PRED arguments, options of :func:`mvbench.evaluation.run.evaluate_files`) that a result's
+    methods and settings record, paths as recorded: what its re-evaluation runs (paths located) and
+    what its command line shows (:func:`mvbench.leaderboard.command.eval_command`)."""
+    from pathlib import PurePosixPath
+
     s, gt = result["settings"], result.get("gt") or {}
-    opts: dict[str, Any] = {"dataset": s.get("dataset"), "split": _split_arg(result),
-                            "format": s.get("format") or "auto", "compat": s["compat"],
-                            "radius": s["radius"], "mask_grid": s.get("mask_grid"),
-                            "mask_mode": s.get("mask_mode") or "both",
-                            "command": result["command"]}
+    fmt = s.get("format") or "auto"
+    preds = []
+    for m in result["methods"]:
+        stem = PurePosixPath(m["file"].replace("\\", "/")).stem
+        preds.append((m["file"] if m["name"] == stem else f"{m['name']}={m['file']}") + _format_suffix(m, fmt))
+    split = _split_arg(result)
+    opts: dict[str, Any] = {"dataset": s.get("dataset"), "split": None if split == "test" else split,
+                            "format": fmt, "compat": s["compat"], "radius": s["radius"],
+                            "mask_grid": s.get("mask_grid"), "mask_mode": s.get("mask_mode") or "both"}
     for key in ("axes", "unit", "frames", "gt_format"):
         if s.get(key) is not None:
             opts[key] = s[key]
@@ -106,30 +107,72 @@ def eval_options(result: dict, bases: Sequence[Path], path: Path) -> dict:
         if s.get(key) is not None:
             opts[key] = s[key]
     if s.get("threshold_from"):
-        opts["threshold_from"] = [(f"{n}=" if n else "") + str(need_file(p, "validation prediction file", bases, path))
-                                  for n, p in s["threshold_from"].items()]
+        opts["threshold_from"] = [(f"{n}=" if n else "") + p for n, p in s["threshold_from"].items()]
         vf = s.get("val_frames")
         opts["val_frames"] = vf if isinstance(vf, list) else None
-    root = s.get("root") or (gt.get("root") if "path" not in gt else None)
+    # --dataset NAME finds its folder under $MVBENCH_DATA (the GT's sha256 is compared); --root as given
+    root = s.get("root") or (gt.get("root") if "path" not in gt and not s.get("dataset") else None)
     if root:
-        opts["root"] = need_file(root, "dataset folder", bases, path)
+        opts["root"] = root
     if isinstance(gt.get("path"), str):
-        opts["gt"] = need_file(gt["path"], "ground-truth file", bases, path)
+        opts["gt"] = gt["path"]
     if isinstance(s.get("mask"), str) and s["mask"]:
-        opts["mask"] = need_file(s["mask"], "mask file", bases, path)
+        opts["mask"] = s["mask"]
+    return preds, opts
+
+
+def eval_options(result: dict, bases: Sequence[Path], path: Path, found: dict[str, str] | None = None) -> dict:
+    """Options of :func:`mvbench.evaluation.run.evaluate_files` that re-run ``result`` here: the
+    recorded options (:func:`recorded_options`) with every file located (``$MVBENCH_DATA``
+    expanded, relative paths found from ``bases``); ``found`` collects {located: recorded}."""
+    _, opts = recorded_options(result)
+    if opts.get("threshold_from"):
+        opts["threshold_from"] = [(f"{n}=" if n else "") + _here(p, "validation prediction file", bases, path, found)
+                                  for n, p in result["settings"]["threshold_from"].items()]
+    for key, what in (("root", "dataset folder"), ("gt", "ground-truth file"), ("mask", "mask file")):
+        if key in opts:
+            opts[key] = _here(opts[key], what, bases, path, found)
+    opts["command"] = result["command"]
     return opts
+
+
+def _here(recorded: str, what: str, bases: Sequence[Path], path: Path, found: dict[str, str] | None) -> str:
+    p = need_file(recorded, what, bases, path)
+    if found is not None:
+        found[p] = recorded
+    return p
+
+
+def _pred_args(result: dict, bases: Sequence[Path], path: Path, found: dict[str, str] | None = None) -> list[str]:
+    """NAME=PATH[@FORMAT] for every method of the result, located here, so the fresh one names them alike."""
+    fmt = result["settings"].get("format") or "auto"
+    return [f"{m['name']}={_here(m['file'], 'prediction file', bases, path, found)}" + _format_suffix(m, fmt)
+            for m in result["methods"]]
 
 
 def reevaluate(result: dict, path: Path, bases: Sequence[Path] = ()) -> dict:
     """The JSON document a fresh `mvbench eval` with the recorded settings writes."""
     from mvbench.evaluation.run import evaluate_files
 
-    opts = eval_options(result, bases, path)
-    preds = _pred_args(result, bases, path)
+    found: dict[str, str] = {}
+    opts = eval_options(result, bases, path, found)
+    preds = _pred_args(result, bases, path, found)
     try:
-        return evaluate_files(preds, **opts).document()
+        doc = evaluate_files(preds, **opts).document()
     except MvbenchError as e:
         raise FormatError(f"re-evaluation with the recorded settings fails: {e}", path) from None
+    return recorded_paths(doc, found)
+
+
+def recorded_paths(doc: dict, found: dict[str, str]) -> dict:
+    """``doc`` with every located path (in the evaluator's notes too) written as the result records it."""
+    def swap(text: str) -> str:
+        for here, recorded in sorted(found.items(), key=lambda kv: -len(kv[0])):
+            text = text.replace(here, recorded)
+        return text
+    for m in doc.get("methods") or []:
+        m["notes"] = [swap(n) for n in m.get("notes") or []]
+    return doc
 
 
 def _differences(recorded: Any, fresh: Any, dotted: str) -> list[tuple[str, Any, Any]]:
@@ -155,18 +198,39 @@ def _differences(recorded: Any, fresh: Any, dotted: str) -> list[tuple[str, Any,
     return [] if same else [(dotted, recorded, fresh)]
 
 
-def compare(result: dict, fresh: dict, path: Path) -> None:
-    """FormatError naming the first field of ``result`` that a fresh evaluation does not give."""
-    diffs = [d for k in GT_FIELDS for d in _differences((result.get("gt") or {}).get(k),
-                                                        (fresh.get("gt") or {}).get(k), f"gt.{k}")]
+#: fields a fresh evaluation is not compared on: the command (rebuilt from the settings and
+#: compared by :mod:`mvbench.leaderboard.command`), the result's own hash, and paths (where the
+#: files are, recorded as ``$MVBENCH_DATA/...``; their content is compared by sha256)
+NOT_COMPARED = {"": ("command", "sha256"), "settings": ("root", "mask", "threshold_from"),
+                "gt": ("root", "path"), "method": ("file",)}
+
+
+def compare(result: dict, fresh: dict, path: Path, not_compared: dict = NOT_COMPARED) -> None:
+    """FormatError naming the first field of ``result`` that a fresh evaluation does not give: the
+    whole document (version, settings, GT, every method field, comparisons) but for
+    ``not_compared`` (:data:`NOT_COMPARED`); GT hash and count first, then per method its counts,
+    metrics and CIs."""
+    def _without(d: Any, section: str) -> Any:
+        return {k: v for k, v in d.items() if k not in not_compared[section]} if isinstance(d, dict) else d
+
+    rg, fg = _without(result.get("gt") or {}, "gt"), _without(fresh.get("gt") or {}, "gt")
+    diffs = [d for k in GT_FIELDS for d in _differences(rg.get(k), fg.get(k), f"gt.{k}")]
     names = [m["name"] for m in result["methods"]]
     got = {m["name"]: m for m in fresh["methods"]}
     if sorted(got) != sorted(names):
         raise FormatError(f"re-evaluation scores methods {sorted(got)}, the result lists {sorted(names)}", path)
-    for i, m in enumerate(result["methods"]):
-        for k in METHOD_FIELDS:
-            for field, a, b in _differences(m.get(k), got[m["name"]].get(k), k):
+    for m in result["methods"]:
+        mine, theirs = _without(m, "method"), _without(got[m["name"]], "method")
+        keys = list(METHOD_FIELDS) + sorted((set(mine) | set(theirs)) - set(METHOD_FIELDS))
+        for k in keys:
+            for field, a, b in _differences(mine.get(k), theirs.get(k), k):
                 diffs.append((f"method {m['name']!r}: {field}", a, b))
+    diffs += _differences({k: v for k, v in rg.items() if k not in GT_FIELDS},
+                          {k: v for k, v in fg.items() if k not in GT_FIELDS}, "gt")
+    diffs += _differences(_without(result.get("settings"), "settings"), _without(fresh.get("settings"), "settings"),
+                          "settings")
+    top = lambda d: {k: v for k, v in _without(d, "").items() if k not in ("methods", "gt", "settings")}  # noqa: E731
+    diffs += _differences(top(result), top(fresh), "")
     if diffs:
         field, a, b = diffs[0]
         more = f" (and {len(diffs) - 1} more field(s))" if len(diffs) > 1 else ""

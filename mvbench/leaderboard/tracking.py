@@ -25,7 +25,9 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from mvbench.errors import FormatError, OutputExistsError, UsageError
-from mvbench.leaderboard.records import (NAME_RE, TOLERANCE, _get, read_json, record_sha256, sha256_json, slug)
+from mvbench.leaderboard.records import (NAME_RE, TOLERANCE, _get, check_free_text, read_json, record_sha256,
+                                         sha256_json, slug)
+from mvbench.leaderboard.text import code, md, one_line
 from mvbench.leaderboard.rows import IMAGES, NOT_STATED, ORACLE_TEXT, oracle_title, split_sections
 
 BOARDS_FILE = "tracking-boards.json"
@@ -81,10 +83,16 @@ def validate_track_result(result: Any, path: Path) -> None:
                        ("settings.split", (str,)), ("settings.radius", (int, float)), ("settings.gt_jumps", (str,)),
                        ("gt.sha256", (str,)), ("gt.n_points", (int,)), ("methods", (list,))):
         _get(result, key, path, kinds)
+    from mvbench.leaderboard.settings import check_track_settings
+    check_track_settings(result["settings"], path)
     for i, m in enumerate(result["methods"]):
+        if not isinstance(m, dict):
+            raise FormatError(f"field 'methods.{i}' should be an object", path)
         for key, kinds in (("name", (str,)), ("file", (str,)), ("sha256", (str,)), ("frames", (int,)),
                            ("metrics", (dict,)), ("counts", (dict,))):
             _get(m, key, path, kinds)
+        for key in ("name", "file"):
+            one_line(m[key], f"field 'methods.{i}.{key}'", path)
         c, met = m["counts"], m["metrics"]
         try:
             n = c["num_objects"]
@@ -117,6 +125,35 @@ def board_mismatches(board: dict, result: dict, m: dict) -> list[str]:
     return why
 
 
+def _not_compared() -> dict:
+    from mvbench.leaderboard.reeval import NOT_COMPARED
+    extra = {"": ("gt_changes",), "settings": ("compat", "frames_scored", "track"), "gt": (), "method": ("notes",)}
+    return {k: tuple(v) + extra[k] for k, v in NOT_COMPARED.items()}
+
+
+#: as for detection runs, and the fields the `mvbench eval --track --json` document adds to those
+#: :func:`track_eval` (the re-evaluation) writes: the board shows none of them (compat is strict)
+TRACK_NOT_COMPARED = _not_compared()
+
+
+def track_options(result: dict) -> tuple[list[str], dict]:
+    """(NAME=PATH arguments, keyword options of :func:`track_eval`) a tracking result records, paths
+    as recorded: what its re-evaluation runs (paths located) and what its command line shows."""
+    s, gt = result["settings"], result.get("gt") or {}
+    preds = [f"{m['name']}={m['file']}" for m in result["methods"]]
+    kw = {k: s[k] for k in ("split", "radius", "gt_jumps", "format", "bootstrap", "seed", "block", "ci", "hota",
+                            "circular") if s.get(k) is not None}
+    if s.get("root"):
+        kw["root"] = s["root"]
+    else:
+        kw["dataset"] = s["dataset"]
+    if isinstance(gt.get("path"), str):
+        kw["gt"] = gt["path"]
+        kw["gt_format"] = s.get("gt_format") or "auto"
+        kw["dataset"] = s["dataset"]
+    return preds, kw
+
+
 def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
     """The document a fresh :func:`track_eval` with the recorded settings gives."""
     from mvbench.errors import MvbenchError
@@ -124,23 +161,16 @@ def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
     from mvbench.datasets.datapaths import expand_data_path
     from mvbench.tracking.evaluate import track_eval
 
-    s, gt = result["settings"], result.get("gt") or {}
+    _, kw = track_options(result)
     preds = [f"{m['name']}={need_file(m['file'], 'track file', bases, path)}" for m in result["methods"]]
-    kw = {k: s[k] for k in ("split", "radius", "gt_jumps", "format", "bootstrap", "seed", "block", "ci", "hota",
-                            "circular") if s.get(k) is not None}
-    if s.get("root"):
-        root = s["root"]
+    if "root" in kw:
+        root = kw["root"]
         if expand_data_path(root) == root:
-            root = need_file(root, "dataset folder", bases, path)
+            kw["root"] = need_file(root, "dataset folder", bases, path)
         elif not Path(expand_data_path(root)).exists():
             raise UsageError(f"cannot re-evaluate: dataset folder {root} ({expand_data_path(root)}) is not found", path)
-        kw["root"] = root
-    else:
-        kw["dataset"] = s["dataset"]
-    if isinstance(gt.get("path"), str):
-        kw["gt"] = need_file(gt["path"], "GT track file", bases, path)
-        kw["gt_format"] = s.get("gt_format") or "auto"
-        kw["dataset"] = s["dataset"]
+    if "gt" in kw:
+        kw["gt"] = need_file(kw["gt"], "GT track file", bases, path)
     try:
         return track_eval(preds, command=result["command"], **kw)
     except MvbenchError as e:
@@ -148,10 +178,11 @@ def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
 
 
 def verify_track(result: dict, path: Path, bases: Sequence[Path]) -> None:
-    """Re-run the recorded tracking evaluation; every metric, count and CI must match."""
+    """Re-run the recorded tracking evaluation; every field must match (the version, settings,
+    metrics, counts, CIs), but those of :data:`TRACK_NOT_COMPARED`."""
     from mvbench.leaderboard.reeval import compare
 
-    compare(result, reevaluate_track(result, path, bases), path)
+    compare(result, reevaluate_track(result, path, bases), path, TRACK_NOT_COMPARED)
 
 
 def load_track_run(path: Path) -> TrackRun:
@@ -162,9 +193,7 @@ def load_track_run(path: Path) -> TrackRun:
     for key, kinds in (("name", (str,)), ("board", (str,)), ("method.result_name", (str,)), ("method.name", (str,)),
                        ("result", (dict,)), ("result_sha256", (str,)), ("sha256", (str,))):
         _get(rec, key, path, kinds)
-    for key in ("method.citation", "method.note", "method.inputs"):
-        if _get(rec, key, path, optional=True) is not None:
-            _get(rec, key, path, (str,))
+    check_free_text(rec, path)
     if rec["name"] != path.stem:
         raise FormatError(f"run name {rec['name']!r} does not match the file name", path)
     if sha256_json(rec["result"]) != rec["result_sha256"] or record_sha256(rec) != rec["sha256"]:
@@ -173,6 +202,8 @@ def load_track_run(path: Path) -> TrackRun:
     validate_track_result(rec["result"], path)
     if not any(m["name"] == rec["method"]["result_name"] for m in rec["result"]["methods"]):
         raise FormatError(f"method {rec['method']['result_name']!r} is not in the result", path)
+    from mvbench.leaderboard.command import check_command, track_command
+    check_command(rec, track_command(rec["result"]), path)
     return TrackRun(path, rec)
 
 
@@ -200,8 +231,11 @@ def add_track(result: dict, path: Path, board_dir: Path, board=None, method=None
     from mvbench.leaderboard.provenance import portable_result, refuse_machine_paths
 
     validate_track_result(result, path)
-    portable = portable_result(result, Path(board_dir).absolute().parent)
-    refuse_machine_paths(portable, path)
+    repo = Path(board_dir).absolute().parent
+    portable = portable_result(result, repo)
+    refuse_machine_paths(portable, path, repo)
+    from mvbench.leaderboard.command import track_command
+    portable["command"] = track_command(portable)     # shown: rebuilt from the settings, never as given
     boards = load_track_boards(board_dir)
     existing = load_track_runs(board_dir, boards)
     bases = (path.parent, Path(board_dir).parent)
@@ -300,15 +334,17 @@ def _cell(row: dict, k: str) -> str:
     return f"{v:.1f} ({ci[0]:.1f}–{ci[1]:.1f})" if ci and ci[0] is not None else f"{v:.1f}"
 
 
-def _run_line(r: TrackRun) -> str:
+def _run_line(r: TrackRun, text=str, literal=lambda s: f"`{s}`") -> str:
+    """One computed run's counts, CI and hashes; ``text`` / ``literal`` escape free text and file
+    names for the output (Markdown: :func:`md`, :func:`code`)."""
     m, s, res = r.method, r.record["result"]["settings"], r.record["result"]
     c = m["counts"]
-    return (f"{r.record['method']['name']}: {m['frames']} frames; GT {c['num_objects']} rows, predictions "
+    return (f"{text(r.record['method']['name'])}: {m['frames']} frames; GT {c['num_objects']} rows, predictions "
             f"{c['num_predictions']}; IDTP {c['IDTP']}, switches {c['num_switches']}, misses {c['num_misses']}, "
             f"false positives {c['num_false_positives']}; {s['ci']:g} % CI from {s['bootstrap']} resamples, blocks of "
             f"{s['block']} frames{' (circular)' if s.get('circular') else ''}, seed {s['seed']}; tracks "
-            f"`{m['file'].rsplit('/', 1)[-1]}` sha256 {m['sha256'][:12]}…, GT tracks sha256 {res['gt']['sha256'][:12]}…; "
-            f"mvbench {res['mvbench_version']}")
+            f"{literal(m['file'].rsplit('/', 1)[-1])} sha256 {m['sha256'][:12]}…, GT tracks sha256 {res['gt']['sha256'][:12]}…; "
+            f"mvbench {text(res['mvbench_version'])}")
 
 
 def _sections(board: dict, runs: list[TrackRun]) -> tuple[list[dict], list[dict]]:
@@ -321,9 +357,9 @@ def _md_table(rows: list[dict], link_root: str) -> list[str]:
          "|--:|---|" + "--:|" * len(SHOWN) + "---|---|---|"]
     for i, row in enumerate(rows, 1):
         src = row["source"] if row["provenance"] == "quoted" else f"[{row['source']}]({link_root}{row['source']})"
-        name = row["method"].replace("|", "\\|") + (f" ({row['note']})" if row["note"] else "")
+        name = md(row["method"]) + (f" ({md(row['note'])})" if row["note"] else "")
         L.append(f"| {i} | {name} | " + " | ".join(_cell(row, k) for k in SHOWN)
-                 + f" | {row['provenance']} | {row['inputs'].replace('|', chr(92) + '|')} | {src} |")
+                 + f" | {row['provenance']} | {md(row['inputs'])} | {src} |")
     return L + [""]
 
 
@@ -353,7 +389,7 @@ def render_track_markdown(boards: list[dict], runs: list[TrackRun], link_root: s
         if computed:
             L += ["Computed runs:", ""]
             for r in computed:
-                L += [f"- {_run_line(r)}.  ", f"  `{r.record['command']}`"]
+                L += [f"- {_run_line(r, md, code)}.  ", f"  {code(r.record['command'])}"]
             L.append("")
     return L
 
