@@ -111,7 +111,8 @@ def test_the_command_shown_is_rebuilt_from_the_verified_settings(board, result, 
 BAD_SETTINGS = [("seed", "0"), ("seed", -1), ("seed", 1.5), ("ci", 150), ("ci", "95"), ("bootstrap", -5),
                 ("bootstrap", "many"), ("block", 0), ("block", [1]), ("origin", 5), ("origin", ["a", "b"]),
                 ("format", 3), ("sweep", 0.5), ("sweep", ["x"]), ("threshold_from", ["val.txt"]),
-                ("threshold_from", {"a": 1}), ("mask_mode", "inside"), ("check", "yes"), ("radius", "0.5")]
+                ("threshold_from", {"a": 1}), ("mask_mode", "inside"), ("check", "yes"), ("radius", "0.5"), ("format", "zzz"),
+                ("bootstrap", 10 ** 7), ("mask_grid", "mvchm-wildtrack")]
 
 
 @pytest.mark.parametrize("key,value", BAD_SETTINGS)

@@ -7,8 +7,10 @@ Folder layout (``leaderboard/`` of the repository by default)::
     runs/<name>.json   computed runs: one method of one `mvbench eval --json` result, hashed
     README.md, index.html, leaderboard.png    the rendering (`mvbench leaderboard`)
 
-Modules: ``records`` (hashes, result validation, run files), ``boards`` (boards, quoted rows,
-does a run fit), ``reeval`` (re-run a recorded evaluation), ``folder`` (collect a folder),
+Modules: ``records`` (hashes, result validation, run files), ``settings`` (the type and values of
+each recorded setting), ``boards`` (boards, quoted rows, does a run fit), ``reeval`` (re-run a
+recorded evaluation, compare the whole document), ``command`` (the command line rebuilt from the
+verified settings), ``text`` (free text: one line, escaped), ``folder`` (collect a folder),
 ``render`` / ``chart`` (Markdown, HTML, PNG), ``publish`` (write them), ``add``, ``check``.
 API: :func:`render`, :func:`add`, :func:`check`, :func:`collect`, and the commands'
 :func:`leaderboard_render`, :func:`leaderboard_add`, :func:`leaderboard_check`. See docs/leaderboard.md.

@@ -44,6 +44,16 @@ def _val_frames(v) -> bool:
     return v is None or ints(v) or (isinstance(v, dict) and all(_text(k) and ints(x) for k, x in v.items()))
 
 
+def _format_name(v) -> bool:
+    """A layout ``mvbench eval --format`` accepts (a preset, an alias or auto)."""
+    from mvbench.evaluation.formats import ALIASES, PRESETS
+    return isinstance(v, str) and (v.lower() == "auto" or v.lower() in PRESETS or v.lower() in ALIASES)
+
+
+#: the most bootstrap resamples a published run may ask its re-evaluation for
+MAX_RESAMPLES = 100_000
+
+
 def _named_paths(v) -> bool:
     return v is None or (isinstance(v, dict) and bool(v) and all(_text(k) and _text(p) and p for k, p in v.items()))
 
@@ -59,11 +69,11 @@ DETECTION = {
     "mask_mode": (_opt(lambda v: v in ("both", "pred-only", "ignore")), "both, pred-only, ignore or null"),
     "mask_grid": (_opt(_text), "a grid name or null"),
     "ci": (lambda v: _is_num(v) and 0 < v < 100, "a confidence level between 0 and 100"),
-    "bootstrap": (_int_at_least(0), "an integer >= 0"),
+    "bootstrap": (lambda v: _int_at_least(0)(v) and v <= MAX_RESAMPLES, f"an integer from 0 to {MAX_RESAMPLES}"),
     "block": (_int_at_least(1), "an integer >= 1"),
     "seed": (_int_at_least(0), "an integer >= 0"),
-    "format": (_opt(_text), "a format name or null"),
-    "gt_format": (_opt(_text), "a format name or null"),
+    "format": (_opt(_format_name), "a --format name or null"),
+    "gt_format": (_opt(_format_name), "a --format name or null"),
     "axes": (_opt(lambda v: v in ("xy", "yx")), "xy, yx or null"),
     "unit": (_opt(_text), "a unit or null"),
     "frames": (_opt(lambda v: v in ("as-is", "split-index", "split-offset")), "as-is, split-index, split-offset or null"),
@@ -87,7 +97,7 @@ TRACKING = {
     "gt_jumps": (lambda v: v in ("split", "keep"), "split or keep"),
     "format": (_opt(_text), "a format name or null"),
     "gt_format": (_opt(_text), "a format name or null"),
-    "bootstrap": (_int_at_least(0), "an integer >= 0"),
+    "bootstrap": (lambda v: _int_at_least(0)(v) and v <= MAX_RESAMPLES, f"an integer from 0 to {MAX_RESAMPLES}"),
     "seed": (_int_at_least(0), "an integer >= 0"),
     "block": (_int_at_least(1), "an integer >= 1"),
     "ci": (lambda v: _is_num(v) and 0 < v < 100, "a confidence level between 0 and 100"),
@@ -104,8 +114,12 @@ def _check(settings: dict, table: dict, path) -> None:
 
 
 def check_settings(settings: dict, path) -> None:
-    """FormatError naming the first detection setting of the wrong type or value."""
+    """FormatError naming the first detection setting of the wrong type or value (``mask_grid`` only
+    with a ``mask``: it would show in the command line and change nothing)."""
     _check(settings, DETECTION, path)
+    if settings.get("mask_grid") is not None and not settings.get("mask"):
+        raise FormatError("field 'settings.mask_grid' is set without a mask", path,
+                          hint="write results with `mvbench eval --json OUT`")
 
 
 def check_track_settings(settings: dict, path) -> None:
