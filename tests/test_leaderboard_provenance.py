@@ -143,6 +143,16 @@ def test_an_edited_quoted_number_is_refused_even_when_re_rendered(board):
         render(board, chart=False)
 
 
+def test_a_quoted_tracking_row_added_without_its_pin_is_refused(tmp_path):
+    from mvbench.leaderboard.tracking import collect_tracking
+    d, _ = _track_board(tmp_path)
+    cfg = json.loads((d / "tracking-boards.json").read_text())
+    cfg["boards"][0]["quoted"].append({"method": "Forged tracker", "metrics": {"HOTA": 99.0}, "source": "none"})
+    (d / "tracking-boards.json").write_text(json.dumps(cfg))
+    with pytest.raises(FormatError, match="quoted_sha256 records"):
+        collect_tracking(d)
+
+
 def test_every_quoted_row_names_its_source(board):
     import hashlib
     csv = board / "published.csv"

@@ -67,7 +67,30 @@ def load_track_boards(board_dir: Path) -> list[dict]:
     ids = [b["id"] for b in obj["boards"]]
     if len(set(ids)) != len(ids):
         raise FormatError("two tracking boards have the same id", p)
+    _check_quoted(obj, p)
     return obj["boards"]
+
+
+def _check_quoted(obj: dict, p: Path) -> None:
+    """Quoted rows (numbers nothing can recompute) are pinned as ``published.csv`` is: the file's
+    ``quoted_sha256`` is the canonical hash of every board's ``quoted`` list as reviewed, and each
+    row names its method and source in one line (docs/leaderboard.md)."""
+    from mvbench.leaderboard.text import one_line
+    quoted = [b["quoted"] for b in obj["boards"]]
+    got = sha256_json(quoted)
+    if obj.get("quoted_sha256") != got:
+        raise FormatError(f"the quoted rows hash to {got[:12]}…, but quoted_sha256 records "
+                          f"{str(obj.get('quoted_sha256'))[:12]}…: a quoted number or its source changed", p,
+                          hint="a quoted row changes only with a reviewed edit of quoted_sha256")
+    for b in obj["boards"]:
+        for i, q in enumerate(b["quoted"]):
+            for key in ("method", "source"):
+                if not isinstance(q, dict) or not str(q.get(key) or "").strip():
+                    raise FormatError(f"board {b['id']!r}: quoted row {i} names no {key}", p)
+                one_line(q[key], f"board {b['id']!r}: quoted row {i}: {key}", p)
+            for key in ("note", "inputs"):
+                if q.get(key) is not None:
+                    one_line(q[key], f"board {b['id']!r}: quoted row {i}: {key}", p)
 
 
 def validate_track_result(result: Any, path: Path) -> None:
