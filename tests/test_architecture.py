@@ -12,7 +12,7 @@ PKG = Path(__file__).resolve().parents[1] / "mvbench"
 #: Each package (or top-level module) may import only from its own layer's foundation and below.
 LAYERS = [
     {"errors", "_version"},
-    {"fileio", "grid", "imageio"},
+    {"bounds", "fileio", "grid", "imageio"},
     {"geometry"},
     {"calibration"},
     {"datasets"},

@@ -4,13 +4,13 @@ numpy only (no torch): the click layer reads :data:`CONFIGS` for its choices and
 """
 from __future__ import annotations
 
-import math
 from copy import deepcopy
 
 import numpy as np
 
 from mvbench.baseline.cardboard import DEPTH_MODES, parse_height
 from mvbench.baseline.targets import LOSS_NORMS
+from mvbench.bounds import check_number  # noqa: F401  (re-exported: the baseline's checks use it)
 from mvbench.errors import UsageError
 from mvbench.views.standing import METHODS
 
@@ -57,25 +57,6 @@ _RANGES = {
 _INTEGERS = ("epochs", "batch", "max_points", "kernel", "nms", "pfn", "up", "head")
 _FLAGS = ("appearance", "refine", "coverage")
 _NOISE_RANGES = {"jitter": (0, None), "miss": (0, 1), "false": (0, 1)}
-
-
-def check_number(name: str, value, lo=None, hi=None, lo_ok: bool = True, hi_ok: bool = True,
-                 integer: bool = False):
-    """``value`` as a finite number within the bounds, else a UsageError naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise UsageError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(float(value)):
-        raise UsageError(f"{name} must be a finite number, got {value!r}")
-    if integer and float(value) != int(value):
-        raise UsageError(f"{name} must be a whole number, got {value!r}")
-    v = int(value) if integer else float(value)
-    bad = (lo is not None and (v < lo if lo_ok else v <= lo)) \
-        or (hi is not None and (v > hi if hi_ok else v >= hi))
-    if bad:
-        low = "" if lo is None else f"{'>=' if lo_ok else '>'} {lo}"
-        high = "" if hi is None else f"{'<=' if hi_ok else '<'} {hi}"
-        raise UsageError(f"{name} must be a finite number {' and '.join(p for p in (low, high) if p)}, got {value!r}")
-    return v
 
 
 def make_config(name: str = DEFAULT_CONFIG, **overrides) -> dict:

@@ -27,14 +27,13 @@ from mvbench.baseline.checkpoint import (CHECKPOINT_FORMAT, CHECKPOINT_VERSION, 
                                          load_regressor, load_weights, save_checkpoint)
 from mvbench.baseline.config import CONFIGS, DEFAULT_CONFIG, check_number, make_config  # noqa: F401  (CONFIGS: re-exported)
 from mvbench.baseline.pipeline import FramePipeline, box_seed, collate, heatmap, point_seed
+from mvbench.bounds import MAX_SEED  # noqa: F401  (re-exported: the largest seed numpy and torch take)
 from mvbench.datasets.layout import split_train_val  # noqa: F401  (re-exported: the rule lives with the splits)
 from mvbench.errors import OutputExistsError, UsageError
 from mvbench.views.standing import StandingRegressor, projected_truth
 
 #: the files a run folder holds
 RUN_FILES = ("config.json", "log.jsonl", "last.pt", "model.pt")
-#: the largest seed (numpy and torch both take it)
-MAX_SEED = 2 ** 32 - 1
 
 
 def score(gt, pred, frames) -> dict:

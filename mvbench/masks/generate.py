@@ -27,7 +27,7 @@ from mvbench.datasets.kinds import get_kind
 from mvbench.errors import DataError, UsageError
 from mvbench.grid import GroundGrid
 from mvbench.masks.methods import (DEFAULTS, MAX_CELLS, METHODS, MaskDefaults, ViewROI, cell_centres,  # noqa: F401
-                                   coverage_mask, density_mask, disc_counts, erode, load_external, margin_mask,
+                                   check_numbers, coverage_mask, density_mask, disc_counts, erode, load_external, margin_mask,
                                    occupancy, output_grid, point_cells, points_in_polygon, read_rois, resample,
                                    views_seeing)  # re-exported: generate is the package's mask API
 
@@ -158,6 +158,8 @@ def generate_mask(ds, methods, cell: float = DEFAULTS.cell, min_views: int = DEF
     """
     from mvbench.masks.maskfile import Mask
     methods = _check_methods(methods)
+    n = check_numbers(ds.grid, margin, radius, min_count, import_threshold)
+    margin, radius, min_count, import_threshold = n["margin"], n["radius"], n["min_count"], n["import_threshold"]
     train_xy = ds.ground_truth("train")[["x", "y"]].to_numpy()
     test_xy = ds.ground_truth("test")[["x", "y"]].to_numpy()
     ext = None
@@ -173,6 +175,10 @@ def generate_mask(ds, methods, cell: float = DEFAULTS.cell, min_views: int = DEF
     arr = np.ones((grid.nx, grid.ny), bool)
     for a in parts.values():
         arr &= a
+    if not arr.any():
+        kept = ", ".join(f"{k} keeps {int(a.sum())}" for k, a in parts.items())
+        raise UsageError(f"the mask keeps no cell of the area ({kept}); an empty mask scores nothing",
+                         hint="check the methods' options")
     name = dataset_name or get_kind(ds.kind).base
     meta = {"dataset": name, "method": "+".join(methods), "parameters": params, "command": command,
             "inputs": inputs, "use_test_labels": bool(use_test_labels and "density" in methods),

@@ -53,6 +53,9 @@ def output_grid(area: GroundGrid, cell: float = DEFAULTS.cell) -> GroundGrid:
     if not (math.isfinite(cell) and cell > 0):
         raise UsageError(f"--cell must be a positive number of metres, got {cell:g}")
     nx, ny = (x1 - x0) / cell, (y1 - y0) / cell
+    if cell > min(x1 - x0, y1 - y0):
+        raise UsageError(f"--cell {cell:g} m is larger than the {x1 - x0:g} x {y1 - y0:g} m area",
+                         hint="use a cell that divides the area")
     if nx * ny > MAX_CELLS:
         raise UsageError(f"--cell {cell:g} m makes {nx:.4g} x {ny:.4g} = {nx * ny:.3g} cells on the "
                          f"{x1 - x0:g} x {y1 - y0:g} m area, over the {MAX_CELLS:,} that fit in memory",
@@ -61,6 +64,18 @@ def output_grid(area: GroundGrid, cell: float = DEFAULTS.cell) -> GroundGrid:
         raise UsageError(f"--cell {cell:g} m does not divide the {x1 - x0:g} x {y1 - y0:g} m area")
     return GroundGrid(area.origin, float(cell), (int(round(nx)), int(round(ny))),
                       f"{area.name}@{cell * 100:g}cm" if area.name else "")
+
+
+def check_numbers(area: GroundGrid, margin, radius, min_count, import_threshold) -> dict:
+    """The numeric options of every method, checked on ``area`` (the detection area) before any
+    work: finite, and within what can keep a cell; returns them as numbers."""
+    from mvbench.bounds import check_number
+    x0, x1, y0, y1 = area.extent
+    reach = math.ceil(100 * math.hypot(x1 - x0, y1 - y0)) / 100   # beyond the area's diagonal: nothing more
+    return {"margin": check_number("--margin (metres)", margin, 0, min(x1 - x0, y1 - y0) / 2, hi_ok=False),
+            "radius": check_number("--radius (metres)", radius, 0, reach),
+            "min_count": check_number("--min-count", min_count, 1, integer=True),
+            "import_threshold": check_number("--import-threshold", import_threshold)}
 
 
 def cell_centres(grid: GroundGrid) -> np.ndarray:
@@ -247,6 +262,10 @@ def load_external(path, grid_spec, transpose: bool = False, threshold: float = D
     if arr.shape != (g.nx, g.ny):
         raise FormatError(f"array shape {arr.shape} does not fit the grid {g.nx}x{g.ny}", p,
                           hint="check --import-grid / --import-transpose")
+    bad = int(np.count_nonzero(~np.isfinite(arr))) if arr.dtype.kind == "f" else 0
+    if bad:
+        raise FormatError(f"{bad} of the array's {arr.size} values are NaN or infinite", p,
+                          hint="a mask array holds finite numbers (or booleans)")
     for ax in flip:
         arr = arr[::-1] if ax == "x" else arr[:, ::-1]
     return np.asarray(arr) >= threshold, g

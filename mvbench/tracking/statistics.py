@@ -189,13 +189,9 @@ def _json_number(v):
 
 
 def _check(bootstrap, block, ci, seed) -> tuple[int, int, float, int]:
-    try:
-        b, k, c, s = int(bootstrap), int(block), float(ci), int(seed)
-    except (TypeError, ValueError):
-        raise UsageError("bootstrap, block and seed must be integers and ci a number") from None
-    if b < 0 or k < 1 or not 0 < c < 100:
-        raise UsageError(f"need bootstrap >= 0, block >= 1 and 0 < ci < 100 (got {bootstrap}, {block}, {ci})")
-    return b, k, c, s
+    from mvbench.bounds import check_block, check_number, check_resamples, check_seed
+    return (check_resamples(bootstrap, "bootstrap"), check_block(block, "block"),
+            check_number("ci", ci, 0, 100, lo_ok=False, hi_ok=False), check_seed(seed, "seed"))
 
 
 #: A resample needs at least this many blocks: with one block covering every frame each circular
