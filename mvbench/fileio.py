@@ -74,16 +74,80 @@ def check_writable(path: str | os.PathLike, force: bool = False, parents: bool =
     return p
 
 
-def check_distinct_outputs(outputs: Mapping[str, object]) -> None:
-    """Refuse two outputs (option name -> path or None) that name the same file, before writing any."""
-    seen: dict[str, str] = {}
+def _identity(path) -> tuple[str, tuple | None]:
+    """(resolved path, (device, inode) of the file if it exists): two names of one file share one."""
+    try:
+        st = os.stat(path)
+        node = (st.st_dev, st.st_ino)
+    except (OSError, ValueError):
+        node = None
+    return os.path.realpath(os.fspath(path)), node
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    return a[0] == b[0] or (a[1] is not None and a[1] == b[1])
+
+
+def _linked_into(ident: tuple, folder: str) -> bool:
+    """Whether an existing file with other hard links is one of the files under ``folder``."""
+    if ident[1] is None or os.stat(ident[0]).st_nlink < 2:
+        return False
+    for top, _, names in os.walk(folder):
+        for n in names:
+            try:
+                st = os.lstat(os.path.join(top, n))
+            except OSError:
+                continue
+            if (st.st_dev, st.st_ino) == ident[1]:
+                return True
+    return False
+
+
+def _paths(value) -> list:
+    """An input's paths: one path, or an iterable of them; None and '' are left out."""
+    if value is None or value == "":
+        return []
+    if isinstance(value, (str, os.PathLike)):
+        return [value]
+    return [v for v in value if v is not None and v != ""]
+
+
+def check_outputs(outputs: Mapping[str, object], inputs: Mapping[str, object] | None = None,
+                  force: bool = False, parents: bool = False) -> None:
+    """The checks every command runs on all its outputs before it writes any of them.
+
+    ``outputs``: option -> path (None: not written; ``-``: standard output). ``inputs``: what the
+    run reads, label -> a path or paths (files, or folders such as a dataset). Refuses, with or
+    without ``force``, two outputs that are one file and an output that is an input (same
+    resolved path or same inode, so links and hard links count) or an existing file inside an
+    input folder; then each output must be writable (:func:`check_writable`).
+    """
+    seen: list[tuple[str, tuple]] = []
     for opt, path in outputs.items():
-        if path is None or path == "":
+        if path is None or path == "" or is_stdout(path):
             continue
-        key = STDOUT if is_stdout(path) else os.path.realpath(os.fspath(path))
-        if key in seen:
-            raise UsageError(f"{seen[key]} and {opt} both write to {str(path)!r}", hint="give each output its own path")
-        seen[key] = opt
+        ident = _identity(path)
+        for other, oid in seen:
+            if _same(ident, oid):
+                raise UsageError(f"{other} and {opt} both write to {str(path)!r}", hint="give each output its own path")
+        seen.append((opt, ident))
+    stdout = [o for o, p in outputs.items() if is_stdout(p)]
+    if len(stdout) > 1:
+        raise UsageError(f"{stdout[0]} and {stdout[1]} both write to '-'", hint="give each output its own path")
+    for label, value in (inputs or {}).items():
+        for src in _paths(value):
+            sid = _identity(src)
+            folder = os.path.isdir(sid[0])
+            for opt, oid in seen:
+                inside = folder and (oid[0].startswith(sid[0].rstrip(os.sep) + os.sep) and os.path.lexists(oid[0])
+                                     or _linked_into(oid, sid[0]))
+                if _same(oid, sid) or inside:
+                    what = f"a file of the input folder {str(src)!r} ({label})" if inside else f"the input {label}"
+                    raise UsageError(f"{opt} {str(outputs[opt])!r} is {what}; an output never replaces an input",
+                                     hint="write the output somewhere else")
+    for opt, path in outputs.items():
+        if path is not None and path != "" and not is_stdout(path):
+            check_writable(path, force, parents)
 
 
 @contextmanager

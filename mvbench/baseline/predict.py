@@ -95,11 +95,11 @@ def _frame_list(frames) -> list[int]:
         raise UsageError(f"frames must be a list of frame numbers, got {frames!r}") from None
 
 
-def _check_predict_args(ckpt, split, out, threshold, seed, threads, force):
+def _check_predict_args(ckpt, split, out, threshold, seed, threads, force, root=None):
     """UsageError for arguments that cannot be predicted with (before anything is loaded)."""
     from mvbench.baseline.config import check_number
     from mvbench.baseline.train import MAX_SEED
-    from mvbench.fileio import check_writable, is_stdout
+    from mvbench.fileio import check_outputs
     if ckpt is None:
         raise UsageError("no checkpoint given", hint="pass --ckpt RUN/model.pt")
     if split not in SPLITS:
@@ -109,8 +109,7 @@ def _check_predict_args(ckpt, split, out, threshold, seed, threads, force):
     check_number("--seed", seed, 0, MAX_SEED, integer=True)
     if threads is not None:
         check_number("--threads", threads, 1, integer=True)
-    if out is not None and not is_stdout(out):
-        check_writable(out, force)
+    check_outputs({"--out": out}, {"--ckpt": ckpt, "ROOT": root}, force)
 
 
 def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: float | None = None,
@@ -126,7 +125,7 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
     ``all_scores``: every heatmap peak with probability >= ``decode.ALL_SCORES_FLOOR``, with its
     score (a '.txt' file gets a 4th column, the score), for AP and the threshold protocol of
     ``mvbench eval`` instead of the peaks above the chosen threshold."""
-    _check_predict_args(ckpt, split, out, threshold, seed, threads, force)
+    _check_predict_args(ckpt, split, out, threshold, seed, threads, force, root)
     if all_scores and threshold is not None:
         raise UsageError("--all-scores and --threshold exclude each other",
                          hint="--all-scores keeps every peak; mvbench eval --threshold scores it at one")

@@ -20,13 +20,12 @@ def check_calib(root, kind=None, intrinsics=None, calib_from=None, ignore_distor
     """
     from mvbench.calib.check import check_calibration
     from mvbench.datasets import load_dataset
-    from mvbench.fileio import check_distinct_outputs, is_stdout, write_json
+    from mvbench.fileio import is_stdout, write_json
     _check_options(kind, split, foot_model, person_height, bev_cell, images, plots)
     distortion = False if ignore_distortion else None
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics, distortion=distortion)
     f = _overlay_frame(ds, split, frame) if images else None
-    check_distinct_outputs({"--json": json_out, "--plots": plots})
-    _check_outputs(ds, json_out, plots, f, force)
+    _check_outputs(ds, json_out, plots, f, force, {"ROOT": root, "--calib-from": calib_from})
     rep = check_calibration(root, calib_from=calib_from, intrinsics=intrinsics, distortion=distortion, split=split,
                             bev_cell=bev_cell, dataset=ds, model=foot_model, person_height=person_height)
     if json_out and not is_stdout(json_out):
@@ -73,18 +72,19 @@ def _names(ds) -> list[str]:
     return [c.name or str(v) for v, c in enumerate(ds.cameras)]
 
 
-def _check_outputs(ds, json_out, plots, f, force) -> None:
-    """Refuse before computing anything when an output would be overwritten."""
-    from mvbench.fileio import check_writable, is_stdout
-    outs = []
-    if json_out and not is_stdout(json_out):
-        outs.append(Path(json_out))
+def _check_outputs(ds, json_out, plots, f, force, inputs) -> None:
+    """Refuse before computing anything when an output would be overwritten or is an input."""
+    from mvbench.fileio import check_outputs, check_writable, is_stdout
+    outs = {"--json": json_out}
     if plots:
-        outs += [Path(plots) / "residual_hist.png", Path(plots) / "bev_residuals.png"]
+        outs.update({"--plots (histogram)": Path(plots) / "residual_hist.png",
+                     "--plots (BEV map)": Path(plots) / "bev_residuals.png"})
     if f is not None:
-        outs += [Path(plots) / f"overlay_{n}_{f}.jpg" for v, n in enumerate(_names(ds)) if ds.image_path(f, v)]
-    for p in outs:
-        check_writable(p, force, parents=plots is not None and p.parent == Path(plots))
+        outs.update({f"--images ({n})": Path(plots) / f"overlay_{n}_{f}.jpg" for v, n in enumerate(_names(ds))
+                     if ds.image_path(f, v)})
+    check_outputs(outs, inputs, force, parents=True)     # the --plots folder is created when missing
+    if json_out and not is_stdout(json_out):
+        check_writable(json_out, force)                  # ... but --json's folder must exist
 
 
 def _write_plots(rep, ds, plots: Path, f, calib_from, intrinsics, distortion, force) -> None:

@@ -169,10 +169,10 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     radius, block = (0.5 if radius is None else radius), (1 if block is None else block)
     args = dict(locals())
     origin, radii = _parse_origin(origin), _parse_sweep(sweep)
-    _check_options(ci, bootstrap, radius)
+    _check_options(ci, bootstrap, radius, seed, block)
     outputs = {"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot,
                "--plot-curves": plot_curves}
-    _check_outputs(outputs, force)
+    _check_outputs(outputs, force, given_inputs(preds, gt=gt, root=root, mask=mask, threshold_from=threshold_from))
     sopts = scored_eval.parse_options(threshold, threshold_from, val_frames, plot_curves, compat, mask, mask_mode)
     sopts.boot = (int(bootstrap), int(seed), float(ci), int(block))
     warnings: list[str] = []
@@ -202,6 +202,8 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
                 **scored_eval.settings_of(sopts, any(m.scored for m in methods), score_column)}
     report = EvalReport(settings, G.info, G.df, G.grid, mk, methods, comparisons,
                         _command_line(args) if command is None else command, warnings)
+    _check_outputs(outputs, force, read_inputs(methods, gt=gt, root=root, mask=mk,
+                                               threshold_from=list(sopts.validation.values())))
     write_outputs(report, json_out=json_out, csv_out=csv_out, per_frame=per_frame, plot=plot,
                   plot_frame=plot_frame, force=force)
     if plot_curves:
@@ -209,25 +211,46 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     return report
 
 
-def _check_options(ci, bootstrap, radius) -> None:
+def _check_options(ci, bootstrap, radius, seed=0, block=1) -> None:
+    from mvbench.bounds import check_block, check_resamples, check_seed
+
     if not (0 < ci < 100):
         raise UsageError(f"--ci must be between 0 and 100, got {ci}")
-    if bootstrap < 0:
-        raise UsageError("--bootstrap must be >= 0")
+    check_resamples(bootstrap)
+    check_seed(seed)
+    if block is not None:
+        check_block(block)
     if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
         raise UsageError(f"--radius must be a positive number of metres, got {radius!r}")
 
 
-def _check_outputs(outputs: dict, force: bool) -> None:
-    """Every output writable and distinct, before anything is read or written."""
-    from mvbench.fileio import check_distinct_outputs, check_writable, is_stdout
+def _check_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
+    """Every output writable, distinct and none an input (:func:`mvbench.fileio.check_outputs`)."""
+    from mvbench.fileio import check_outputs, is_stdout
 
-    check_distinct_outputs(outputs)
     for opt, p in outputs.items():
         if p and is_stdout(p) and opt in ("--plot", "--plot-curves"):
             raise UsageError("--plot - : a PNG is not written to standard output", hint="give a file name")
-        if p and not is_stdout(p):
-            check_writable(p, force)
+    check_outputs(outputs, inputs, force)
+
+
+def given_inputs(preds, gt=None, root=None, mask=None, threshold_from=()) -> dict:
+    """The inputs an eval run names on its command line that are paths as written (checked against
+    the outputs before anything is read); :func:`read_inputs` adds the rest once they are resolved."""
+    import os
+
+    from mvbench.masks.maskfile import mask_files
+
+    tf = [threshold_from] if isinstance(threshold_from, (str, Path)) else list(threshold_from or ())
+    return {"PRED": [p for p in preds if os.path.lexists(str(p))], "--gt": gt, "--root": root,
+            "--mask": mask_files(mask) if mask not in (None, "default") else None,
+            "--threshold-from": [p for p in tf if os.path.lexists(str(p))]}
+
+
+def read_inputs(methods, gt=None, root=None, mask=None, threshold_from=()) -> dict:
+    """Every file an eval run read: the prediction files, the GT file or dataset, the mask files."""
+    return {"PRED": [m.file for m in methods], "--gt": gt, "--root": root,
+            "--mask": mask.files if mask is not None else None, "--threshold-from": threshold_from}
 
 
 def _note_gt(G: GroundTruth, compat: str, split, warn) -> None:
@@ -311,6 +334,8 @@ def _bootstrap(methods: list[MethodResult], bootstrap: int, seed: int, block: in
     if bootstrap <= 0 or not methods:
         return comparisons
     union = np.unique(np.concatenate([m.result.frames for m in methods]))
+    from mvbench.bounds import check_block_fits
+    check_block_fits(int(block), union.size)
     mats = []
     for m in methods:
         cm = np.zeros((union.size, 5))

@@ -149,7 +149,7 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
     ``$MVBENCH_DATA`` are recorded as ``$MVBENCH_DATA/...``; a result naming paths that only this
     machine has (absolute ones elsewhere, ``..``) is refused (:mod:`mvbench.leaderboard.provenance`).
     """
-    from mvbench.fileio import sha256_file, write_json
+    from mvbench.fileio import check_outputs, sha256_file, write_json
 
     path, d = Path(result_path), Path(board_dir)
     boards = load_boards(d)
@@ -185,6 +185,8 @@ def add(result_path: str | Path, board_dir: str | Path = DEFAULT_DIR, board: str
                           inputs.strip())
         planned.append((target, rec))
     verify_by_reevaluation(result, path, bases)     # last of the checks: the slowest
+    # the run files replace runs of the same name (checked above), never the RESULT read
+    check_outputs({f"run {t.name}": t for t, _ in planned}, {"RESULT": path}, force=True, parents=True)
     written = [write_json(t, rec, force=True, parents=True) for t, rec in planned]
     for t in written:
         load_run(t)  # what we wrote reads back and verifies

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvbench.errors import FormatError, UsageError
+from mvbench.errors import FormatError, MvbenchError, UsageError
 from mvbench.grid import WILDTRACK_GRID, GroundGrid
 
 MASK_VERSION = 1
@@ -57,6 +57,12 @@ class Mask:
     array: np.ndarray
     meta: dict = field(default_factory=dict)
     path: str | None = None
+    array_path: str | None = None     # the .npy a .mask.json names
+
+    @property
+    def files(self) -> list[str]:
+        """The files it was read from."""
+        return [p for p in (self.path, self.array_path) if p is not None]
 
     def __post_init__(self):
         self.array = np.asarray(self.array).astype(bool)
@@ -155,7 +161,7 @@ def load_mask(path: str | Path, grid=None) -> Mask:
     arr = read_npy(arr_path)
     if arr.shape != (g.nx, g.ny):
         raise FormatError(f"array shape {arr.shape} does not match the grid {g.nx}x{g.ny}", arr_path)
-    m = Mask(g, arr, doc, str(p))
+    m = Mask(g, arr, doc, str(p), str(arr_path))
     kept = doc.get("kept_cells")
     if kept is not None and (isinstance(kept, bool) or not isinstance(kept, int) or kept != m.kept_cells):
         raise FormatError(f"kept_cells says {kept!r}, the array keeps {m.kept_cells}", p)
@@ -215,6 +221,20 @@ def _array_path(doc: dict, p: Path) -> Path:
     if not arr_path.exists():
         raise FormatError(f"mask array {name!r} not found beside the JSON", p)
     return arr_path
+
+
+def mask_files(path) -> list[Path]:
+    """The files a mask input consists of: the file, and for a ``.mask.json`` the ``.npy`` it names
+    (or, where the JSON cannot be read, the conventional ``<name>.npy`` beside it)."""
+    if path is None:
+        return []
+    p = Path(path)
+    if not p.name.endswith(".mask.json"):
+        return [p]
+    try:
+        return [p, _array_path(_read_mask_json(p), p)]
+    except MvbenchError:
+        return [p, p.with_name(p.name[: -len(".mask.json")] + ".npy")]
 
 
 def check_input(p: Path) -> Path:

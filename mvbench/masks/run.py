@@ -20,7 +20,8 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     line). Every option is checked here, so a Python caller gets the CLI's errors."""
     from mvbench.datasets import load_dataset
     from mvbench.datasets.kinds import get_kind
-    from mvbench.fileio import check_distinct_outputs, check_writable, is_stdout, write_json
+    from mvbench.fileio import check_outputs, is_stdout, write_json
+    from mvbench.masks.maskfile import mask_files
     from mvbench.masks.generate import _check_methods, generate_mask, output_grid
     methods = _check_methods((methods,) if isinstance(methods, str) else methods)
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics)
@@ -31,12 +32,10 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     if methods != ["import"]:
         output_grid(ds.grid, cell)             # a bad --cell is refused before any file is looked at
     out, npy, png = _output_paths(out, name, dataset)
-    if not dry_run:
-        for p in [out, npy] + ([png] if preview else []):
-            check_writable(p, force)
-    if json_out and not is_stdout(json_out):
-        check_writable(json_out, force)
-    check_distinct_outputs({"--out": None if dry_run else out, "--json": json_out})
+    outputs = {} if dry_run else {"--out": out, "--out (its array)": npy, "--out (its preview)": png if preview else None}
+    check_outputs({**outputs, "--json": json_out},
+                  {"ROOT": root, "--calib-from": calib_from, "--roi": roi, "--import": mask_files(import_path),
+                   "--compare": mask_files(compare)}, force)
     from mvbench.datasets.datapaths import portable_command, portable_path
     if command is None:
         command = f"python: mvbench.masks.run.mask(root={portable_path(root)!r}, methods={list(methods)!r}, ...)"

@@ -10,7 +10,7 @@ import numpy as np
 
 from mvbench.datasets.kinds import OUTSIDE_DIR
 from mvbench.errors import DataError, OutputExistsError, UsageError
-from mvbench.fileio import check_readable, check_writable, prepare_dir, sha256_file, write_bytes, write_json
+from mvbench.fileio import check_outputs, check_readable, check_writable, prepare_dir, sha256_file, write_bytes, write_json
 from mvbench.outside.frames import annotate_frames
 from mvbench.outside.model import OutsideParams
 from mvbench.outside.standing import standing_point_fn
@@ -39,6 +39,10 @@ def _settings(params, min_views, extent, min_confidence, body_radius, smooth, tr
         raise UsageError(f"params must be an OutsideParams, got {type(params).__name__}")
     return replace(params or OutsideParams(), min_views=min_views, extent=extent,
                    min_confidence=min_confidence, body_radius=body_radius)
+
+
+#: the folders of a dataset that annotate-outside reads (its outputs go beside them)
+DATASET_INPUTS = ("annotations_positions", "calibrations", "Image_subsets")
 
 
 def _targets(ds, frame_list, out, review) -> tuple[Path, dict, list]:
@@ -106,8 +110,10 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
         have = set(dets["frame"].astype(int).tolist())
         frame_list = [f for f in ds.frames if f in have]
     out_dir, paths, targets = _targets(ds, frame_list, out, review)
-    for t in targets:  # refuse before computing or writing anything
-        check_writable(t, force, parents=True)
+    # refuse before computing or writing anything; the outside files themselves live in ROOT
+    check_outputs({"output " + str(t): t for t in targets},
+                  {"DETECTIONS": detections, "--mapping": mapping,
+                   **{f"ROOT's {d}": Path(ds.root) / d for d in DATASET_INPUTS}}, force, parents=True)
     replaced = _replaced(paths, force)
     _make_dirs({out_dir} | ({Path(review)} if review is not None else set()))
     with np.errstate(all="ignore"), warnings.catch_warnings():

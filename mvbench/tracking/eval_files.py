@@ -113,6 +113,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
     defaults to the tracking statistics' own. Options that exist only for detection files
     (``axes``, ``unit``, ``frames``, ``origin``, ``sweep``, ...) are refused when set.
     """
+    from mvbench.evaluation.run import given_inputs, read_inputs
     from mvbench.tracking.eval_report import check_outputs, command_line, write_outputs
 
     args = dict(locals())
@@ -121,7 +122,8 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
                          "mvbench.evaluation.run.evaluate_files")
     radius = DEFAULT_RADIUS if radius is None else radius
     _check_options(args, compat, radius, ci, bootstrap, mask_mode, format)
-    check_outputs({"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot}, force)
+    outputs = {"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot}
+    check_outputs(outputs, force, given_inputs(preds, gt=gt, root=root, mask=mask))
     warnings: list[str] = []
 
     def _warn(msg):
@@ -142,6 +144,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
     settings = {**_settings(args, G, mk, float(radius)), **{k: v for k, v in boot.items() if k != "resamples"}}
     report = TrackReport(settings, G.info, G.tracks, methods, comparisons,
                          command_line(args) if command is None else command, warnings, G.changes, G.frames)
+    check_outputs(outputs, force, read_inputs(methods, gt=gt, root=root, mask=mk))
     write_outputs(report, json_out=json_out, csv_out=csv_out, per_frame=per_frame, plot=plot, force=force)
     return report
 
@@ -160,8 +163,11 @@ def _check_options(a: dict, compat, radius, ci, bootstrap, mask_mode, format) ->
         raise UsageError("--compat motmetrics uses mot_bev.py's own 1 m gate: leave --radius out")
     if not (0 < ci < 100):
         raise UsageError(f"--ci must be between 0 and 100, got {ci}")
-    if bootstrap < 0:
-        raise UsageError("--bootstrap must be >= 0")
+    from mvbench.bounds import check_block, check_resamples, check_seed
+    check_resamples(bootstrap)
+    check_seed(a["seed"])
+    if a["block"] is not None:
+        check_block(a["block"])
     if mask_mode == "ignore":
         raise UsageError("--mask-mode ignore (GT outside as don't-care) is not defined for tracks",
                          hint="use --mask-mode both or pred-only")

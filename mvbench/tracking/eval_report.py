@@ -135,10 +135,10 @@ def per_frame_csv(report) -> str:
     return "\n".join(out) + "\n"
 
 
-def check_outputs(outputs: dict, force: bool) -> None:
-    """Every output writable and distinct (and --plot drawable), before anything is read."""
+def check_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
+    """Every output writable, distinct and none an input (and --plot drawable), before anything is read."""
     from mvbench.evaluation.run import _check_outputs
-    _check_outputs(outputs, force)
+    _check_outputs(outputs, force, inputs)
     if outputs.get("--plot"):
         from mvbench.imageio import pyplot
         pyplot()                      # matplotlib present, before anything is read

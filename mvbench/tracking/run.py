@@ -56,15 +56,14 @@ def track_file(detections, out=None, dataset=None, root=None, format="auto", out
     summary: rows, tracks, frames, the output path and format, and the tracker settings.
     """
     from mvbench import read_detections
-    from mvbench.fileio import check_writable, is_stdout
+    from mvbench.fileio import check_outputs
     from mvbench.tracking.files import write_tracks
     from mvbench.tracking.tracker import FRAME_RATES, track
 
     if out is None:
         raise UsageError("no output: pass out= (--out TRACKS)")
     fmt = _out_format(out, out_format)
-    if not is_stdout(out):
-        check_writable(out, force)
+    check_outputs({"--out": out}, {"DETECTIONS": detections, "--root": root}, force)
     kind, grid = _dataset(dataset, root)
     if fps is None:
         if kind is None:

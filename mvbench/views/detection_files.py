@@ -5,7 +5,7 @@ Both return a summary dict (and never print): the command prints it.
 from __future__ import annotations
 
 from mvbench.errors import UsageError
-from mvbench.fileio import check_readable, check_writable, is_stdout
+from mvbench.fileio import check_outputs, check_readable
 from mvbench.views.detections2d import FORMATS, WRITE_FORMATS, read_detections2d, write_detections2d
 from mvbench.views.frames import select_frames
 
@@ -14,10 +14,9 @@ def _summary(out, df) -> dict:
     return {"out": str(out), "boxes": int(len(df)), "frames": int(df["frame"].nunique()) if len(df) else 0}
 
 
-def _check_out(out, force: bool) -> None:
-    """Refuse an output that cannot be written before any work ('-' is standard output)."""
-    if not is_stdout(out):
-        check_writable(out, force)
+def _check_out(out, force: bool, inputs: dict) -> None:
+    """Refuse an output that cannot be written or is an input, before any work ('-' is standard output)."""
+    check_outputs({"--out": out}, inputs, force)
 
 
 def _check_out_format(fmt, what: str) -> None:
@@ -33,8 +32,10 @@ def detections_from_annotations(root, out, outside: bool = False, jitter: float 
     Returns {out, boxes, frames, by_source (inside / outside / false counts), noise, warnings}."""
     from mvbench.datasets import load_dataset
     from mvbench.views.oracle import detections_from_annotations as oracle
+    from mvbench.bounds import check_seed
     _check_out_format(fmt, "--format")
-    _check_out(out, force)
+    seed = check_seed(seed)
+    _check_out(out, force, {"ROOT": root})
     ds = load_dataset(root, kind=kind)
     fl = select_frames(frames, ds.frames)
     warnings = []
@@ -76,7 +77,7 @@ def detections_convert(src, out, fmt: str | None = None, out_fmt: str | None = N
     _check_out_format(out_fmt, "--to")
     cat = _category(category)
     check_readable(src, "detections file")
-    _check_out(out, force)
+    _check_out(out, force, {"SRC": src, "--mapping": mapping})
     df = read_detections2d(src, fmt=fmt, mapping=mapping, category=cat, image_offset=image_offset,
                            min_score=min_score)
     write_detections2d(out, df, fmt=out_fmt, force=force)
