@@ -60,10 +60,12 @@ def test_demo_writes_everything_and_says_where(ran):
 def test_demo_reuses_its_cached_dataset(ran):
     out, res, _ = ran
     marker = (out / "data" / "mvbench_synth.json").stat().st_mtime_ns
+    scores = (out / "eval.json").read_bytes()
     lines = []
-    demo(out, methods=["geometric-baseline"], bootstrap=50, echo=lines.append, synth_args=SMALL)
+    demo(out, bootstrap=200, echo=lines.append, synth_args=SMALL, force=True)   # the fixture's run again
     assert any("cached" in s for s in lines)
     assert (out / "data" / "mvbench_synth.json").stat().st_mtime_ns == marker
+    assert (out / "eval.json").read_bytes() == scores                          # same run, same bytes
 
 
 def test_demo_scores_match_mvbench_eval_on_the_written_file(ran):

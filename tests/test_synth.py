@@ -317,14 +317,14 @@ def test_same_seed_gives_byte_identical_files_and_another_seed_differs(tmp_path)
     assert any(k.startswith("Image_subsets/") for k in differ)
 
 
-def test_refuses_a_non_empty_folder_without_force(tmp_path):
+def test_refuses_a_non_empty_folder_it_did_not_make_with_or_without_force(tmp_path):
     out = tmp_path / "o"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    with pytest.raises(OutputExistsError):
-        synth(out, frames=1, people=2, outside=0, scale=0.1)
-    synth(out, frames=1, people=2, outside=0, scale=0.1, force=True)
-    assert (out / "notes.txt").read_text() == "mine" and (out / MARKER).is_file()
+    for force in (False, True):
+        with pytest.raises(OutputExistsError):
+            synth(out, frames=1, people=2, outside=0, scale=0.1, force=force)
+    assert [p.name for p in out.iterdir()] == ["notes.txt"] and (out / "notes.txt").read_text() == "mine"
 
 
 def test_force_replaces_an_earlier_synthetic_set_without_leftovers(tmp_path):

@@ -103,27 +103,33 @@ def test_a_failed_synth_leaves_no_folder_and_no_work_folder(tmp_path, monkeypatc
     assert list(tmp_path.iterdir()) == []
 
 
-def test_replacing_a_set_beside_user_files_is_marked_partial_until_complete(tmp_path, monkeypatch):
+def test_force_never_writes_into_a_folder_that_synth_did_not_make(tmp_path):
     out = tmp_path / "set"
-    out.mkdir()
-    (out / "notes.txt").write_text("mine")
-    synth(out, rig="multiviewx", frames=2, people=2, outside=0, scale=0.05, force=True)
-    moves = []
-    real = output._move
+    (out / "truth").mkdir(parents=True)
+    (out / "truth" / "notes.txt").write_text("mine")
+    with pytest.raises(MvbenchError, match="mvbench_synth.json"):
+        synth(out, rig="multiviewx", frames=2, people=2, outside=0, scale=0.05, force=True)
+    assert [p.name for p in out.rglob("*")] == ["truth", "notes.txt"] and not list(tmp_path.glob(".set.*"))
 
-    def flaky(src, dst):
-        moves.append(src)
-        if len(moves) == 4:
-            raise OSError("interrupted")
-        real(src, dst)
-    monkeypatch.setattr(output, "_move", flaky)
+
+def test_force_refuses_a_set_beside_user_files_and_an_interrupted_swap_leaves_the_old_set(tmp_path, monkeypatch):
+    out = tmp_path / "set"
+    synth(out, rig="multiviewx", frames=2, people=2, outside=0, scale=0.05)
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(MvbenchError, match="notes.txt"):
+        synth(out, rig="multiviewx", frames=3, people=2, outside=0, scale=0.05, force=True)
+    (out / "notes.txt").unlink()
+    before = {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+    def interrupted(src, dst):
+        raise OSError("interrupted")
+    monkeypatch.setattr(output, "_move", interrupted)
     with pytest.raises(MvbenchError, match="interrupted"):
         synth(out, rig="multiviewx", frames=3, people=2, outside=0, scale=0.05, force=True)
-    assert (out / PARTIAL).is_file() and (out / "notes.txt").read_text() == "mine"   # loaders refuse it
-    monkeypatch.setattr(output, "_move", real)
+    assert {str(p.relative_to(out)): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    monkeypatch.undo()
     synth(out, rig="multiviewx", frames=3, people=2, outside=0, scale=0.05, force=True)
-    assert not (out / PARTIAL).exists() and (out / "notes.txt").read_text() == "mine"
-    assert _state(out) == ([0, 1, 2], 3)
+    assert _state(out) == ([0, 1, 2], 3) and not list(tmp_path.glob(".set.*"))
 
 
 # ---- arguments: the same errors from Python and from the command line ----------------------------

@@ -18,6 +18,15 @@ def _run_dir(ds) -> Path:
     return Path(ds.root).resolve().parent / "mvchm-demo-run"
 
 
+def _dataset_id(ds) -> str:
+    """What the cached model was trained on: a synthetic set's marker hash (the same set wherever its
+    folder is, e.g. after `mvbench demo --force` moved it), else the folder's resolved path."""
+    from mvbench.datasets.layout import SYNTH_MARKER
+    from mvbench.fileio import sha256_file
+    marker = Path(ds.root) / SYNTH_MARKER
+    return "sha256:" + sha256_file(marker) if marker.is_file() else str(Path(ds.root).resolve())
+
+
 def ensure_model(ds, seed: int = 0, echo=None, **train_args) -> Path:
     """The demo model of ``ds`` (trained now unless cached); returns RUN/model.pt."""
     from mvbench.baseline.train import baseline_train
@@ -25,7 +34,7 @@ def ensure_model(ds, seed: int = 0, echo=None, **train_args) -> Path:
     from mvbench.fileio import read_text, write_json
     args = {**DEMO_TRAIN, **train_args, "no_appearance": not ds.has_images}
     run = _run_dir(ds)
-    stamp = {"dataset": str(Path(ds.root).resolve()), "seed": seed, **args}
+    stamp = {"dataset": _dataset_id(ds), "seed": seed, **args}
     marker = run / "demo.json"
     if (run / "model.pt").is_file() and marker.is_file():
         try:

@@ -15,7 +15,9 @@ from mvbench.commands import calls
 @click.option("--method", "methods", multiple=True, metavar="NAME",
               help="Predictor(s) to run: mvchm-baseline, geometric-baseline, box-clusters (repeatable; "
                    "default: mvchm-baseline and geometric-baseline, the latter alone without torch).")
-def demo_cmd(out, seed, bootstrap, methods):
+@click.option("--force", is_flag=True, default=False,
+              help="Replace OUT if an earlier mvbench demo made it (its synthetic set and model are reused).")
+def demo_cmd(out, seed, bootstrap, methods, force):
     """Run the whole pipeline on a built-in synthetic demo, no download needed.
 
     Generates (once; cached in OUT/data) a 100-frame Wildtrack-like synthetic set, trains the
@@ -26,7 +28,7 @@ def demo_cmd(out, seed, bootstrap, methods):
     bird's-eye-view plot and a per-view overlay of one test frame. Prints where everything went.
     """
     from mvbench.demo.pipeline import demo
-    demo(out, methods=methods, seed=seed, bootstrap=bootstrap, echo=click.echo)
+    demo(out, methods=methods, seed=seed, bootstrap=bootstrap, echo=click.echo, force=force)
 
 
 demo_cmd.name = "demo"

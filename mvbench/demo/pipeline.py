@@ -278,26 +278,56 @@ def draw_overlay(ds, report, frame: int, path: Path, cols: int = 2, method_index
 
 # ---- the demo -----------------------------------------------------------------------------------
 def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, echo=print,
-         synth_args: dict | None = None) -> dict:
+         synth_args: dict | None = None, force: bool = False) -> dict:
     """Run the demo into ``out``; returns {'report', 'paths', 'seconds'}. ``methods``: names in
-    :data:`PREDICTORS` (default :func:`default_methods`); the pictures show the first. Re-running
-    reuses the synthetic set (and the trained baseline) and replaces predictions, scores, pictures."""
-    from mvbench.evaluation import report as rep
-    from mvbench.datasets import load_dataset
-    from mvbench.evaluation.run import evaluate_files
-    from mvbench.evaluation.writers import write_detections
-    from mvbench.fileio import prepare_dir, write_json
+    :data:`PREDICTORS` (default :func:`default_methods`); the pictures show the first. ``out`` must
+    be new or empty, or (``force``) a folder demo made: a re-run reuses its synthetic set (and
+    the trained baseline) and replaces the predictions, scores and pictures, all at once
+    (:mod:`mvbench.demo.folder`)."""
+    from mvbench.demo import folder
 
-    if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 0:
-        raise UsageError(f"--bootstrap must be a whole number >= 0, got {bootstrap!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise UsageError(f"--seed must be a whole number >= 0, got {seed!r}")
+    from mvbench.bounds import check_resamples, check_seed
+    bootstrap, seed = check_resamples(bootstrap), check_seed(seed)
     methods = list(methods or default_methods())
     for m in methods:
         if m not in PREDICTORS:
             raise UsageError(f"unknown demo method {m!r}", hint="use one of " + ", ".join(PREDICTORS))
+    final, exists = folder.plan(out, force)
+    work = folder.start(final, exists)
+    shown = str(Path(out))                   # every path is printed and recorded as the final one
+
+    def say(text):
+        echo(str(text).replace(str(work), shown))
+    try:
+        res = _run(work, methods, seed, bootstrap, say, synth_args, lambda doc: folder.relocate(doc, work, shown))
+        folder.commit(work, final, exists, {"methods": methods, "seed": seed, "bootstrap": bootstrap})
+    except BaseException:
+        folder.abort(work)
+        raise
+    res["paths"] = {k: Path(str(p).replace(str(work), shown)) for k, p in res["paths"].items()}
+    for r in (res["report"], res["tracking"]):
+        _relocate_report(r, lambda doc: folder.relocate(doc, work, shown))
+    return res
+
+
+def _relocate_report(report, relocate) -> None:
+    """The paths a report holds (its command, settings, GT and method files), named as final."""
+    report.command = relocate(report.command)
+    report.settings = relocate(report.settings)
+    report.gt_info = relocate(report.gt_info)
+    for m in report.methods:
+        m.file = relocate(m.file)
+
+
+def _run(out: Path, methods, seed, bootstrap, echo, synth_args, relocate) -> dict:
+    """The demo's steps, writing into ``out`` (the work folder); ``relocate`` names its paths as final."""
+    from mvbench.datasets import load_dataset
+    from mvbench.evaluation import report as rep
+    from mvbench.evaluation.run import evaluate_files
+    from mvbench.evaluation.writers import write_detections
+    from mvbench.fileio import prepare_dir, write_json
+
     t0 = time.perf_counter()
-    out = prepare_dir(out, what="demo output")
     data, _ = ensure_dataset(out / "data", echo, synth_args)
     t_data = time.perf_counter() - t0
     ds = load_dataset(data)
@@ -320,8 +350,8 @@ def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, ec
     echo("")
     paths = {"data": data, **{f"predictions ({m})": p for m, p in zip(methods, pred_paths)}}
     paths["scores"] = out / "eval.json"
-    write_json(paths["scores"], rep.json_document(report), force=True)
-    tracking = track_and_score(data, methods, pred_paths, out, bootstrap, seed, echo)
+    write_json(paths["scores"], relocate(rep.json_document(report)), force=True)
+    tracking = track_and_score(data, methods, pred_paths, out, bootstrap, seed, echo, relocate)
     paths.update(tracking["paths"])
     t3 = time.perf_counter()
     # the pictures: the first method, on the test frame with the most people
@@ -341,7 +371,8 @@ def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, ec
     return {"report": report, "paths": paths, "seconds": seconds, "frame": frame, "tracking": tracking["report"]}
 
 
-def track_and_score(data: Path, methods, pred_paths, out: Path, bootstrap: int, seed: int, echo=print) -> dict:
+def track_and_score(data: Path, methods, pred_paths, out: Path, bootstrap: int, seed: int, echo=print,
+                    relocate=lambda doc: doc) -> dict:
     """Track each method's detections with the reference tracker (``mvbench track``) and score
     the tracks as ``mvbench eval TRACKS --track --root DATA`` does; prints the tracking table.
     The detection scores are untouched (the tracks are separate files)."""
@@ -361,5 +392,5 @@ def track_and_score(data: Path, methods, pred_paths, out: Path, bootstrap: int, 
     echo(eval_report.table(report))
     echo("")
     paths["track scores"] = out / "eval_tracks.json"
-    write_json(paths["track scores"], eval_report.json_document(report), force=True)
+    write_json(paths["track scores"], relocate(eval_report.json_document(report)), force=True)
     return {"report": report, "paths": paths}

@@ -226,8 +226,7 @@ def synth(out, rig: str = "wildtrack", frames: int = 40, people: int = 20, outsi
     except OSError as e:            # a full disk, a folder made read-only meanwhile...
         abort(work)
         raise UsageError(f"cannot write the set: {e.strerror or e}", e.filename or out,
-                         hint=f"{out} is as it was" if not (Path(out) / PARTIAL).exists() else
-                         f"{out} is marked partial; rerun with --force") from None
+                         hint=f"{out} is as it was") from None
     except BaseException:
         abort(work)
         raise
