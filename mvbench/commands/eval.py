@@ -42,10 +42,10 @@ OPTIONS = [
                   help="both: drop GT and predictions outside; pred-only: predictions only (MvCHM code); "
                   "ignore: GT outside is don't-care."),
     click.option("--ci", type=float, default=95.0, show_default=True, help="Confidence level (percent)."),
-    click.option("--bootstrap", type=int, default=1000, show_default=True, help="Frame-bootstrap resamples (0 = none)."),
+    click.option("--bootstrap", type=int, default=1000, show_default=True, help="Frame-bootstrap resamples (0 = none; at most 1 000 000)."),
     click.option("--block", type=int, default=None, help="Moving-block length in frames for the bootstrap "
                   "[default: 1; with --track the tracking statistics' own]."),
-    click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed."),
+    click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed (0 .. 2^32 - 1)."),
     click.option("--per-frame", "per_frame", default=None, type=click.Path(), help="Write per-frame counts (CSV; - = stdout)."),
     click.option("--json", "json_out", default=None, type=click.Path(), help="Write the full result (JSON, see docs/eval.md; - = stdout)."),
     click.option("--csv", "csv_out", default=None, type=click.Path(), help="Write one row per method (CSV; - = stdout)."),
