@@ -16,6 +16,9 @@ MAX_SEED = 2 ** 32 - 1
 #: the most bootstrap resamples: 1 000 000 keeps a run within seconds and tens of MB per method
 #: (each resample stores a few numbers per method and draws one weight per frame)
 MAX_BOOTSTRAP = 1_000_000
+#: the most resamples of the tracking statistics (each re-scores identities: about 2 ms per resample
+#: on the 40 Wildtrack test frames, so 100 000 take minutes)
+MAX_TRACK_BOOTSTRAP = 100_000
 
 
 def check_number(name: str, value, lo=None, hi=None, lo_ok: bool = True, hi_ok: bool = True,
@@ -42,9 +45,9 @@ def check_seed(seed, name: str = "--seed") -> int:
     return check_number(name, seed, 0, MAX_SEED, integer=True)
 
 
-def check_resamples(n, name: str = "--bootstrap") -> int:
-    """A number of bootstrap resamples in 0 .. :data:`MAX_BOOTSTRAP` (0: no intervals)."""
-    return check_number(name, n, 0, MAX_BOOTSTRAP, integer=True)
+def check_resamples(n, name: str = "--bootstrap", most: int = MAX_BOOTSTRAP) -> int:
+    """A number of bootstrap resamples in 0 .. ``most`` (0: no intervals)."""
+    return check_number(name, n, 0, most, integer=True)
 
 
 def check_block(block, name: str = "--block") -> int:

@@ -52,7 +52,7 @@ COMMANDS = {
              "--import-grid", "0,0,0.025,1000,640"],
     "detections": ["detections", "convert", "@boxes.csv"],
 }
-OUTPUTS = {"eval": ["--json", "--csv", "--per-frame", "--plot"], "eval-track": ["--json", "--csv", "--per-frame"],
+OUTPUTS = {"eval": ["--json", "--csv", "--per-frame", "--plot", "--plot-curves"], "eval-track": ["--json", "--csv", "--per-frame"],
            "track": ["--out"], "mask": ["--json"], "detections": ["--out"]}
 #: the input files each command reads (a dataset folder: one of its files)
 READS = {"eval": ["pred.txt", "gt.txt", "m.mask.json", "m.npy"], "eval-track": ["tracks.csv"],
@@ -192,6 +192,7 @@ NUMBERS = [
     ("eval", ["--block", "0"], "--block"), ("eval", ["--block", "-3"], "--block"),
     ("eval", ["--bootstrap", "10", "--block", "40"], "zero width"),
     ("eval-track", ["--seed", "-1"], "seed"), ("eval-track", ["--bootstrap", BIG], "bootstrap"),
+    ("eval-track", ["--bootstrap", "100001"], "<= 100000"),
     ("eval-track", ["--block", "0"], "block"),
     ("synth", ["--seed", "-1"], "--seed"), ("detections", ["--seed", "-1"], "--seed"),
     ("mask-density", ["--radius", "nan"], "--radius"), ("mask-density", ["--radius", "1e9"], "--radius"),
@@ -221,8 +222,19 @@ def test_numeric_options_out_of_bounds_are_one_line_errors_and_write_nothing(inp
     assert [p.name for p in tmp_path.iterdir() if p.suffix != ".npy"] == []
 
 
+@pytest.mark.parametrize("kw", [dict(seed=-1), dict(bootstrap=100_001), dict(bootstrap=1.5)])
+def test_demo_checks_its_numbers_before_it_makes_a_folder(tmp_path, kw):
+    from mvbench.demo.pipeline import demo
+    from mvbench.errors import UsageError
+    with pytest.raises(UsageError):
+        demo(tmp_path / "d", echo=lambda s: None, **kw)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_the_bounds_are_the_documented_ones():
-    from mvbench.bounds import MAX_BOOTSTRAP, MAX_SEED, check_resamples, check_seed
+    from mvbench.bounds import MAX_BOOTSTRAP, MAX_SEED, MAX_TRACK_BOOTSTRAP, check_resamples, check_seed
     assert check_resamples(MAX_BOOTSTRAP) == MAX_BOOTSTRAP and check_seed(MAX_SEED) == MAX_SEED
     text = (Path(__file__).resolve().parents[1] / "docs" / "eval.md").read_text()
-    assert f"{MAX_BOOTSTRAP:,}".replace(",", " ") in text and "2^32 - 1" in text
+    for n in (MAX_BOOTSTRAP, MAX_TRACK_BOOTSTRAP):
+        assert f"0 … {n:,}".replace(",", " ") in text
+    assert "2^32 - 1" in text

@@ -286,8 +286,8 @@ def demo(out=DEFAULT_OUT, methods=None, seed: int = 0, bootstrap: int = 1000, ec
     (:mod:`mvbench.demo.folder`)."""
     from mvbench.demo import folder
 
-    from mvbench.bounds import check_resamples, check_seed
-    bootstrap, seed = check_resamples(bootstrap), check_seed(seed)
+    from mvbench.bounds import MAX_TRACK_BOOTSTRAP, check_resamples, check_seed
+    bootstrap, seed = check_resamples(bootstrap, most=MAX_TRACK_BOOTSTRAP), check_seed(seed)   # it also tracks
     methods = list(methods or default_methods())
     for m in methods:
         if m not in PREDICTORS:

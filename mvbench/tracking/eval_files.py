@@ -163,8 +163,8 @@ def _check_options(a: dict, compat, radius, ci, bootstrap, mask_mode, format) ->
         raise UsageError("--compat motmetrics uses mot_bev.py's own 1 m gate: leave --radius out")
     if not (0 < ci < 100):
         raise UsageError(f"--ci must be between 0 and 100, got {ci}")
-    from mvbench.bounds import check_block, check_resamples, check_seed
-    check_resamples(bootstrap)
+    from mvbench.bounds import MAX_TRACK_BOOTSTRAP, check_block, check_resamples, check_seed
+    check_resamples(bootstrap, most=MAX_TRACK_BOOTSTRAP)
     check_seed(a["seed"])
     if a["block"] is not None:
         check_block(a["block"])

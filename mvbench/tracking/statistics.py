@@ -189,8 +189,8 @@ def _json_number(v):
 
 
 def _check(bootstrap, block, ci, seed) -> tuple[int, int, float, int]:
-    from mvbench.bounds import check_block, check_number, check_resamples, check_seed
-    return (check_resamples(bootstrap, "bootstrap"), check_block(block, "block"),
+    from mvbench.bounds import MAX_TRACK_BOOTSTRAP, check_block, check_number, check_resamples, check_seed
+    return (check_resamples(bootstrap, "bootstrap", MAX_TRACK_BOOTSTRAP), check_block(block, "block"),
             check_number("ci", ci, 0, 100, lo_ok=False, hi_ok=False), check_seed(seed, "seed"))
 
 
