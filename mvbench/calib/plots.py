@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.fileio import write_bytes
-from mvbench.imageio import figure_png, pyplot
+from mvbench.extras import figure_png, pyplot
 
 
 def _save(fig, path, force: bool, dpi: int = 110) -> Path:
@@ -90,7 +90,7 @@ def grid_overlay(image, cam, grid, path, force: bool = False, step: float = 1.0,
     """The image with the ground grid (every ``step`` m, yellow) and the area outline (cyan)
     projected into it; optional annotated foot points (N, 2 px, red circles) and box bottom
     centres (N, 2 px, green crosses). Drawn with OpenCV, written as JPEG (or PNG by suffix)."""
-    from mvbench.imageio import _cv2, encode_image
+    from mvbench.extras import _cv2, encode_image
     cv2 = _cv2()
     img = np.ascontiguousarray(image[:, :, :3]).copy()
     h, w = img.shape[:2]

@@ -144,7 +144,7 @@ class Dataset:
         p = self.image_path(frame, view)
         if p is None:
             raise DataError(f"no image for frame {frame} in view {view}", self.root / "Image_subsets")
-        from mvbench.imageio import read_image
+        from mvbench.extras import read_image
         return read_image(p)
 
     # ---- summary ---------------------------------------------------------------------

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.fileio import write_bytes
-from mvbench.imageio import figure_png, pyplot
+from mvbench.extras import figure_png, pyplot
 
 
 def _outline(ax, grid, **kw):

@@ -3,7 +3,7 @@
 GT trails are grey, predicted trails coloured per id (a fixed palette cycled by id), both in
 metres. A red cross marks every GT row where the CLEAR MOT matching (as py-motmetrics) charges
 an identity switch; a short red segment joins it to the prediction it switched to. The PNG is
-deterministic (``mvbench.imageio.figure_png``) and written atomically (never overwritten
+deterministic (``mvbench.extras.figure_png``) and written atomically (never overwritten
 without ``force``).
 """
 from __future__ import annotations
@@ -46,7 +46,7 @@ def plot_tracks(gt, pred, path, frames=None, radius: float = DEFAULT_RADIUS, tit
     "switches", "gt_tracks", "pred_tracks", "frames"}.
     """
     from mvbench.fileio import check_writable, write_bytes
-    from mvbench.imageio import figure_png, pyplot
+    from mvbench.extras import figure_png, pyplot
     from mvbench.tracking.tracks import as_tracks
 
     check_writable(path, force)
