@@ -48,6 +48,29 @@ def test_lsap_port_returns_scipy_assignment_on_tie_heavy_matrices():
     assert checked > 1500
 
 
+def test_solve_gives_the_same_answer_before_and_after_it_switches_to_scipy(monkeypatch):
+    """solve() runs the restatement until it has cost SCIPY_AFTER_S, then scipy: the same pairs,
+    maximize included, so a bootstrap's thousands of assignments never change a number."""
+    from mvbench.evaluation import lsap
+    rng = np.random.default_rng(4)
+    mats = [_tie_matrix(rng, t) for t in range(400)]
+    mats = [c for c in mats if np.isfinite(c).all()]
+    monkeypatch.setattr(lsap, "_spent", [0.0])
+    monkeypatch.setattr(lsap, "SCIPY_AFTER_S", float("inf"))
+    before = [(lsap.solve(c), lsap.solve(c, maximize=True)) for c in mats]
+    assert lsap._spent[0] > 0
+    monkeypatch.setattr(lsap, "SCIPY_AFTER_S", 0.0)
+    calls = []
+    import scipy.optimize
+    real = scipy.optimize.linear_sum_assignment
+    monkeypatch.setattr(scipy.optimize, "linear_sum_assignment", lambda *a, **k: calls.append(1) or real(*a, **k))
+    after = [(lsap.solve(c), lsap.solve(c, maximize=True)) for c in mats]
+    assert len(calls) == 2 * len(mats) > 300                 # scipy answered every one of them
+    for (a0, a1), (b0, b1) in zip(before, after):
+        for x, y in ((a0, b0), (a1, b1)):
+            assert np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1])
+
+
 def test_lsap_port_handles_empty_and_tall_matrices():
     r, c = linear_sum_assignment(np.zeros((0, 3)))
     assert r.size == c.size == 0

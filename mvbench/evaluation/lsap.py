@@ -15,6 +15,8 @@ break float ties otherwise; the parity test says so if the installed scipy diffe
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 
@@ -47,16 +49,28 @@ def linear_sum_assignment(cost) -> tuple[np.ndarray, np.ndarray]:
 #: the smaller side above which scipy's compiled solver is worth its import (0.3-1 s); below it
 #: this module's restatement answers in less time than the import takes
 SCIPY_ABOVE = 64
+#: seconds of restatement after which the process imports scipy's solver for the rest of its
+#: small matrices too (a bootstrap solves 10^5 of them: about 1 ms each here, 20 us in scipy)
+SCIPY_AFTER_S = 0.5
+
+_spent = [0.0]          # seconds this process has spent in the restatement through solve()
 
 
 def solve(cost, maximize: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``scipy.optimize.linear_sum_assignment(cost, maximize)``'s answer, the same pairs in the same
-    order: this module's restatement for small matrices, scipy itself for large ones."""
+    order: this module's restatement for small matrices until it has cost :data:`SCIPY_AFTER_S`
+    (one evaluation never imports scipy), scipy itself for large ones and after that (a bootstrap
+    does not run 10^5 assignments in Python). Both give the same answer, so which one ran never
+    shows."""
     c = np.asarray(cost, dtype=np.float64)
-    if c.ndim == 2 and min(c.shape) > SCIPY_ABOVE:
+    if c.ndim == 2 and (min(c.shape) > SCIPY_ABOVE or _spent[0] > SCIPY_AFTER_S):
         from scipy.optimize import linear_sum_assignment as scipy_lsap
         return scipy_lsap(c, maximize=maximize)
-    return linear_sum_assignment(-c if maximize else c)
+    t = time.perf_counter()
+    try:
+        return linear_sum_assignment(-c if maximize else c)
+    finally:
+        _spent[0] += time.perf_counter() - t
 
 
 def _solve(c: np.ndarray, nr: int, nc: int) -> np.ndarray:
