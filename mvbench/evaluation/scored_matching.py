@@ -66,38 +66,42 @@ def _lone(gi: np.ndarray, pj: np.ndarray, n_pred: int) -> np.ndarray:
     return (deg_g[gi] == 1) & (deg_p[pj] == 1)
 
 
+def greedy_groups(pj: np.ndarray, frame_rank: np.ndarray) -> np.ndarray:
+    """Edge order grouping the edges by round (``frame_rank`` of their prediction), then prediction."""
+    return np.argsort(frame_rank[pj] * np.int64(frame_rank.size) + pj)
+
+
 def greedy_tp(gi: np.ndarray, pj: np.ndarray, d: np.ndarray, rank: np.ndarray,
-              frame_rank: np.ndarray) -> np.ndarray:
+              frame_rank: np.ndarray, grouped: bool = False) -> np.ndarray:
     """Per prediction: True when the greedy pass in score order matches it (see module doc).
 
-    ``rank``: position in score order; ``frame_rank``: position in score order among the
-    predictions of its frame (round r handles the r-th prediction of every frame at once).
+    ``rank``: position in score order (one entry per prediction); ``frame_rank``: position in
+    score order among the predictions of its frame. Round r handles the r-th prediction of
+    every frame at once (they never compete): each takes, among its edges to still-free GT,
+    the least distance, then the least GT index. ``grouped``: the edges are already in
+    :func:`greedy_groups` order (or a subset of it).
     """
     n_pred = rank.size
     tp = np.zeros(n_pred, bool)
     if gi.size == 0:
         return tp
-    lone = _lone(gi, pj, n_pred)
-    tp[pj[lone]] = True
-    gi, pj, d = gi[~lone], pj[~lone], d[~lone]
-    if gi.size == 0:
-        return tp
+    if not grouped:
+        order = greedy_groups(pj, frame_rank)
+        gi, pj, d = gi[order], pj[order], d[order]
     ploc = frame_rank[pj]
-    # edges by (round, prediction, distance, GT index): a prediction's preferences in order
-    order = np.lexsort((gi, d, ploc * n_pred + rank[pj]))
-    gi, pj, ploc = gi[order], pj[order], ploc[order]
-    bounds = np.searchsorted(ploc, np.arange(int(ploc.max()) + 2))
+    bounds = np.searchsorted(ploc, np.arange(int(ploc[-1]) + 2))
     taken = np.zeros(int(gi.max()) + 1, bool)
     for r in range(bounds.size - 1):
         lo, hi = bounds[r], bounds[r + 1]
-        g, p = gi[lo:hi], pj[lo:hi]
-        free = np.flatnonzero(~taken[g])
+        free = lo + np.flatnonzero(~taken[gi[lo:hi]])
         if free.size == 0:
             continue
-        fp = p[free]
-        first = free[np.r_[True, fp[1:] != fp[:-1]]]        # first free GT of each prediction
-        taken[g[first]] = True
-        tp[p[first]] = True
+        g, p, dist = gi[free], pj[free], d[free]
+        start = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
+        nearest = dist == np.repeat(np.minimum.reduceat(dist, start), np.diff(np.r_[start, p.size]))
+        choice = np.minimum.reduceat(np.where(nearest, g, g.max() + 1), start)
+        taken[choice] = True
+        tp[p[start]] = True
     return tp
 
 
