@@ -9,6 +9,8 @@ best of ``--repeat`` runs:
 - mAP (AP at 0.25 / 0.5 / 1 m) + the threshold curve, as separate calls
 - ``scored_report``: AP, mAP, curve, oracle, metrics at the threshold from one prepared
   input and one candidate query (what ``mvbench eval`` will call)
+- the nuScenes block (the devkit's AP at 0.5 / 1 / 2 / 4 m, from prepared inputs; part of
+  ``scored_report``)                                       (target < 0.3 s)
 - 1 000 bootstrap resamples of AP                         (reported, no target)
 
 Each line gives the best wall time and the CPU time of that run (on a shared machine the CPU
@@ -60,6 +62,8 @@ def main() -> None:
     t0 = time.perf_counter()
     from mvbench.evaluation.scored import (ap_bootstrap_ci, average_precision, mean_ap,
                                            oracle_threshold, threshold_curve)
+    from mvbench.evaluation.nuscenes_ap import nuscenes_of
+    from mvbench.evaluation.scored import prepare
     from mvbench.evaluation.threshold_protocol import scored_report
     t_import = time.perf_counter() - t0
     arrays = make_arrays(a.frames, a.people)
@@ -72,6 +76,8 @@ def main() -> None:
     t_both, _ = best_of(lambda: (average_precision(*arrays, radius=0.5), threshold_curve(*arrays, radius=0.5)), a.repeat)
     t_all, _ = best_of(lambda: (mean_ap(*arrays), threshold_curve(*arrays, radius=0.5)), a.repeat)
     t_report, _ = best_of(lambda: scored_report(*arrays, radius=0.5), a.repeat)
+    inp = prepare(*arrays)
+    t_nusc, nusc = best_of(lambda: nuscenes_of(inp), a.repeat)
     orc = oracle_threshold(curve)
     print(f"AP@0.5 {res.AP:.2f}  mAP {m['mAP']:.2f}  oracle MODA {orc['MODA']:.2f} at {orc['threshold']:g}")
     print(f"AP@0.5            {t_ap}")
@@ -79,7 +85,8 @@ def main() -> None:
     print(f"mAP (3 radii)     {t_map}")
     print(f"AP + curve        {t_both}  (target < 1.5 s)")
     print(f"mAP + curve       {t_all}")
-    print(f"scored_report     {t_report}  (AP, mAP, curve, oracle; one candidate query)")
+    print(f"scored_report     {t_report}  (AP, mAP, curve, oracle, nuScenes block)")
+    print(f"nuScenes block    {t_nusc}  (target < 0.3 s; mAP {nusc['mAP']:.2f}, AP@0.5 {nusc['AP@0.5']:.2f})")
     if a.bootstrap:
         t_boot, ci = best_of(lambda: ap_bootstrap_ci(res, n_boot=a.bootstrap, seed=0), 1)
         print(f"AP bootstrap x{a.bootstrap}  {t_boot}  CI {ci}")

@@ -71,6 +71,9 @@ OPTIONS = [
                   "the train split)."),
     click.option("--plot-curves", "plot_curves", default=None, type=click.Path(),
                   help="Write MODA-vs-threshold and precision-recall of the scored methods (PNG)."),
+    click.option("--nuscenes-unit", "nuscenes_unit", type=click.Choice(["m", "cm", "cells"]), default="m",
+                  show_default=True, help="Unit of the nuScenes AP thresholds 0.5, 1, 2, 4 of scored files: cm "
+                  "reproduces EarlyBird's Wildtrack mAP_3D (docs/scored.md)."),
 ]
 
 

@@ -89,6 +89,13 @@ PRESETS: dict[str, Layout] = {
     "json": Layout("json", kind="json", ncols=None, unit="m",
                    description="mvbench JSON: {\"mvbench_detections\": 1, \"unit\": \"m\", \"columns\": "
                    "{\"frame\": [...], \"x\": [...], \"y\": [...]}}"),
+    "nuscenes": Layout("nuscenes", kind="nuscenes", ncols=None, unit="m", brief="nuScenes result JSON, metres",
+                       description="nuScenes detection result JSON ({\"results\": {\"<frame>\": [{\"translation\": "
+                       "[x, y, z], \"detection_score\": s}]}}), x, y in metres: EarlyBird's MultiviewX "
+                       "mAP_pred.json / mAP_gt.json"),
+    "nuscenes-cm": Layout("nuscenes-cm", kind="nuscenes", ncols=None, unit="cm", brief="the same in centimetres",
+                          description="the same in centimetres: EarlyBird's Wildtrack mAP_pred.json / mAP_gt.json "
+                          "(its x, y lack Wildtrack's origin: score them against its own mAP_gt.json, --no-check)"),
 }
 #: Other names people use for the same layouts.
 ALIASES = {"field": "mvdet", "text": "mvdet", "txt": "mvdet", "mvdetr": "mvdet", "shot": "mvdet",

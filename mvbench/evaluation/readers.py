@@ -56,6 +56,9 @@ def read_raw(path: str | Path, layout: Layout) -> RawTable:
         raw = _read_csv(p)
     elif layout.kind == "json":
         raw = _read_json(p)
+    elif layout.kind == "nuscenes":
+        from mvbench.evaluation.nuscenes_results import read_nuscenes
+        raw = read_nuscenes(p)
     else:  # pragma: no cover - layouts are built from PRESETS
         raise UsageError(f"unknown layout kind {layout.kind!r}")
     _check_frames_column(raw, p, layout.kind)
@@ -147,7 +150,9 @@ def _load_json(p: Path) -> dict:
 
     doc = read_json(p, "detection file", label="invalid JSON")
     if not isinstance(doc, dict) or "mvbench_detections" not in doc:
-        raise FormatError("not an mvbench detections JSON (no 'mvbench_detections' key)", p, hint=_JSON_HINT)
+        nusc = isinstance(doc, dict) and "results" in doc
+        raise FormatError("not an mvbench detections JSON (no 'mvbench_detections' key)", p,
+                          hint="a nuScenes result file: --format nuscenes (metres) or nuscenes-cm" if nusc else _JSON_HINT)
     v = doc["mvbench_detections"]
     if type(v) is not int or v not in JSON_VERSIONS:
         raise FormatError(f"unknown mvbench_detections schema version {v!r}", p, "mvbench_detections",
@@ -212,7 +217,7 @@ def _check_frames_column(raw: RawTable, p: Path, kind: str) -> None:
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
         what = "negative" if f[r] < 0 else "non-integer" if f[r] != np.floor(f[r]) else "too large a"
-        line = f"record {r}" if kind == "json" else _line_of_row(p, r, skip_header=kind == "csv")
+        line = f"record {r}" if kind in ("json", "nuscenes") else _line_of_row(p, r, skip_header=kind == "csv")
         raise FormatError(f"{what} frame number {f[r]:g}", p, line,
                           hint="frames are the dataset's own non-negative integer frame numbers")
     raw.frame = f.astype(np.int64)

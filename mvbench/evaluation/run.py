@@ -147,7 +147,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
                    warn: Callable[[str], None] | None = None, track: bool = False,
                    score_column: int | None = None, threshold: float | None = None,
                    threshold_from: str | Sequence[str] = (), val_frames: str | Sequence[int] | None = None,
-                   plot_curves: str | None = None) -> EvalReport:
+                   plot_curves: str | None = None, nuscenes_unit: str = "m") -> EvalReport:
     """Score prediction files (or folders of them) the way ``mvbench eval`` does; see its --help.
 
     ``origin`` ('X,Y' or a pair) and ``sweep`` ('START:STOP:STEP', one radius, or a list) accept
@@ -158,7 +158,7 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     ``radius`` defaults to 0.5 m, ``block`` to 1. ``track=True`` (``mvbench eval --track``) is
     :func:`mvbench.tracking.eval_files.evaluate_tracks` (tracking sits above evaluation).
     Scored files (``score_column``, ``threshold``, ``threshold_from``, ``val_frames``,
-    ``plot_curves``): :mod:`mvbench.evaluation.scored_eval`.
+    ``plot_curves``, ``nuscenes_unit``): :mod:`mvbench.evaluation.scored_eval`.
     """
     from mvbench.evaluation import scored_eval
     from mvbench.masks.maskfile import resolve_mask
@@ -173,7 +173,8 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
     outputs = {"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot,
                "--plot-curves": plot_curves}
     _check_outputs(outputs, force)
-    sopts = scored_eval.parse_options(threshold, threshold_from, val_frames, plot_curves, compat, mask, mask_mode)
+    sopts = scored_eval.parse_options(threshold, threshold_from, val_frames, plot_curves, compat, mask, mask_mode,
+                                      nuscenes_unit)
     sopts.boot = (int(bootstrap), int(seed), float(ci), int(block))
     warnings: list[str] = []
 
@@ -395,6 +396,7 @@ COMMAND_OPTIONS = (
     ("allow_extra_frames", "--allow-extra-frames", False), ("no_check", "--no-check", False),
     ("score_column", "--score-column", None), ("threshold", "--threshold", None),
     ("threshold_from", "--threshold-from", ()), ("val_frames", "--val-frames", None),
+    ("nuscenes_unit", "--nuscenes-unit", "m"),
 )
 
 

@@ -37,6 +37,7 @@ class ScoredOptions:
     plot_curves: str | None = None
     records: dict = field(default_factory=dict)      # validation file -> (record, curve), computed once
     boot: tuple = (0, 0, 95.0, 1)                    # AP's bootstrap: resamples, seed, level, block
+    nuscenes_unit: str = "m"                         # the unit of the nuScenes block's thresholds
 
     @property
     def protocol(self) -> str:
@@ -48,9 +49,13 @@ class ScoredOptions:
         return self.threshold is not None or bool(self.validation) or self.plot_curves is not None
 
 
-def parse_options(threshold, threshold_from, val_frames, plot_curves, compat: str, mask, mask_mode: str) -> ScoredOptions:
+def parse_options(threshold, threshold_from, val_frames, plot_curves, compat: str, mask, mask_mode: str,
+                  nuscenes_unit: str = "m") -> ScoredOptions:
     """Check the scored options (the command line's strings accepted) before anything is read."""
+    from mvbench.evaluation.nuscenes_ap import unit_scale
     from mvbench.fileio import check_readable
+
+    unit_scale(nuscenes_unit)
 
     if threshold is not None:
         try:
@@ -73,7 +78,8 @@ def parse_options(threshold, threshold_from, val_frames, plot_curves, compat: st
         raise UsageError("--threshold-from: name every validation file (NAME=PATH) when there are several")
     if val_frames is not None and not validation:
         raise UsageError("--val-frames needs --threshold-from", hint="the validation frames are those of its file")
-    opts = ScoredOptions(threshold, validation, _parse_frames(val_frames), val_frames is not None, plot_curves or None)
+    opts = ScoredOptions(threshold, validation, _parse_frames(val_frames), val_frames is not None, plot_curves or None,
+                         nuscenes_unit=nuscenes_unit)
     if opts.declared and (compat != "strict" or (mask is not None and mask_mode == "ignore")):
         raise UsageError("--threshold, --threshold-from and --plot-curves need --compat strict without --mask-mode ignore",
                          hint="the threshold curve has strict mode's matching and no don't-care region")
@@ -193,7 +199,7 @@ def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout
     gt, pr = _apply_mask({k: np.asarray(G.df[k]) for k in ("frame", "x", "y")}, pdf, sc)
     rep, curve = scored_report_and_curve(gt["frame"], _xy(gt), pr["frame"], _xy(pr), pr["score"], sc.radius,
                                          G.split_frames, opts.threshold, validation, *opts.boot,
-                                         "drop" if sc.allow_extra_frames else "error")
+                                         "drop" if sc.allow_extra_frames else "error", opts.nuscenes_unit)
     t = rep["threshold"]["value"]
     kept = pdf if t is None else {k: np.asarray(v)[np.asarray(pdf["score"]) >= t] for k, v in pdf.items()}
     return sc.evaluate(kept), rep, curve
@@ -210,6 +216,7 @@ def method_document(d: dict, rep: dict) -> None:
     d["at_threshold"] = {k: (num(v) if isinstance(v, float) else v) for k, v in rep["at_threshold"].items()}
     d["oracle"] = {k: (num(v) if isinstance(v, float) else v) for k, v in rep["oracle"].items()}
     d["curve"] = thin_curve(rep["curve"], rep["oracle"]["threshold"])
+    d["nuscenes"] = {k: num(v) for k, v in rep["nuscenes"].items()}
     d["notes"] = d["notes"] + [n for n in rep["notes"] if n not in d["notes"]]
 
 
@@ -231,6 +238,8 @@ def settings_of(opts: ScoredOptions, any_scored: bool, score_column) -> dict:
     out = {}
     if score_column is not None:
         out["score_column"] = int(score_column)
+    if opts.nuscenes_unit != "m":
+        out["nuscenes_unit"] = opts.nuscenes_unit
     if not (any_scored or opts.declared):
         return out
     out["threshold_protocol"] = opts.protocol
@@ -253,7 +262,10 @@ def table_lines(report) -> list[str]:
                "validation": f"validation ({len(r['val_frames'] or [])} frames)"}[r["protocol"]]
         t = "" if r["value"] is None else f" {r['value']:g}"
         o = rep["oracle"]
-        lines.append(f"scored ({m.name}): AP {_pct(rep['AP'])}, mAP {_pct(rep['mAP'])}; threshold {how}{t}; "
+        unit = report.settings.get("nuscenes_unit", "m")
+        nu = "" if unit == "m" else f" (thresholds in {unit})"
+        lines.append(f"scored ({m.name}): AP {_pct(rep['AP'])}, mAP {_pct(rep['mAP'])}, "
+                     f"nuScenes mAP {_pct(rep['nuscenes']['mAP'])}{nu}; threshold {how}{t}; "
                      f"{o['label']}: MODA {_pct(o['MODA'])} at {o['threshold'] if o['threshold'] is None else format(o['threshold'], 'g')}")
     return lines
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.nuscenes_ap import nuscenes_of, unit_scale
 from mvbench.evaluation.scored import (MAP_RADII, ScoredInput, ThresholdCurve, ap_bootstrap_ci, ap_of,
                                        check_radius, choose_threshold, curve_of, oracle_threshold,
                                        pairs_by_radius, prepare, threshold_curve)
@@ -68,25 +69,27 @@ def threshold_from_validation(val_gt_frame, val_gt_xy, val_pred_frame, val_pred_
 def scored_report(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, radius: float = 0.5,
                   frames=None, threshold: float | None = None, validation: dict | None = None,
                   n_boot: int = 0, seed: int = 0, level: float = 95.0, block: int = 1,
-                  extra_frames: str = "error") -> dict:
+                  extra_frames: str = "error", nuscenes_unit: str = "m") -> dict:
     """Everything issue 13 reports for one scored test file; see :func:`scored_report_and_curve`."""
     return scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, radius, frames, threshold,
-                                   validation, n_boot, seed, level, block, extra_frames)[0]
+                                   validation, n_boot, seed, level, block, extra_frames, nuscenes_unit)[0]
 
 
 def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, radius: float = 0.5,
                             frames=None, threshold: float | None = None, validation: dict | None = None,
                             n_boot: int = 0, seed: int = 0, level: float = 95.0, block: int = 1,
-                            extra_frames: str = "error") -> tuple[dict, ThresholdCurve]:
+                            extra_frames: str = "error", nuscenes_unit: str = "m") -> tuple[dict, ThresholdCurve]:
     """Everything issue 13 reports for one scored test file (metres; percent).
 
     ``threshold`` (fixed protocol) or ``validation`` (a record from
     :func:`threshold_from_validation`) sets the threshold; with neither, the protocol is
     unknown and every prediction is kept. Keys: ``AP``, ``AP_CI`` (with ``n_boot`` > 0),
     ``AP@<r>`` and ``mAP``, ``threshold`` (the protocol record), ``at_threshold`` (strict
-    counts and metrics there), ``oracle`` and ``curve``.
+    counts and metrics there), ``oracle``, ``curve`` and ``nuscenes`` (the nuScenes devkit's AP
+    at 0.5, 1, 2, 4 ``nuscenes_unit`` and their mean: :mod:`mvbench.evaluation.nuscenes_ap`).
     """
     radius = check_radius(radius)
+    unit = unit_scale(nuscenes_unit)
     inp = prepare(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, frames, extra_frames)
     record = _record(threshold, validation, inp)
     pairs = pairs_by_radius(inp, sorted({radius, *MAP_RADII}))
@@ -102,6 +105,7 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     out["at_threshold"] = kept if record["value"] is None else curve.at(record["value"])
     out["oracle"] = oracle_threshold(curve)
     out["curve"] = curve.to_dict()
+    out["nuscenes"] = nuscenes_of(inp, unit)
     out["notes"] = list(inp.notes)
     return out, curve
 

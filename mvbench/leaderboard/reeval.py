@@ -102,7 +102,7 @@ def eval_options(result: dict, bases: Sequence[Path], path: Path) -> dict:
     opts["sweep"] = list(s["sweep"]) if s.get("sweep") else None
     opts["allow_extra_frames"] = bool(s.get("allow_extra_frames", False))
     opts["no_check"] = not bool(s.get("check", True))
-    for key in ("score_column", "threshold"):                 # a scored run (docs/scored.md)
+    for key in ("score_column", "threshold", "nuscenes_unit"):    # a scored run (docs/scored.md)
         if s.get(key) is not None:
             opts[key] = s[key]
     if s.get("threshold_from"):

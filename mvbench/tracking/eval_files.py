@@ -26,7 +26,7 @@ from mvbench.tracking.metrics import DEFAULT_RADIUS, METRIC_KEYS
 DETECTION_ONLY = (("axes", None), ("unit", None), ("frames", None), ("origin", None), ("sweep", None),
                   ("allow_extra_frames", False), ("no_check", False), ("plot_frame", None),
                   ("score_column", None), ("threshold", None), ("threshold_from", ()), ("val_frames", None),
-                  ("plot_curves", None))
+                  ("plot_curves", None), ("nuscenes_unit", "m"))
 COMPAT_MODES = ("strict", "motmetrics")
 
 
@@ -104,7 +104,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
                     warn: Callable[[str], None] | None = None, track: bool = True,
                     score_column: int | None = None, threshold: float | None = None,
                     threshold_from: Sequence[str] = (), val_frames=None,
-                    plot_curves: str | None = None) -> TrackReport:
+                    plot_curves: str | None = None, nuscenes_unit: str = "m") -> TrackReport:
     """Score track files (or folders of them) the way ``mvbench eval --track`` does.
 
     ``radius`` defaults to 1.0 m (the field's tracking gate); ``gt_format`` 'mvdet' (the
