@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from mvbench.errors import FormatError, UsageError
-from mvbench.evaluation.nuscenes_ap import KEYS, devkit_distance, nuscenes_ap
+from mvbench.evaluation import nuscenes_ap as nap
+from mvbench.evaluation.nuscenes_ap import KEYS, devkit_distance, fused_distance, nuscenes_ap, plain_distance
 from mvbench.evaluation.readers import read_detections
 
 TOL = 1e-9
@@ -109,8 +110,27 @@ def test_distance_is_the_square_sum_rounded_once():
     dy = np.r_[np.round(rng.uniform(-4, 4, 3000) * 40) / 40 - np.round(rng.uniform(-4, 4, 3000) * 40) / 40,
                rng.normal(0, 1, 3000) * 10.0 ** rng.integers(-6, 2, 3000)]
     exact = np.array([float(Fraction(a * a) + Fraction(b) * Fraction(b)) for a, b in zip(dx.tolist(), dy.tolist())])
-    assert np.array_equal(devkit_distance(dx, dy), np.sqrt(exact))
-    assert not np.array_equal(np.sqrt(dx * dx + dy * dy), np.sqrt(exact))   # two roundings differ somewhere
+    assert np.array_equal(fused_distance(dx, dy), np.sqrt(exact))
+    assert not np.array_equal(plain_distance(dx, dy), np.sqrt(exact))   # two roundings differ somewhere
+
+
+def test_devkit_distance_rounds_as_this_machines_numpy_norm(monkeypatch):
+    """Whichever way OpenBLAS's dot rounds here, devkit_distance gives numpy.linalg.norm's double;
+    'other' (neither rounding) asks numpy.linalg.norm pair by pair."""
+    rng = np.random.default_rng(3)
+    d = np.round(rng.uniform(-4, 4, (3000, 2)) * 40) / 40 - np.round(rng.uniform(-4, 4, (3000, 2)) * 40) / 40
+    norm = np.array([np.linalg.norm(np.array(r)) for r in d.tolist()])
+    assert nap.norm_rounding() in ("fused", "plain")
+    assert np.array_equal(devkit_distance(d[:, 0], d[:, 1]), norm)
+    nap.norm_rounding.cache_clear()
+    monkeypatch.setattr(nap, "_PROBES", ((0, 0),))          # no probe tells them apart: neither is assumed
+    monkeypatch.setattr(nap, "fused_distance", lambda dx, dy: np.full(np.shape(dx), -1.0))
+    monkeypatch.setattr(nap, "plain_distance", lambda dx, dy: np.full(np.shape(dx), -1.0))
+    try:
+        assert nap.norm_rounding() == "other"
+        assert np.array_equal(devkit_distance(d[:, 0], d[:, 1]), norm)
+    finally:
+        nap.norm_rounding.cache_clear()
 
 
 def test_hand_computed_one_frame():
@@ -302,6 +322,7 @@ def test_bad_nuscenes_files_name_the_record(tmp_path):
 
 # ---- the devkit itself -------------------------------------------------------------------------
 def test_devkit_distance_is_the_devkits_bit_for_bit(tmp_path):
+    """The devkit's interpreter (its own numpy 1.x) and mvbench's numpy round alike on this machine."""
     rng = np.random.default_rng(11)
     a = np.round(rng.uniform(-3, 9, (4000, 2)) * 40) / 40
     b = np.r_[a[:2000] + np.round(rng.uniform(-4, 4, (2000, 2)) * 40) / 40, a[2000:] + rng.normal(0, 1, (2000, 2))]

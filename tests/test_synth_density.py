@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -19,15 +20,17 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tools"))
 import views_histogram as vh  # noqa: E402
 
-#: sha256 over (name, sha256) of the non-image files (images and id masks depend on the OpenCV
-#: encoder; the marker names the mvbench version) of three small sets written by mvbench before
+#: sha256 over (name, sha256 of the text with numbers at 9 decimal places) of the non-image files
+#: (images and id masks depend on the OpenCV encoder; the marker names the mvbench version) of three small sets written by mvbench before
 #: --density existed: synth(OUT, rig=R, frames=3, people=10, outside=4, scale=0.1, seed=7).
+#: (Pinned as raw bytes first; re-pinned with rounded numbers from the same code when a machine
+#: with another CPU's BLAS kernels wrote extrinsics differing in their last bits.)
 #: The outside files are left out: item 3 changed them on purpose (each rig now writes the key
 #: spelling and unit its dataset's MvCHM loader reads; tests below check their content).
 BEFORE = {
-    "wildtrack": "f4ad68e47c2adc967d061fa626f178b21e4412dba2ffdbf1848fd74137d8567b",
-    "multiviewx": "28309c184a39b434da72ade675ccb82d75baf9d8ddd9a9a19382e16ea48315b9",
-    "ring:5": "cb8adf4aad406728b057739489ae711552337202423edf8c1a4d425dbfe9a810",
+    "wildtrack": "2e132187625ec78c28e6d61e32fb1db573ee8e611aaac8fc9e1424e44293c526",
+    "multiviewx": "25671d0d2c48a1b3439c86ca6f7682a60019d099b4fe2a3b5c6d7a1e3ee79f6b",
+    "ring:5": "597f781939c34ac8313ca40e67edc485b4578ecb99450ac7102fe2a2e076ff89",
 }
 
 
@@ -39,8 +42,19 @@ def _fingerprint(root: Path, rig: str) -> str:
             continue
         if k.startswith("annotations_positions_outside/"):
             continue
-        h.update(f"{k} {hashlib.sha256(p.read_bytes()).hexdigest()}\n".encode())
+        h.update(f"{k} {hashlib.sha256(_rounded(p.read_text()).encode()).hexdigest()}\n".encode())
     return h.hexdigest()
+
+
+_FLOAT = re.compile(r"-?\d+\.\d+(?:[eE][-+]?\d+)?")
+
+
+def _rounded(text: str) -> str:
+    """The text with each decimal number at 9 decimal places: the extrinsics are products of
+    rotation matrices, whose last bits depend on the BLAS kernel the machine's CPU selects (e.g.
+    OPENBLAS_CORETYPE=Prescott vs Haswell: a tvec x of -6.5e-15 vs -1.9e-15), so full-precision
+    bytes are not the same everywhere."""
+    return _FLOAT.sub(lambda m: f"{float(m.group()):.9f}".replace("-0.000000000", "0.000000000"), text)
 
 
 @pytest.mark.parametrize("rig", sorted(BEFORE))

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvbench.imageio import figure_png, pyplot
+from mvbench.extras import figure_png, pyplot
 
 
 def _per_method(value, name: str):

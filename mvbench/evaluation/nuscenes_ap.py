@@ -10,8 +10,9 @@ scored frame pooled, as the devkit pools its samples):
 2. **Matching**, at each threshold t of :data:`THRESHOLDS`: each prediction in that order
    takes the nearest still-unmatched GT of its frame (equal distances: the GT that comes
    first) if that distance is < t (strictly); else it is a false positive. The distance is
-   the devkit's ``numpy.linalg.norm`` of the 2-vector, which numpy's OpenBLAS dot computes
-   as sqrt(fma(dy, dy, dx * dx)); :func:`devkit_distance` gives that double exactly.
+   the devkit's ``numpy.linalg.norm`` of the 2-vector, whose last bit depends on the dot
+   kernel OpenBLAS picks for the CPU (fused or plain rounding); :func:`devkit_distance` gives
+   the double this machine's numpy gives (:func:`norm_rounding`).
 3. **AP.** Precision TP_i / i and recall TP_i / N after every prediction, linearly
    interpolated (``numpy.interp``, 0 beyond the last recall) at the 101 recalls 0, 0.01, ...,
    1; the levels up to :data:`MIN_RECALL` are dropped, :data:`MIN_PRECISION` is subtracted
@@ -19,6 +20,8 @@ scored frame pooled, as the devkit pools its samples):
    positive: AP = 0. ``mAP`` is the mean over the thresholds. All in percent.
 """
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -66,8 +69,8 @@ def _exact_square(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, ((hi * hi - p) + 2.0 * hi * lo) + lo * lo
 
 
-def devkit_distance(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
-    """sqrt(fma(dy, dy, dx * dx)): the devkit's centre distance, bit for bit (one rounding of the sum).
+def fused_distance(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """sqrt(fma(dy, dy, dx * dx)) exactly (one rounding of the sum), without an fma instruction.
 
     dx * dx rounded plus dy * dy exact is s + u + w (error-free sums); fl(s + u) is the
     correctly rounded result unless s + u lies exactly halfway between two doubles and w != 0
@@ -86,6 +89,48 @@ def devkit_distance(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
         beyond = (z != 0) & (np.abs(z) * 2.0 == np.abs(nb - rk)) & (np.sign(w[k]) == np.sign(z))
         r[k] = np.where(beyond, nb, rk)
     return np.sqrt(r)
+
+
+def plain_distance(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """sqrt(dx * dx + dy * dy), each product and the sum rounded."""
+    dx = np.asarray(dx, np.float64)
+    dy = np.asarray(dy, np.float64)
+    return np.sqrt(dx * dx + dy * dy)
+
+
+#: (dx, dy) in 2.5 cm steps (each ``k * 0.025``) whose two roundings differ: the probes of
+#: :func:`norm_rounding`.
+_PROBES = ((3, 1), (5, 2), (6, 2), (7, 3), (1, 4), (10, 4))
+
+
+@functools.lru_cache(maxsize=None)
+def norm_rounding() -> str:
+    """How this machine's ``numpy.linalg.norm`` of a 2-vector rounds: 'fused' or 'plain'.
+
+    The devkit's distance is ``numpy.linalg.norm``, i.e. sqrt of OpenBLAS's dot product of the
+    2-vector, and which dot kernel OpenBLAS picks depends on the CPU: seen fused (one rounding
+    of the sum, an fma) on one machine and plainly rounded on an AVX2 AMD EPYC. The two differ
+    in the last bit of some distances, which decides a pair that lies exactly at a threshold
+    (0.5 m between two 2.5 cm lattice points, say). mvbench asks its own numpy on a few probes
+    and rounds as it does; 'other' (neither) falls back to ``numpy.linalg.norm`` pair by pair.
+    """
+    dx, dy = np.array(_PROBES).T * 0.025
+    got = np.array([np.linalg.norm(np.array([x, y])) for x, y in zip(dx, dy)])
+    for name, fn in (("fused", fused_distance), ("plain", plain_distance)):
+        if np.array_equal(got, fn(dx, dy)):
+            return name
+    return "other"
+
+
+def devkit_distance(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """The devkit's centre distance on this machine, bit for bit (:func:`norm_rounding`)."""
+    mode = norm_rounding()
+    if mode == "fused":
+        return fused_distance(dx, dy)
+    if mode == "plain":
+        return plain_distance(dx, dy)
+    v = np.stack([np.asarray(dx, np.float64), np.asarray(dy, np.float64)], axis=-1)
+    return np.array([np.linalg.norm(r) for r in v.reshape(-1, 2)]).reshape(v.shape[:-1])
 
 
 def devkit_order(inp: ScoredInput) -> np.ndarray:

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mvbench.imageio import figure_png, pyplot
+from mvbench.extras import figure_png, pyplot
 from mvbench.outside.model import FrameResult
 from mvbench.outside.projection import project_person
 from mvbench.views.detections2d import BOX

@@ -11,7 +11,7 @@ import numpy as np
 from mvbench.datasets.kinds import OUTSIDE_DIR
 from mvbench.errors import DataError, OutputExistsError, UsageError
 from mvbench.extras import require
-from mvbench.fileio import check_readable, check_writable, prepare_dir, sha256_file, write_bytes, write_json
+from mvbench.fileio import check_outputs, check_readable, check_writable, prepare_dir, sha256_file, write_bytes, write_json
 from mvbench.outside.frames import annotate_frames
 from mvbench.outside.model import OutsideParams
 from mvbench.outside.standing import standing_point_fn
@@ -42,6 +42,10 @@ def _settings(params, min_views, extent, min_confidence, body_radius, smooth, tr
                    min_confidence=min_confidence, body_radius=body_radius)
 
 
+#: the folders of a dataset that annotate-outside reads (its outputs go beside them)
+DATASET_INPUTS = ("annotations_positions", "calibrations", "Image_subsets")
+
+
 def _targets(ds, frame_list, out, review) -> tuple[Path, dict, list]:
     """(output folder, frame -> outside file, every path the run writes)."""
     out_dir = Path(out) if out is not None else Path(ds.root) / OUTSIDE_DIR
@@ -66,11 +70,15 @@ def _replaced(paths: dict, force: bool) -> list[Path]:
     return replaced
 
 
-def _make_dirs(dirs) -> None:
-    """Create the output folders (their parents must exist: a typo is not silently a new tree)."""
-    for d in dirs:  # check them all before creating any
+def _check_parents(dirs) -> None:
+    """The output folders' parents must exist: a typo is not silently a new tree."""
+    for d in dirs:
         if not d.exists() and not d.parent.is_dir():
             raise UsageError(f"the folder {str(d.parent)!r} does not exist", d, hint="create it first")
+
+
+def _make_dirs(dirs) -> None:
+    """Create the output folders (after :func:`_check_parents` passed for all of them)."""
     for d in sorted(dirs):
         try:
             prepare_dir(d)
@@ -98,8 +106,6 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
     params = _settings(params, min_views, extent, min_confidence, body_radius, smooth, track_gate, min_score,
                        det_format)
     stand = standing_point_fn(standing_point)
-    if review is not None:
-        require("mvbench annotate-outside --review", "matplotlib")
     check_readable(detections, "detections file")
     ds = load_dataset(root, kind=kind)
     dets = read_detections2d(detections, fmt=det_format, mapping=mapping, n_views=ds.n_views,
@@ -109,10 +115,16 @@ def annotate_outside(root, detections, frames=None, out=None, standing_point: st
         have = set(dets["frame"].astype(int).tolist())
         frame_list = [f for f in ds.frames if f in have]
     out_dir, paths, targets = _targets(ds, frame_list, out, review)
-    for t in targets:  # refuse before computing or writing anything
-        check_writable(t, force, parents=True)
+    # refuse before computing or writing anything; the outside files themselves live in ROOT
+    check_outputs({"output " + str(t): t for t in targets},
+                  {"DETECTIONS": detections, "--mapping": mapping,
+                   **{f"ROOT's {d}": Path(ds.root) / d for d in DATASET_INPUTS}}, force, parents=True)
     replaced = _replaced(paths, force)
-    _make_dirs({out_dir} | ({Path(review)} if review is not None else set()))
+    dirs = {out_dir} | ({Path(review)} if review is not None else set())
+    _check_parents(dirs)
+    if review is not None:
+        require("mvbench annotate-outside --review", "matplotlib")
+    _make_dirs(dirs)
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         results = annotate_frames(ds, dets, frame_list, params, stand, tracking, track_gate, smooth)

@@ -24,7 +24,7 @@ from mvbench.tracking.metrics import DEFAULT_RADIUS, METRIC_KEYS
 
 #: Options of ``mvbench eval`` that only detection files have (parameter, its default).
 DETECTION_ONLY = (("axes", None), ("unit", None), ("frames", None), ("origin", None), ("sweep", None),
-                  ("allow_extra_frames", False), ("no_check", False), ("plot_frame", None),
+                  ("plot_frame", None),
                   ("score_column", None), ("threshold", None), ("threshold_from", ()), ("val_frames", None),
                   ("plot_curves", None), ("nuscenes_unit", "m"))
 COMPAT_MODES = ("strict", "motmetrics")
@@ -113,6 +113,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
     defaults to the tracking statistics' own. Options that exist only for detection files
     (``axes``, ``unit``, ``frames``, ``origin``, ``sweep``, ...) are refused when set.
     """
+    from mvbench.evaluation.run import given_inputs, read_inputs
     from mvbench.tracking.eval_report import check_outputs, command_line, write_outputs
 
     args = dict(locals())
@@ -121,7 +122,8 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
                          "mvbench.evaluation.run.evaluate_files")
     radius = DEFAULT_RADIUS if radius is None else radius
     _check_options(args, compat, radius, ci, bootstrap, mask_mode, format)
-    check_outputs({"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot}, force)
+    outputs = {"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot}
+    check_outputs(outputs, force, given_inputs(preds, gt=gt, root=root, mask=mask))
     warnings: list[str] = []
 
     def _warn(msg):
@@ -129,7 +131,7 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
         if warn is not None:
             warn(msg)
 
-    G = load_track_gt(dataset, root, gt, split, gt_format, compat)
+    G = load_track_gt(dataset, root, gt, split, gt_format, compat, check=not no_check, warn=_warn)
     for c in G.changes:
         _warn(f"ground truth id {c['id']} jumps {c['distance']:.2f} m in frames {c['frame_from']} -> "
               f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
@@ -137,11 +139,13 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
     methods = []
     from mvbench.evaluation.predfiles import expand_preds
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(gt)] if gt else [], formats=FORMATS):
-        methods.append(_score_file(name, path, own_fmt or format, G, compat, float(radius), mk, mask_mode))
+        methods.append(_score_file(name, path, own_fmt or format, G, compat, float(radius), mk, mask_mode,
+                                   check=not no_check, allow_extra_frames=allow_extra_frames, warn=_warn))
     comparisons, boot = _statistics(G, methods, float(radius), compat, bootstrap, seed, block, ci, _warn)
     settings = {**_settings(args, G, mk, float(radius)), **{k: v for k, v in boot.items() if k != "resamples"}}
     report = TrackReport(settings, G.info, G.tracks, methods, comparisons,
                          command_line(args) if command is None else command, warnings, G.changes, G.frames)
+    check_outputs(outputs, force, read_inputs(methods, gt=gt, root=root, mask=mk))
     write_outputs(report, json_out=json_out, csv_out=csv_out, per_frame=per_frame, plot=plot, force=force)
     return report
 
@@ -160,8 +164,11 @@ def _check_options(a: dict, compat, radius, ci, bootstrap, mask_mode, format) ->
         raise UsageError("--compat motmetrics uses mot_bev.py's own 1 m gate: leave --radius out")
     if not (0 < ci < 100):
         raise UsageError(f"--ci must be between 0 and 100, got {ci}")
-    if bootstrap < 0:
-        raise UsageError("--bootstrap must be >= 0")
+    from mvbench.bounds import MAX_TRACK_BOOTSTRAP, check_block, check_resamples, check_seed
+    check_resamples(bootstrap, most=MAX_TRACK_BOOTSTRAP)
+    check_seed(a["seed"])
+    if a["block"] is not None:
+        check_block(a["block"])
     if mask_mode == "ignore":
         raise UsageError("--mask-mode ignore (GT outside as don't-care) is not defined for tracks",
                          hint="use --mask-mode both or pred-only")
@@ -169,13 +176,14 @@ def _check_options(a: dict, compat, radius, ci, bootstrap, mask_mode, format) ->
         raise UsageError(f"unknown track format {format!r}", hint="use --format " + "|".join(FORMATS))
 
 
-def load_track_gt(dataset, root, gt, split, gt_format, compat="strict") -> TrackGT:
+def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: bool = True, warn=None) -> TrackGT:
     """The GT tracks: the dataset's annotations (ids split at impossible jumps) or a GT track file.
 
     Frames: a dataset's split (default test); a GT file alone scores every frame of either
     table, or the dataset's split when ``split`` is given too. ``compat='motmetrics'`` keeps
     the GT as given, rows in file order, and scores its frames only (a TrackTacular GT file:
-    the frames of all its sequences, as their loop does).
+    the frames of all its sequences, as their loop does). A GT file without rows is an error;
+    with a grid (``check``) one that looks misread too (:func:`mvbench.tracking.checks.check_tracks`).
     """
     from mvbench.datasets import find_dataset_root, load_dataset
     from mvbench.fileio import sha256_file
@@ -191,6 +199,11 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict") -> Track
             raise UsageError(f"--split {split} with --gt needs the dataset that numbers the split",
                              hint="pass --dataset or --root, or leave --split out (every frame of the GT file)")
         g, every = _gt_file(gt, fmt, grid, keep)
+        from mvbench.tracking.checks import check_gt_rows, check_tracks
+        check_gt_rows(g, gt)
+        if check:
+            from mvbench.tracking.files import track_format
+            check_tracks(g, gt, track_format(gt, fmt), grid, what="GT rows", warn=warn)
         frames = _split_frames(dataset, root, kind, split) if split is not None and kind is not None else None
         info = {"path": str(gt), "file_sha256": sha256_file(gt), "format": fmt, "dataset": kind,
                 "split": split or "every frame of the GT file"}
@@ -249,10 +262,13 @@ def _inside(t, mk):
     return t[keep].reset_index(drop=True)
 
 
-def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode) -> TrackMethod:
-    """Read and score one track file (rows of other frames than the scored ones are noted)."""
+def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, check: bool = True,
+                allow_extra_frames: bool = False, warn=None) -> TrackMethod:
+    """Read, check and score one track file (rows of other frames than the scored ones are
+    noted; most rows there is an error, see :mod:`mvbench.tracking.checks`)."""
     from mvbench.fileio import sha256_file
-    from mvbench.tracking.files import read_tracks
+    from mvbench.tracking.checks import check_frames, check_tracks
+    from mvbench.tracking.files import read_tracks, track_format
     from mvbench.tracking.metrics import score_tracks
     from mvbench.tracking.run import _is_tracktacular as is_tracktacular
 
@@ -262,11 +278,13 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode) -> T
     if keep and "path" in G.info and is_tracktacular(path, fmt) and mk is None:
         return _tracktacular(name, path, G)
     p = read_tracks(path, fmt, grid=G.grid, keep_order=keep)
+    if check:
+        check_tracks(p, path, track_format(path, fmt), G.grid, G.tracks, radius, warn=warn)
     if mk is not None:
         p = _inside(p, mk)
     notes, out = [], 0
     if G.frames is not None and len(p):
-        out = int((~np.isin(np.asarray(p["frame"]), np.asarray(G.frames))).sum())
+        out = check_frames(p, G.frames, path, allow_extra_frames or keep)
         if out:
             notes.append(f"{out} prediction row(s) in frames that are not scored (ignored)")
     sha = sha256_file(path)
