@@ -57,6 +57,9 @@ def read_raw(path: str | Path, layout: Layout) -> RawTable:
         raw = _read_csv(p)
     elif layout.kind == "json":
         raw = _read_json(p)
+    elif layout.kind == "nuscenes":
+        from mvbench.evaluation.nuscenes_results import read_nuscenes
+        raw = read_nuscenes(p)
     else:  # pragma: no cover - layouts are built from PRESETS
         raise UsageError(f"unknown layout kind {layout.kind!r}")
     _check_frames_column(raw, p, layout.kind)
@@ -175,7 +178,9 @@ def _load_json(p: Path) -> dict:
 
     doc = read_json(p, "detection file", label="invalid JSON")
     if not isinstance(doc, dict) or "mvbench_detections" not in doc:
-        raise FormatError("not an mvbench detections JSON (no 'mvbench_detections' key)", p, hint=_JSON_HINT)
+        nusc = isinstance(doc, dict) and "results" in doc
+        raise FormatError("not an mvbench detections JSON (no 'mvbench_detections' key)", p,
+                          hint="a nuScenes result file: --format nuscenes (metres) or nuscenes-cm" if nusc else _JSON_HINT)
     v = doc["mvbench_detections"]
     if type(v) is not int or v not in JSON_VERSIONS:
         raise FormatError(f"unknown mvbench_detections schema version {v!r}", p, "mvbench_detections",
@@ -239,7 +244,7 @@ def _check_frames_column(raw: RawTable, p: Path, kind: str) -> None:
     bad = (f < 0) | (f != np.floor(f)) | (f >= MAX_FRAME)
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
-        line = f"record {r}" if kind == "json" else _line_of_row(p, r, skip_header=kind == "csv")
+        line = f"record {r}" if kind in ("json", "nuscenes") else _line_of_row(p, r, skip_header=kind == "csv")
         if f[r] >= MAX_FRAME:
             raise FormatError(f"frame number {int(f[r])} is too large (out of range)", p, line,
                               hint=f"frame numbers run from 0 to {MAX_FRAME - 1} (2^53 - 1)")
