@@ -15,6 +15,7 @@ break float ties otherwise; the parity test says so if the installed scipy diffe
 """
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -46,23 +47,55 @@ def linear_sum_assignment(cost) -> tuple[np.ndarray, np.ndarray]:
     return np.arange(nr, dtype=np.int64), col4row
 
 
-#: the smaller side above which scipy's compiled solver is worth its import (0.3-1 s); below it
-#: this module's restatement answers in less time than the import takes
+#: the smaller side above which scipy's solver is worth the import of scipy.optimize (0.3-1 s)
+#: when its compiled module cannot be loaded on its own (:func:`compiled`); below it this
+#: module's restatement answers in less time than the import takes
 SCIPY_ABOVE = 64
-#: seconds of restatement after which the process imports scipy's solver for the rest of its
-#: small matrices too (a bootstrap solves 10^5 of them: about 1 ms each here, 20 us in scipy)
+#: ... and the seconds of restatement after which the process imports scipy.optimize for the
+#: rest of its small matrices too (a bootstrap solves 10^5 of them: about 1 ms each in Python)
 SCIPY_AFTER_S = 0.5
 
 _spent = [0.0]          # seconds this process has spent in the restatement through solve()
 
 
+@functools.lru_cache(maxsize=None)
+def compiled():
+    """scipy's compiled ``linear_sum_assignment`` (the very function ``scipy.optimize`` exports,
+    from its ``_lsap`` extension module), loaded without importing the ``scipy.optimize`` package,
+    whose import costs 0.3-1 s of a 1 s command; None where that module is not found or does not
+    answer a 2 x 2 check (scipy's layout changed), and :func:`solve` falls back."""
+    import importlib.machinery
+    import importlib.util
+    import os
+
+    try:
+        spec = importlib.util.find_spec("scipy")
+        folder = os.path.join(spec.submodule_search_locations[0], "optimize")
+        name = next(f for f in sorted(os.listdir(folder)) if f.startswith("_lsap.")
+                    and f.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES)))
+        path = os.path.join(folder, name)
+        loader = importlib.machinery.ExtensionFileLoader("scipy.optimize._lsap", path)
+        module = importlib.util.module_from_spec(importlib.util.spec_from_file_location(
+            "scipy.optimize._lsap", path, loader=loader))
+        loader.exec_module(module)
+        fn = module.linear_sum_assignment
+        r, c = fn(np.array([[2.0, 1.0], [1.0, 3.0]]), maximize=False)
+        if r.tolist() != [0, 1] or c.tolist() != [1, 0]:
+            return None
+        return fn
+    except Exception:         # noqa: BLE001 - any failure: the public import instead
+        return None
+
+
 def solve(cost, maximize: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``scipy.optimize.linear_sum_assignment(cost, maximize)``'s answer, the same pairs in the same
-    order: this module's restatement for small matrices until it has cost :data:`SCIPY_AFTER_S`
-    (one evaluation never imports scipy), scipy itself for large ones and after that (a bootstrap
-    does not run 10^5 assignments in Python). Both give the same answer, so which one ran never
-    shows."""
+    order: scipy's compiled solver itself (:func:`compiled`), or where it cannot be loaded on its
+    own, this module's restatement for small matrices until it has cost :data:`SCIPY_AFTER_S`
+    and the public ``scipy.optimize`` import above that. All give the same answer."""
     c = np.asarray(cost, dtype=np.float64)
+    fn = compiled()
+    if fn is not None:
+        return fn(c, maximize=maximize)
     if c.ndim == 2 and (min(c.shape) > SCIPY_ABOVE or _spent[0] > SCIPY_AFTER_S):
         from scipy.optimize import linear_sum_assignment as scipy_lsap
         return scipy_lsap(c, maximize=maximize)
