@@ -10,7 +10,7 @@ measures, best of ``--repeat`` runs:
 - 1 000 frame-bootstrap resamples on top                 (target < 1 s more)
 - `mvbench eval --help`                                  (target < 0.5 s)
 - the whole command on the same predictions with a score column (``frame gx gy score``,
-  ``--score-column 4``): AP, mAP and the whole threshold curve (issue 13 target < 2.5 s)
+  ``--score-column 4``): AP, mAP, the nuScenes block and the whole threshold curve (target < 1.0 s)
 
 With ``--whole`` only the whole command runs (once per ``--repeat``, bootstrap 1000 as a user
 would) and its wall time and peak memory (the child's maximum resident set) are printed: the
@@ -189,9 +189,9 @@ def main(argv=None):
     sc = exe + ["eval", str(scored), "--gt", str(gt), "--score-column", "4", "--quiet", "--bootstrap", "0"]
     bs, ms, cs_ = time_cmd(sc, a.repeat)
     print(f"whole command, scored ({n_pr} predictions, AP + mAP + whole curve, protocol unknown): best {bs:.3f} s, "
-          f"median {ms:.3f} s, cpu {cs_:.3f} s   [target < 2.5 s]")
+          f"median {ms:.3f} s, cpu {cs_:.3f} s   [target < 1.0 s]")
     bt, mt, ct = time_cmd(sc + ["--threshold", "0.5"], a.repeat)
-    print(f"whole command, scored, --threshold 0.5: best {bt:.3f} s, median {mt:.3f} s, cpu {ct:.3f} s   [target < 2.5 s]")
+    print(f"whole command, scored, --threshold 0.5: best {bt:.3f} s, median {mt:.3f} s, cpu {ct:.3f} s   [target < 1.0 s]")
     bh, mh, ch = time_cmd(exe + ["eval", "--help"], a.repeat)
     print(f"mvbench eval --help: best {bh:.3f} s, median {mh:.3f} s, cpu {ch:.3f} s   [target < 0.5 s]")
     print(f"(load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: wall times inflate with load, "

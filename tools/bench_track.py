@@ -94,7 +94,15 @@ def main() -> None:
     print(f"data: {a.frames} frames x {a.tracks} tracks: {len(gt)} GT rows, {len(pred)} predictions")
     t_best, t_med, cpu = whole_command(gt, pred, a.repeat)
     print(f"whole `mvbench eval PRED --track --gt GT --bootstrap 0` (CSV files, interpreter included): "
-          f"{t_best:.3f} s wall best, {t_med:.3f} s median of {a.repeat}, {cpu:.3f} s CPU best (target < 1.5 s)")
+          f"{t_best:.3f} s wall best, {t_med:.3f} s median of {a.repeat}, {cpu:.3f} s CPU best (target < 1.0 s)")
+    imp = time_cmd([sys.executable, "-c", "import mvbench.cli, mvbench.tracking.eval_files, pandas"], a.repeat)
+    with tempfile.TemporaryDirectory() as d:
+        from mvbench.tracking.files import read_tracks, write_tracks
+        write_tracks(gt, Path(d) / "gt.csv")
+        write_tracks(pred, Path(d) / "pred.csv")
+        _, t_read = best(lambda: [read_tracks(Path(d) / n) for n in ("gt.csv", "pred.csv")], a.repeat)
+    print(f"  of which: interpreter + imports (numpy, pandas, click, mvbench) {imp[0]:.3f} s wall best; "
+          f"reading both CSV files in process {t_read:.3f} s; the rest is scoring and the report")
     ours, t_ours = best(lambda: track_metrics(gt, pred, 1.0), a.repeat)
     print(f"mvbench tracking metrics (CLEAR, identity, HOTA, MODA) in process: {t_ours:.3f} s")
     print("  " + ", ".join(f"{k} {ours[k]:.4f}" if isinstance(ours[k], float) else f"{k} {ours[k]}"
