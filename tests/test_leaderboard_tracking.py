@@ -194,13 +194,14 @@ def test_leaderboard_add_records_tracking_paths_as_a_user_has_them(tmp_path, wil
     """A tracking result scored with absolute paths is recorded with $MVBENCH_DATA/... and paths
     relative to the folder that holds the leaderboard; one naming a file elsewhere is refused."""
     from mvbench.leaderboard.add import add
-    from mvbench.tracking.evaluate import track_eval
+    from mvbench.tracking.eval_files import evaluate_tracks
     d = _copy_board(tmp_path)
     for f in ("boards.json", "published.csv"):
         shutil.copy(LB / f, d / f)
     (d / RUNS_DIR / MVDET_RUN.name).unlink()
     track = d / "predictions" / Path(json.loads(MVDET_RUN.read_text())["result"]["methods"][0]["file"]).name
-    doc = track_eval([f"mvdet={track}"], root=str(wildtrack_root), bootstrap=50, command=f"mvbench eval --track {track}")
+    doc = evaluate_tracks([f"mvdet={track}"], root=str(wildtrack_root), bootstrap=50,
+                          command=f"mvbench eval --track {track}").document()
     src = tmp_path / "result.json"
     src.write_text(json.dumps(doc))
     [run] = add(src, d, name="mvdet-abs-wildtrack-tracking", force=True)
@@ -211,7 +212,7 @@ def test_leaderboard_add_records_tracking_paths_as_a_user_has_them(tmp_path, wil
     other = tmp_path.parent / f"{tmp_path.name}-elsewhere.csv"
     shutil.copy(track, other)
     try:
-        doc = track_eval([f"mvdet={other}"], root=str(wildtrack_root), bootstrap=0)
+        doc = evaluate_tracks([f"mvdet={other}"], root=str(wildtrack_root), bootstrap=0).document()
         src.write_text(json.dumps(doc))
         with pytest.raises(UsageError, match="only this machine has"):
             add(src, d, name="mvdet-elsewhere-wildtrack-tracking")
@@ -222,12 +223,12 @@ def test_leaderboard_add_records_tracking_paths_as_a_user_has_them(tmp_path, wil
 def test_the_document_mvbench_eval_track_json_writes_goes_on_the_leaderboard(tmp_path, wildtrack_root):
     """`mvbench eval --track --json R.json` then `mvbench leaderboard add R.json`: the CLI's
     document carries the GT tracks' sha256, fits the tracking board, and the leaderboard's
-    re-evaluation (track_eval) gives exactly its numbers; a --compat motmetrics document fits no board."""
+    re-evaluation gives exactly its numbers; a --compat motmetrics document fits no board."""
     import subprocess
     import sys
     from mvbench.leaderboard.add import add
+    from mvbench.leaderboard.tracking import reevaluate_track
     from mvbench.tracking.eval_files import evaluate_tracks
-    from mvbench.tracking.evaluate import track_eval
     d = _copy_board(tmp_path)
     for f in ("boards.json", "published.csv"):
         shutil.copy(LB / f, d / f)
@@ -238,8 +239,9 @@ def test_the_document_mvbench_eval_track_json_writes_goes_on_the_leaderboard(tmp
                         str(wildtrack_root), "--bootstrap", "100", "--json", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     doc = json.loads(out.read_text())
-    ref = track_eval([f"mine={track}"], root=str(wildtrack_root), bootstrap=100)
+    ref = reevaluate_track(doc, out, [tmp_path])
     assert doc["gt"]["sha256"] == ref["gt"]["sha256"] and doc["methods"][0]["ci"] == ref["methods"][0]["ci"]
+    assert {k: v for k, v in doc.items() if k != "command"} == {k: v for k, v in ref.items() if k != "command"}
     [run] = add(out, d, inputs="images")
     assert json.loads(run.read_text())["board"] == "wildtrack-tracking" and track_problems(d) == []
     mot = evaluate_tracks([f"mine={track}"], root=str(wildtrack_root), compat="motmetrics", bootstrap=0).document()

@@ -177,11 +177,9 @@ def test_an_empty_gt_track_file_is_a_one_line_error(capsys, tmp_path, fmt, text)
     pred = tmp_path / "p.csv"
     write_tracks(pd.DataFrame({"frame": [0], "id": [1], "x": [0.0], "y": [0.0]}), pred)
     assert "GT track file has no rows" in _one_line_error(capsys, ["eval", pred, "--track", "--gt", gt])
-    from mvbench.tracking.evaluate import track_eval
-    from mvbench.tracking.run import score_track_file
-    for api in (lambda: track_eval([str(pred)], gt=str(gt), bootstrap=0), lambda: score_track_file(pred, gt=gt)):
-        with pytest.raises(MvbenchError, match="GT track file has no rows"):
-            api()
+    from mvbench.tracking.eval_files import evaluate_tracks
+    with pytest.raises(MvbenchError, match="GT track file has no rows"):
+        evaluate_tracks([str(pred)], gt=str(gt), bootstrap=0)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -44,14 +44,15 @@ def main(argv=None) -> None:
     os.environ.setdefault("MVBENCH_DATA", os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
     from mvbench.leaderboard.add import leaderboard_add
     from mvbench.datasets.datapaths import expand_data_path
-    from mvbench.tracking.evaluate import track_eval
+    from mvbench.tracking.eval_files import evaluate_tracks
     from mvbench.tracking.run import track_file
 
     with tempfile.TemporaryDirectory() as tmp:
         for name, label, cite, note, det, fmt, inputs in RUNS:
             out = f"leaderboard/predictions/{name}-wildtrack.tracks.csv"
             track_file(expand_data_path(det), out, root=expand_data_path(ROOT), format=fmt, force=True)
-            doc = track_eval([f"{name}={out}"], root=ROOT)   # `add` records the command line of its settings
+            # what `mvbench eval --track NAME=OUT --root ROOT --json` writes; `add` makes its paths portable
+            doc = evaluate_tracks([f"{name}={out}"], root=expand_data_path(ROOT)).document()
             p = Path(tmp) / f"{name}.json"
             p.write_text(json.dumps(doc, indent=1))
             added, _ = leaderboard_add(p, board="wildtrack-tracking", name=f"{name}-wildtrack-tracking", label=label,

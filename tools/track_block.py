@@ -44,8 +44,7 @@ def main(argv=None) -> None:
     ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
     a = ap.parse_args(argv)
     from mvbench.datasets import load_dataset
-    from mvbench.tracking.gt import split_jumps
-    from mvbench.tracking.tracker import FRAME_RATES
+    from mvbench.tracking.eval_files import load_track_gt
 
     for kind, folder in (("wildtrack", "wildtrack"), ("multiviewx", "multiviewx")):
         root = Path(a.data) / folder
@@ -54,7 +53,7 @@ def main(argv=None) -> None:
             continue
         ds = load_dataset(root, kind=kind)
         for split in ("all", "test"):
-            gt, _ = split_jumps(ds.ground_truth(split), FRAME_RATES[kind])
+            gt = load_track_gt(kind, root, None, split, None).tracks      # ids split at impossible jumps
             report(f"{kind} {split}", gt, np.asarray(ds.split(split)))
 
 

@@ -30,14 +30,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     from mvbench.datasets import load_dataset
     from mvbench.tracking.files import read_tracks
-    from mvbench.tracking.gt import split_jumps
+    from mvbench.tracking.eval_files import load_track_gt
     from mvbench.tracking.statistics import (DEFAULT_BLOCK, circular_weights, effective_block, prepare_method,
                                              recomputed_metrics, shifted_ci)
-    from mvbench.tracking.tracker import FRAME_RATES
 
     ds = load_dataset(a.root)
     frames = ds.split(a.split)
-    g, _ = split_jumps(ds.ground_truth(a.split), FRAME_RATES[ds.kind.rstrip("+")])
+    g = load_track_gt(None, a.root, None, a.split, None).tracks      # ids split at impossible jumps
     p = prepare_method(g, read_tracks(a.tracks, "auto", grid=ds.grid), 1.0, frames)
     block = effective_block(DEFAULT_BLOCK, len(frames))
     W = circular_weights(np.random.default_rng(a.seed), len(frames), a.resamples, block)

@@ -84,6 +84,9 @@ class DatasetKind:
     #: image format of its frames (what a writer of the layout uses by default)
     sort_annotation_keys: bool
     image_format: str
+    #: frames per second of the annotated frames (Wildtrack 10, MultiviewX 2): the tracker's
+    #: default rate and the speed limit of the GT jump split (mvbench.tracking.gt)
+    frame_rate: float
 
     def annotation_name(self, frame: int) -> str:
         return f"{int(frame):0{self.annotation_digits}d}.json"
@@ -128,7 +131,7 @@ _WILDTRACK = DatasetKind(
     outside_point_keys=(("standing_point_2d", "standing_point_world"),),
     folder_names=("wildtrack", "Wildtrack", "Wildtrack_dataset", "WILDTRACK", "Wildtrack_dataset_full"),
     name_aliases=("wild-track", "wildtrack-dataset"),
-    sort_annotation_keys=True, image_format="png")
+    sort_annotation_keys=True, image_format="png", frame_rate=10.0)
 
 _MULTIVIEWX = DatasetKind(
     name="multiviewx", base="multiviewx", plus=False, camera_pattern=r"Camera\d+$",
@@ -140,7 +143,7 @@ _MULTIVIEWX = DatasetKind(
     outside_point_keys=(("2d", "3d"), ("standing_point_2d", "standing_point_world")),
     folder_names=("multiviewx", "MultiviewX", "MultiviewX_dataset", "MULTIVIEWX"),
     name_aliases=("multiview-x",),
-    sort_annotation_keys=False, image_format="jpg")
+    sort_annotation_keys=False, image_format="jpg", frame_rate=2.0)
 
 #: name -> DatasetKind, in the order help texts list them
 KINDS: dict[str, DatasetKind] = {k.name: k for k in (*_pair(_WILDTRACK), *_pair(_MULTIVIEWX))}

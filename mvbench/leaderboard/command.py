@@ -18,6 +18,18 @@ TRACK_FLAGS = (("dataset", "--dataset"), ("root", "--root"), ("gt", "--gt"), ("g
                ("bootstrap", "--bootstrap"), ("block", "--block"), ("seed", "--seed"))
 
 
+def _track_defaults() -> dict:
+    from mvbench.tracking.metrics import DEFAULT_RADIUS
+    from mvbench.tracking.statistics import DEFAULT_BLOCK
+    return {"split": "test", "gt_format": "auto", "format": "auto", "radius": DEFAULT_RADIUS, "ci": 95.0,
+            "bootstrap": 1000, "block": DEFAULT_BLOCK, "seed": 0}
+
+
+#: what ``mvbench eval --track`` scores when a TRACK_FLAGS option is left out (with --root or
+#: --dataset: the test split; the bootstrap block of the tracking statistics)
+TRACK_DEFAULTS = _track_defaults()
+
+
 def eval_command(result: dict) -> str:
     """``mvbench eval ...`` of a detection result's methods and settings (paths as recorded)."""
     from mvbench.datasets.datapaths import shell_join
@@ -33,19 +45,16 @@ def eval_command(result: dict) -> str:
 
 def track_command(result: dict) -> str:
     """``mvbench eval --track ...`` of a tracking result's methods and the options its
-    re-evaluation passes to :func:`mvbench.tracking.evaluate.track_eval` (non-default ones)."""
-    import inspect
-
+    re-evaluation passes to :func:`mvbench.tracking.eval_files.evaluate_tracks` (those that
+    differ from :data:`TRACK_DEFAULTS`)."""
     from mvbench.datasets.datapaths import shell_join
     from mvbench.leaderboard.tracking import track_options
-    from mvbench.tracking.evaluate import track_eval
 
     preds, kw = track_options(result)
-    defaults = {k: p.default for k, p in inspect.signature(track_eval).parameters.items()}
     words = ["mvbench", "eval", "--track", *preds]
     for key, flag in TRACK_FLAGS:
         v = kw.get(key)
-        if v is not None and v != defaults.get(key):
+        if v is not None and v != TRACK_DEFAULTS.get(key):
             words += [flag, f"{v:g}" if isinstance(v, float) else str(v)]
     return shell_join(words)
 

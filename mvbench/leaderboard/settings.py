@@ -99,7 +99,7 @@ TRACKING = {
     "gt_format": (_opt(_text), "a format name or null"),
     "bootstrap": (lambda v: _int_at_least(0)(v) and v <= MAX_RESAMPLES, f"an integer from 0 to {MAX_RESAMPLES}"),
     "seed": (_int_at_least(0), "an integer >= 0"),
-    "block": (_int_at_least(1), "an integer >= 1"),
+    "block": (_opt(_int_at_least(1)), "an integer >= 1 or null (no bootstrap)"),
     "ci": (lambda v: _is_num(v) and 0 < v < 100, "a confidence level between 0 and 100"),
     "hota": (_opt(_text), "a HOTA mode or null"),
     "circular": (_opt(lambda v: isinstance(v, bool)), "true, false or null"),

@@ -1,7 +1,7 @@
 """Tracking boards: ``tracking-boards.json`` and ``tracking-runs/<name>.json`` beside the detection
 boards, verified and re-evaluated by ``leaderboard add`` / ``check`` like detection runs, through
-the tracking scorer (:func:`mvbench.tracking.evaluate.track_eval`), and rendered below the
-detection boards in README.md and index.html.
+what ``mvbench eval --track`` runs (:func:`mvbench.tracking.eval_files.evaluate_tracks`), and
+rendered below the detection boards in README.md and index.html.
 
 A tracking run file::
 
@@ -154,14 +154,21 @@ def _not_compared() -> dict:
     return {k: tuple(v) + extra[k] for k, v in NOT_COMPARED.items()}
 
 
-#: as for detection runs, and the fields the `mvbench eval --track --json` document adds to those
-#: :func:`track_eval` (the re-evaluation) writes: the board shows none of them (compat is strict)
+#: as for detection runs, and fields a tracking document may carry or lack without changing what the
+#: board shows (it shows strict-mode results only); documents written before the re-evaluation ran
+#: ``evaluate_tracks`` lack the first group
 TRACK_NOT_COMPARED = _not_compared()
+
+#: splits a dataset numbers; a result scored against a GT file records another text there
+DATASET_SPLITS = ("train", "test", "all")
 
 
 def track_options(result: dict) -> tuple[list[str], dict]:
-    """(NAME=PATH arguments, keyword options of :func:`track_eval`) a tracking result records, paths
-    as recorded: what its re-evaluation runs (paths located) and what its command line shows."""
+    """(NAME=PATH arguments, options) a tracking result records, paths as recorded: what its
+    command line shows (:func:`mvbench.leaderboard.command.track_command`) and, located, what its
+    re-evaluation passes to :func:`mvbench.tracking.eval_files.evaluate_tracks`. ``gt_jumps``,
+    ``hota`` and ``circular`` are recorded values the command has no option for: the
+    re-evaluation gives the command's own, and the comparison refuses any other."""
     s, gt = result["settings"], result.get("gt") or {}
     preds = [f"{m['name']}={m['file']}" for m in result["methods"]]
     kw = {k: s[k] for k in ("split", "radius", "gt_jumps", "format", "bootstrap", "seed", "block", "ci", "hota",
@@ -174,28 +181,39 @@ def track_options(result: dict) -> tuple[list[str], dict]:
         kw["gt"] = gt["path"]
         kw["gt_format"] = s.get("gt_format") or "auto"
         kw["dataset"] = s["dataset"]
+        if kw.get("split") not in DATASET_SPLITS:
+            kw.pop("split", None)                 # scored every frame of the GT file
     return preds, kw
 
 
+#: recorded options that are settings of the scorer, not options of ``mvbench eval --track``
+_NOT_OPTIONS = ("gt_jumps", "hota", "circular")
+
+
 def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
-    """The document a fresh :func:`track_eval` with the recorded settings gives."""
+    """The JSON document a fresh ``mvbench eval --track --json`` with the recorded settings
+    writes (:func:`mvbench.tracking.eval_files.evaluate_tracks`, as detection's
+    :func:`mvbench.leaderboard.reeval.reevaluate` calls ``evaluate_files``)."""
+    from mvbench.datasets.datapaths import expand_data_path
     from mvbench.errors import MvbenchError
     from mvbench.leaderboard.reeval import need_file
-    from mvbench.datasets.datapaths import expand_data_path
-    from mvbench.tracking.evaluate import track_eval
+    from mvbench.tracking.eval_files import evaluate_tracks
 
     _, kw = track_options(result)
+    kw = {k: v for k, v in kw.items() if k not in _NOT_OPTIONS}
     preds = [f"{m['name']}={need_file(m['file'], 'track file', bases, path)}" for m in result["methods"]]
     if "root" in kw:
         root = kw["root"]
         if expand_data_path(root) == root:
-            kw["root"] = need_file(root, "dataset folder", bases, path)
+            kw["root"] = str(need_file(root, "dataset folder", bases, path))
         elif not Path(expand_data_path(root)).exists():
             raise UsageError(f"cannot re-evaluate: dataset folder {root} ({expand_data_path(root)}) is not found", path)
+        else:
+            kw["root"] = expand_data_path(root)
     if "gt" in kw:
-        kw["gt"] = need_file(kw["gt"], "GT track file", bases, path)
+        kw["gt"] = str(need_file(kw["gt"], "GT track file", bases, path))
     try:
-        return track_eval(preds, command=result["command"], **kw)
+        return evaluate_tracks(preds, command=result["command"], **kw).document()
     except MvbenchError as e:
         raise FormatError(f"re-evaluation with the recorded settings fails: {e}", path) from None
 

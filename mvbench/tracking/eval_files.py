@@ -187,12 +187,12 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     """
     from mvbench.datasets import find_dataset_root, load_dataset
     from mvbench.fileio import sha256_file
+    from mvbench.datasets.kinds import get_kind
     from mvbench.tracking.gt import split_jumps
-    from mvbench.tracking.run import _dataset
-    from mvbench.tracking.tracker import FRAME_RATES
+    from mvbench.tracking.run import kind_and_grid
 
     keep = compat == "motmetrics"
-    kind, grid = _dataset(dataset, root)
+    kind, grid = kind_and_grid(dataset, root)
     if gt is not None:
         fmt = "auto" if gt_format in (None, "mvdet") else gt_format
         if split is not None and kind is None:
@@ -217,8 +217,8 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
         kind, grid = ds.kind, ds.grid
         info = {"dataset": ds.kind, "root": str(r), "split": split or "test"}
     changes = []
-    if not keep and kind is not None and kind.rstrip("+") in FRAME_RATES:
-        g, rep = split_jumps(g, FRAME_RATES[kind.rstrip("+")])
+    if not keep and kind is not None:
+        g, rep = split_jumps(g, get_kind(kind).frame_rate)
         changes = rep.to_dict("records")
     if keep:                                     # mot_bev.py: the GT frames (of every sequence)
         frames = every if every is not None else np.unique(np.asarray(g["frame"], np.int64))
@@ -229,10 +229,9 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
 def _gt_file(gt, fmt, grid, keep):
     """(tracks, frames) of a GT track file; a TrackTacular file in compat mode: its first
     sequence and the frames of all sequences (what their loop feeds every accumulator)."""
-    from mvbench.tracking.files import read_sequences, read_tracks
-    from mvbench.tracking.run import _is_tracktacular
+    from mvbench.tracking.files import is_tracktacular, read_sequences, read_tracks
 
-    if keep and grid is not None and _is_tracktacular(gt, fmt):
+    if keep and grid is not None and is_tracktacular(gt, fmt):
         seqs = read_sequences(gt, grid)
         frames = np.unique(np.concatenate([np.asarray(t["frame"], np.int64) for t in seqs.values()]))
         return next(iter(seqs.values())), frames
@@ -244,7 +243,7 @@ def _split_frames(dataset, root, kind, split):
 
     if root is not None:
         return load_dataset(Path(root), kind=kind).split(split)
-    return standard_split(kind, split)
+    return standard_split(kind, split=split)
 
 
 def _mask(mask, mask_grid, G: TrackGT, mask_mode: str):
@@ -268,9 +267,8 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, chec
     noted; most rows there is an error, see :mod:`mvbench.tracking.checks`)."""
     from mvbench.fileio import sha256_file
     from mvbench.tracking.checks import check_frames, check_tracks
-    from mvbench.tracking.files import read_tracks, track_format
+    from mvbench.tracking.files import is_tracktacular, read_tracks, track_format
     from mvbench.tracking.metrics import score_tracks
-    from mvbench.tracking.run import _is_tracktacular as is_tracktacular
 
     keep = compat == "motmetrics"
     if keep and G.grid is None:

@@ -119,6 +119,12 @@ def _first_line(text: str) -> tuple[int, str, int]:
     return n, "", len(text)
 
 
+def is_tracktacular(path, format) -> bool:
+    """True when ``format`` names TrackTacular's multi-sequence layout, or is 'auto' and the file is one."""
+    f = (format or "auto").lower()
+    return f == "tracktacular" or (f == "auto" and sniff(path, read_text(path, "track file")) == "tracktacular")
+
+
 def sniff(path, text: str) -> str:
     """'json', 'csv', 'earlybird' or 'tracktacular' from the file's first non-empty line."""
     first = _first_line(text)[1]

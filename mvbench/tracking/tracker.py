@@ -1,8 +1,9 @@
 """A reference BEV tracker: constant-velocity Kalman filter in metres, gated Hungarian association,
 simple birth and death rules; deterministic (same detections, same tracks).
 
-Time comes from the frame numbers and the video frame rate: Wildtrack numbers frames of its
-10 fps video and annotates every 5th (0.5 s apart), MultiviewX numbers its 2 fps frames 0, 1, ...
+Time comes from the frame numbers and the video frame rate (a dataset kind's ``frame_rate``):
+Wildtrack numbers frames of its 10 fps video and annotates every 5th (0.5 s apart), MultiviewX
+numbers its 2 fps frames 0, 1, ...
 The x and y axes share one motion model, so each track's covariance is one 2 x 2 (position,
 velocity) matrix applied to both axes; every step is vectorised over the live tracks.
 """
@@ -17,8 +18,6 @@ from mvbench.tracking.clear import assign_gated
 
 #: Extra cost (metres) of matching a detection to a track not yet confirmed.
 YOUNG_COST = 0.3
-#: Video frames per second of each dataset kind's frame numbers.
-FRAME_RATES = {"wildtrack": 10.0, "multiviewx": 2.0}
 
 
 @dataclass(frozen=True)
