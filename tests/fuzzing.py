@@ -1,17 +1,22 @@
 """Seeded mutations of real files, for the fuzz tests: every reader returns or raises MvbenchError.
 
-``mutants(data, seed, n)`` yields (label, mutated bytes): byte flips, inserted bytes (including
-digits, signs, separators, brackets and huge exponents), deleted spans and truncations.
+``mutants(data, seed, n)`` is the one byte mutator of the suite: it yields (label, mutated bytes)
+-- byte flips, bit flips, inserted tokens (digits, signs, separators, brackets, huge exponents, or
+a test's own list) and bytes, deleted spans, truncations and repeated chunks, the kinds and tokens
+chosen by keyword. Each label names the seed, the mutant's index, its kind and the positions it
+edited; ``replay(data, seed, i, **options)`` gives mutant ``i`` again.
 ``assert_total(reader, path, data, seed, n)`` writes each mutant to ``path`` and calls
-``reader(path)``; anything but a result or an MvbenchError fails with the seed and the mutation,
-so a failure can be replayed. ``field_mutants`` replaces whole fields of a text table (integers
-around 2^53 and 2^63, exponents, junk) and ``assert_same_or_refused`` checks that what a reader
-accepts equals an independent exact reading.
+``reader(path)``; anything but a result or an MvbenchError (a RuntimeWarning included) fails with
+the label, so a failure can be replayed; it returns how many were refused, which each test bounds.
+``field_mutants`` replaces whole fields of a text table (integers around 2^53 and 2^63,
+exponents, junk) and ``assert_same_or_refused`` checks that what a reader accepts equals an
+independent exact reading.
 """
 from __future__ import annotations
 
 import random
 import traceback
+import warnings
 
 from mvbench.errors import MvbenchError
 
@@ -20,41 +25,71 @@ SPICY = [b"\x00", b"\xff", b"-", b"1e308", b"nan", b"inf", b"_", b"[", b"]", b"{
          b" ", b"\n", b"\t", b"9" * 30, b"true", b"null", b"0x1F", b"<", b">", b"&#", b"=="]
 
 
-def mutants(data: bytes, seed: int, n: int):
+#: the kinds of edit :func:`mutants` draws from by default (``"bitflip"`` is there to be asked for)
+KINDS = ("flip", "insert", "delete", "truncate", "splice")
+
+
+def mutants(data: bytes, seed: int, n: int, *, kinds=KINDS, tokens=SPICY, alphabet: bytes = b"",
+            edits: tuple[int, int] = (1, 4)):
+    """``n`` (label, bytes) mutants of ``data``, the same for the same arguments. Each mutant draws
+    one kind of ``kinds`` and makes ``edits`` (a randint range) edits of it at random positions:
+    ``flip`` sets a byte to a random value (half the time one of ``alphabet``'s bytes, where it is
+    given: digits and separators keep a text file parseable), ``bitflip`` xors one bit, ``insert``
+    inserts one of ``tokens`` (70 %) or a random byte, ``delete`` drops 1-16 bytes, ``truncate``
+    cuts the rest, ``splice`` repeats a 1-8 byte chunk 2-400 times (deep nesting, long lines)."""
     rng = random.Random(seed)
     for i in range(n):
         b = bytearray(data)
-        kind = rng.choice(["flip", "insert", "delete", "truncate", "splice"])
-        for _ in range(rng.randint(1, 4)):
+        kind = rng.choice(kinds)
+        where = []
+        for _ in range(rng.randint(*edits)):
             if not b:
                 break
             pos = rng.randrange(len(b))
+            where.append(str(pos))
             if kind == "flip":
-                b[pos] = rng.randrange(256)
+                b[pos] = rng.choice(alphabet) if alphabet and rng.random() < 0.5 else rng.randrange(256)
+            elif kind == "bitflip":
+                b[pos] ^= 1 << rng.randrange(8)
             elif kind == "insert":
-                b[pos:pos] = rng.choice(SPICY) if rng.random() < 0.7 else bytes([rng.randrange(256)])
+                b[pos:pos] = rng.choice(tokens) if rng.random() < 0.7 else bytes([rng.randrange(256)])
             elif kind == "delete":
                 del b[pos:pos + rng.randint(1, 16)]
             elif kind == "truncate":
                 del b[pos:]
-            else:                                     # repeat a chunk (deep nesting, long lines)
+            elif kind == "splice":
                 chunk = b[pos:pos + rng.randint(1, 8)]
                 b[pos:pos] = chunk * rng.randint(2, 400)
-        yield f"seed={seed} mutant={i} kind={kind}", bytes(b)
+            else:
+                raise ValueError(f"mutants: unknown kind {kind!r}")
+        yield f"seed={seed} mutant={i} kind={kind} at={','.join(where) or '-'}", bytes(b)
 
 
-def assert_total(reader, path, data: bytes, seed: int, n: int) -> int:
-    """Run ``reader(path)`` on ``n`` mutants of ``data``; return how many raised MvbenchError."""
+def replay(data: bytes, seed: int, i: int, **options) -> bytes:
+    """Mutant ``i`` of ``mutants(data, seed, ..., **options)`` (the label's seed and index)."""
+    for k, (_, blob) in enumerate(mutants(data, seed, i + 1, **options)):
+        if k == i:
+            return blob
+    raise IndexError(i)
+
+
+def assert_total(reader, path, data: bytes, seed: int, n: int, *, fail_on=RuntimeWarning, **options) -> int:
+    """Run ``reader(path)`` on ``n`` mutants of ``data`` (``options``: those of :func:`mutants`);
+    return how many raised MvbenchError. Another exception, or a warning of the ``fail_on``
+    category, fails with the mutant's label."""
     refused = 0
-    for label, blob in mutants(data, seed, n):
+    for label, blob in mutants(data, seed, n, **options):
         path.write_bytes(blob)
         try:
-            reader(path)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", fail_on)
+                reader(path)
         except MvbenchError:
             refused += 1
         except Exception as e:                       # noqa: BLE001 - the point of the test
-            raise AssertionError(f"{reader.__name__} raised {type(e).__name__} on {label} "
-                                 f"(replay: tests/fuzzing.py mutants(data, {seed}, n))\n"
+            opts = "".join(f", {k}=..." for k in options)
+            raise AssertionError(f"{getattr(reader, '__name__', 'reader')} raised {type(e).__name__} on {label} "
+                                 f"(replay: tests/fuzzing.py replay(data, {seed}, i{opts}))\n"
                                  + "".join(traceback.format_exception(e)[-3:])) from None
     return refused
 

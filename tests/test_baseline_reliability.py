@@ -318,40 +318,34 @@ FUZZ_SEED = 11
 FUZZ_CASES = 40
 
 
-def _mutate(data: bytes, rng) -> bytes:
-    """One seeded mutation of a file: a few byte flips, an insertion or a truncation."""
-    b = bytearray(data)
-    kind = rng.integers(3)
-    if kind == 0:
-        for i in rng.integers(0, len(b), rng.integers(1, 8)):
-            b[i] ^= 1 << int(rng.integers(8))
-    elif kind == 1:
-        i = int(rng.integers(0, len(b)))
-        b[i:i] = rng.integers(0, 256, int(rng.integers(1, 64)), dtype=np.uint8).tobytes()
-    else:
-        del b[int(rng.integers(0, len(b))):]
-    return bytes(b)
-
-
 def test_fuzzed_checkpoints_load_or_raise_mvbench_errors(trained, wildtrack, tmp_path, one_thread):
-    """Seeded mutations of a real checkpoint: a prediction or an MvbenchError, never another exception."""
+    """Seeded byte mutations of a real checkpoint (``fuzzing.mutants``): a prediction or an
+    MvbenchError, never another exception. Insertions, deletions, repeats and truncations move the
+    zip archive's records: nearly all are refused. Flipped bytes and bits mostly land in the weights,
+    which is another model and predicts (torch does not check the archive's checksums on load), so
+    only some of those may be refused: those that hit the archive's records or the pickled settings."""
+    from fuzzing import assert_total
     from mvbench.baseline.predict import Predictor
-    data = (trained / "model.pt").read_bytes()
-    rng = np.random.default_rng(FUZZ_SEED)
-    ck = tmp_path / "fuzz.pt"
-    for case in range(FUZZ_CASES):
-        ck.write_bytes(_mutate(data, rng))
-        _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, f"seed {FUZZ_SEED}, case {case}")
+
+    def predict(ck):
+        Predictor.from_checkpoint(ck).predict_frame(wildtrack, 1800)
+
+    data, ck = (trained / "model.pt").read_bytes(), tmp_path / "fuzz.pt"
+    moved = assert_total(predict, ck, data, FUZZ_SEED, FUZZ_CASES, kinds=("insert", "delete", "splice", "truncate"))
+    flipped = assert_total(predict, ck, data, FUZZ_SEED + 1, FUZZ_CASES // 2, kinds=("flip", "bitflip"))
+    assert moved >= 0.9 * FUZZ_CASES and flipped < FUZZ_CASES // 2
 
 
-def _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, label: str) -> None:
-    """Load checkpoint ``ck`` and predict a frame: an MvbenchError is fine, anything else fails."""
+def _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, label: str) -> bool:
+    """Load checkpoint ``ck`` and predict a frame: an MvbenchError is fine (True: refused), anything
+    else fails."""
     try:
         Predictor.from_checkpoint(ck).predict_frame(wildtrack, 1800)
     except MvbenchError:
-        pass
+        return True
     except Exception as e:  # pragma: no cover - the failure report
         pytest.fail(f"{label}: {type(e).__name__}: {e}")
+    return False
 
 
 STRANGE = [None, -1, 0, math.nan, math.inf, "x", [], {}, 10**12, True, 2.5, [1, "a"], {"a": 1}, [-1, 5], [3],
@@ -360,13 +354,15 @@ STRANGE = [None, -1, 0, math.nan, math.inf, "x", [], {}, 10**12, True, 2.5, [1, 
 
 def test_checkpoints_with_strange_values_load_or_raise_mvbench_errors(trained, wildtrack, tmp_path, one_thread):
     """Seeded edits of a real checkpoint's fields (config, pillar grid, grid, top level) to values
-    of the wrong type, size or sign: a prediction or an MvbenchError, never another exception."""
+    of the wrong type, size or sign: a prediction or an MvbenchError, never another exception; most
+    are refused."""
     import copy
 
     from mvbench.baseline.predict import Predictor
     base = torch.load(trained / "model.pt", weights_only=False)
     rng = np.random.default_rng(FUZZ_SEED)
     ck = tmp_path / "edited.pt"
+    refused = 0
     for case in range(FUZZ_CASES):
         c = copy.deepcopy(base)
         r = rng.random()
@@ -374,7 +370,11 @@ def test_checkpoints_with_strange_values_load_or_raise_mvbench_errors(trained, w
         key = sorted(where)[int(rng.integers(len(where)))]
         where[key] = STRANGE[int(rng.integers(len(STRANGE)))]
         torch.save(c, ck)
-        _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack, f"seed {FUZZ_SEED}, case {case} ({key} = {where[key]!r})")
+        refused += _predicts_or_raises_mvbench_error(Predictor, ck, wildtrack,
+                                                     f"seed {FUZZ_SEED}, case {case} ({key} = {where[key]!r})")
+    # fields prediction does not read (training's heatmap sigma, the validation record, the dataset
+    # name) may hold anything; most edits are refused
+    assert 0.6 * FUZZ_CASES < refused < FUZZ_CASES
 
 
 def test_an_all_zero_heatmap_decodes_to_finite_positions_without_warnings():

@@ -1,20 +1,21 @@
 """Seeded mutations of small 2D detection files (CSV, mvbench JSON, COCO with each mapping kind):
 every read returns a table or raises mvbench's own error -- never another exception, never a
-numpy RuntimeWarning. A fixed budget of cases keeps it fast; a failure names the seed and case.
+numpy RuntimeWarning -- and each kind bounds how many mutants were refused, so a reader that
+silently takes corrupt bytes fails. A fixed budget of cases keeps it fast; a failure names the
+seed and the mutant (``fuzzing.replay`` gives it back).
 
-Re-run one case: ``MVBENCH_FUZZ_SEED=<seed> python -m pytest -q tests/test_detections2d_fuzz.py``.
+Re-run with another seed: ``MVBENCH_FUZZ_SEED=<seed> python -m pytest -q tests/test_detections2d_fuzz.py``.
 """
 from __future__ import annotations
 
 import json
 import os
-import warnings
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from mvbench.errors import MvbenchError
+from fuzzing import KINDS, assert_total
 from mvbench.views.detections2d import COLUMNS, read_detections2d, write_detections2d
 
 SEED = int(os.environ.get("MVBENCH_FUZZ_SEED", "20261215"))
@@ -22,6 +23,8 @@ CASES = 120  # per file kind; about 1 s in all on a shared core
 TOKENS = [b"1e308", b"-1e308", b"1e300 1e300", b"nan", b"inf", b"-", b"1_800", b"true", b"null", b'"5"', b"[",
           b"]", b"{", b"}", b'"', b",", b"\n", b"\x00", b"\xff\xfe", b"\xef\xbb\xbf", b"99999999999999999999999",
           b"[" * 3000, b"0.5", b"C1/00000005.png", b'"image_id"', b'"bbox"', b'"frame"', b"1" * 5000]
+#: the mutations of these files (``fuzzing.mutants``): the default kinds and bit flips, these tokens, 1-3 edits
+OPTIONS = {"kinds": KINDS + ("bitflip",), "tokens": TOKENS, "edits": (1, 3)}
 
 # real-ish boxes: Wildtrack-sized views (1920 x 1080), people 150-400 px tall
 _rng = np.random.default_rng(7)
@@ -58,45 +61,23 @@ def _files(tmp_path) -> dict:
             "mapping_images": (mimg, {"fmt": "coco", "mapping": mimg})}
 
 
-def mutate(data: bytes, rng) -> bytes:
-    """One to three random edits: flip a byte, insert a byte or a token, delete, duplicate, truncate."""
-    b = bytearray(data)
-    for _ in range(int(rng.integers(1, 4))):
-        op = int(rng.integers(6))
-        i = int(rng.integers(len(b) + 1))
-        if op == 0 and b:
-            b[min(i, len(b) - 1)] ^= 1 << int(rng.integers(8))
-        elif op == 1:
-            b[i:i] = bytes([int(rng.integers(256))])
-        elif op == 2:
-            b[i:i] = TOKENS[int(rng.integers(len(TOKENS)))]
-        elif op == 3:
-            del b[i:i + int(rng.integers(1, 20))]
-        elif op == 4:
-            j = int(rng.integers(len(b) + 1))
-            b[i:i] = b[min(i, j):max(i, j)][:200]
-        else:
-            del b[i:]
-    return bytes(b)
+#: the least share of mutants that must be refused: the readers check every row (ordered, finite
+#: boxes; frames and views in range; each mapped image known), so few get through -- an inserted
+#: space, a digit that still leaves an ordered box -- and a reader that took corrupt bytes falls short
+LEAST_REFUSED = 0.75
 
 
 @pytest.mark.parametrize("kind", ["csv", "json", "coco_results", "coco_dataset", "mapping_csv", "mapping_json",
                                   "mapping_images"])
 def test_2d_detection_readers_survive_seeded_mutations(tmp_path, kind):
+    """Each mutant is read into a table or refused with mvbench's error, and at least the
+    :data:`LEAST_REFUSED` share of them is refused."""
     path, kw = _files(tmp_path)[kind]
-    original = path.read_bytes()
     target = tmp_path / "r.json" if kind.startswith("mapping") else path  # a mapping is read with the results
     assert len(read_detections2d(target, **kw)) == len(ROWS)
-    rng = np.random.default_rng([SEED, sum(map(ord, kind))])
-    for case in range(CASES):
-        bad = mutate(original, rng)
-        path.write_bytes(bad)
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error", RuntimeWarning)
-                out = read_detections2d(target, n_views=7, **kw)
-            assert isinstance(out, pd.DataFrame)
-        except MvbenchError:
-            pass
-        except Exception as e:  # noqa: BLE001 -- the point of the test
-            pytest.fail(f"seed {SEED}, {kind} case {case}: {type(e).__name__}: {e}; input {bad[:300]!r}")
+
+    def read(_):
+        assert isinstance(read_detections2d(target, n_views=7, **kw), pd.DataFrame)
+
+    refused = assert_total(read, path, path.read_bytes(), SEED + sum(map(ord, kind)), CASES, **OPTIONS)
+    assert refused >= LEAST_REFUSED * CASES

@@ -1,9 +1,11 @@
 """Leaderboard readers under seeded random mutations of real files: a result or an MvbenchError.
 
-Byte flips, insertions and truncations of a committed run file (and of the eval result inside
-it) go through every reader of the leaderboard: ``read_json`` + ``validate_result`` (what
-``add`` reads first), ``load_run`` and ``collect`` of a folder holding the mutated run (hashes
-re-computed, so the mutation reaches the fields behind the hash check). Never another exception.
+Byte flips, insertions, deletions, repeated chunks and truncations (``fuzzing.mutants``) of a
+committed run file (and of the eval result inside it) go through every reader of the leaderboard:
+``read_json`` + ``validate_result`` (what ``add`` reads first), ``load_run`` and ``collect`` of a
+folder holding the mutated run (hashes re-computed, so the mutation reaches the fields behind the
+hash check). Never another exception; and each test bounds how many mutants were refused, so a
+reader that silently takes a corrupt file fails it.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from fuzzing import assert_total, mutants
 from mvbench.errors import MvbenchError
 from mvbench.leaderboard import collect
 from mvbench.leaderboard.records import load_run, read_json, record_sha256, sha256_json, validate_result
@@ -22,24 +25,13 @@ from mvbench.leaderboard.records import load_run, read_json, record_sha256, sha2
 REPO = Path(__file__).resolve().parents[1]
 LB = REPO / "leaderboard"
 SEED = 20261215
-BUDGET = 300          # mutations per reader (the whole file stays well under 5 s)
+BUDGET = 300          # mutations per reader (the whole file stays well under 10 s)
 RUN = LB / "runs" / "mvdet-demo-wildtrack-nomask-strict.json"
-
-
-def mutate(data: bytes, rng: random.Random) -> bytes:
-    """One to four byte flips, insertions (of JSON-ish bytes) or a truncation."""
-    b = bytearray(data)
-    for _ in range(rng.randint(1, 4)):
-        op = rng.random()
-        i = rng.randrange(len(b)) if b else 0
-        if op < 0.45 and b:
-            b[i] = rng.randrange(256) if rng.random() < 0.5 else rng.choice(b'0123456789-.eE"{}[],:ntfNI ')
-        elif op < 0.9:
-            b[i:i] = bytes(rng.choice([b"-", b"0", b"1e400", b"NaN", b"null", b"true", b'"x"', b"[", b"{",
-                                       b"}", b"]", b",", b"\\u0000", bytes([rng.randrange(256)])]))
-        else:
-            del b[rng.randrange(len(b) + 1):]
-    return bytes(b)
+#: the byte mutations of these files: JSON-ish tokens inserted, and bytes flipped half the time to
+#: JSON characters (digits, signs, quotes, brackets), which keep a mutant parseable more often
+OPTIONS = {"tokens": [b"-", b"0", b"1e400", b"NaN", b"null", b"true", b'"x"', b"[", b"{", b"}", b"]", b",",
+                      b"\\u0000"],
+           "alphabet": b'0123456789-.eE"{}[],:ntfNI '}
 
 
 ODD_VALUES = (None, -1, 0, 1, 2.5, 1e308, -1e308, 10 ** 30, "", "x", "\u0000", True, False, [], {}, [None, None],
@@ -63,49 +55,30 @@ def mutate_tree(obj, rng: random.Random):
     return obj
 
 
-def _cases(source: bytes, salt: int):
-    rng = random.Random(SEED + salt)
-    for k in range(BUDGET):
-        yield k, mutate(source, rng)
-
-
-def _expect_result_or_mvbench_error(fn, data: bytes, k: int, salt: int, shown=None):
-    try:
-        fn(data)
-    except MvbenchError:
-        pass
-    except Exception as e:  # noqa: BLE001 - the point of the test
-        import traceback
-        where = traceback.extract_tb(e.__traceback__)[-1]
-        what = shown() if shown else f"mutated bytes: {data[:300]!r}..."
-        pytest.fail(f"seed {SEED + salt}, case {k}: {type(e).__name__}: {e} at {where.filename}:{where.lineno} ({what})")
-
-
 def test_result_reader_survives_mutations(tmp_path):
+    """Most byte mutants of an eval result are refused; an edited digit of a number, or of free
+    text, can leave a valid result."""
     result = json.dumps(json.loads(RUN.read_text())["result"], indent=1).encode()
-    p = tmp_path / "result.json"
 
-    def read(data):
-        p.write_bytes(data)
+    def read(p):
         validate_result(read_json(p), p)
 
-    for k, data in _cases(result, 1):
-        _expect_result_or_mvbench_error(read, data, k, 1)
+    refused = assert_total(read, tmp_path / "result.json", result, SEED + 1, BUDGET, **OPTIONS)
+    assert BUDGET * 3 // 4 < refused < BUDGET
 
 
 def test_run_file_reader_survives_mutations(tmp_path):
-    p = tmp_path / RUN.name
-
-    def read(data):
-        p.write_bytes(data)
-        load_run(p)
-
-    for k, data in _cases(RUN.read_bytes(), 2):
-        _expect_result_or_mvbench_error(read, data, k, 2)
+    """Every byte mutant of a run file is refused but the few that change nothing the two hashes
+    cover (whitespace between the fields)."""
+    refused = assert_total(load_run, tmp_path / RUN.name, RUN.read_bytes(), SEED + 2, BUDGET, **OPTIONS)
+    assert refused >= 0.95 * BUDGET
 
 
 def test_board_folder_survives_mutated_runs_behind_valid_hashes(tmp_path):
-    """The mutation is re-hashed, so it reaches the board-fit and rendering code behind load_run."""
+    """The mutation is re-hashed, so it reaches the board-fit and rendering code behind load_run:
+    mostly field-level mutations (they get past the parser), else byte mutants, re-hashed where
+    they still parse and written as they are where not. Some are refused, some rendered."""
+    from mvbench.leaderboard.publish import texts
     d = tmp_path / "lb"
     (d / "runs").mkdir(parents=True)
     shutil.copy(LB / "boards.json", d)
@@ -113,36 +86,33 @@ def test_board_folder_survives_mutated_runs_behind_valid_hashes(tmp_path):
 
     original = json.loads(RUN.read_text())
     rng = random.Random(SEED + 4)
-    last = {"diff": ""}
-
-    def read(data):
-        if rng.random() < 0.7:            # mostly field-level mutations: they get past the parser
+    refused = 0
+    for label, blob in mutants(RUN.read_bytes(), SEED + 3, BUDGET, **OPTIONS):
+        if rng.random() < 0.7:
             rec = mutate_tree(copy.deepcopy(original), rng)
-            last["diff"] = _diff(original, rec)
+            label += f" replaced by the field mutation {_diff(original, rec)}"
         else:
-            last["diff"] = "byte mutation"
             try:
-                rec = json.loads(data)
+                rec = json.loads(blob)
             except (ValueError, RecursionError):
-                return
+                rec = blob
         if isinstance(rec, dict) and isinstance(rec.get("result"), dict):
-            rec["result_sha256"] = sha256_json(rec["result"])
-            rec["sha256"] = record_sha256(rec)
-        target.write_text(json.dumps(rec))
-        from mvbench.leaderboard.publish import texts
-        boards, entries = collect(d)
-        texts(boards, entries, "MODA", boards.ids(), "", False)
-
-    def guarded(data):
+            try:
+                rec["result_sha256"] = sha256_json(rec["result"])
+                rec["sha256"] = record_sha256(rec)
+            except MvbenchError:                 # NaN / inf cannot be hashed: the stale hashes stay
+                pass
+        target.write_bytes(rec if isinstance(rec, bytes) else json.dumps(rec).encode())
         try:
-            read(data)
-        except ValueError as e:      # NaN / inf that json.dumps cannot hash: not a reader's case
-            if "JSON compliant" in str(e):
-                return
-            raise
-
-    for k, data in _cases(RUN.read_bytes(), 3):
-        _expect_result_or_mvbench_error(guarded, data, k, 3, shown=lambda: last["diff"])
+            boards, entries = collect(d)
+            texts(boards, entries, "MODA", boards.ids(), "", False)
+        except MvbenchError:
+            refused += 1
+        except Exception as e:  # noqa: BLE001 - the point of the test
+            import traceback
+            where = traceback.extract_tb(e.__traceback__)[-1]
+            pytest.fail(f"{label}: {type(e).__name__}: {e} at {where.filename}:{where.lineno}")
+    assert BUDGET // 2 < refused < BUDGET
 
 
 def _diff(a, b, where="") -> str:
@@ -157,7 +127,8 @@ def _diff(a, b, where="") -> str:
 def test_add_takes_or_refuses_every_field_mutation_of_a_result(board, tmp_path):
     """Seeded field mutations of a real eval result (types, values, free text, deletions) through
     ``add``: each is refused with a one-line MvbenchError, or added with the very numbers of the
-    unmutated result (its re-evaluation reproduced them); never another exception."""
+    unmutated result (its re-evaluation reproduced them); never another exception, and at least nine
+    in ten are refused."""
     from conftest import need_data
     from mvbench.evaluation.run import evaluate_files
     from mvbench.leaderboard import add
@@ -177,5 +148,8 @@ def test_add_takes_or_refuses_every_field_mutation_of_a_result(board, tmp_path):
         assert numbers(load_run(run).method) == want
         accepted.append(run)
 
-    refused = assert_fields_total(add_mutant, doc, SEED, 60)
-    assert refused > 0 and refused + len(accepted) == 60
+    n = 60
+    refused = assert_fields_total(add_mutant, doc, SEED, n)
+    # add re-evaluates the result and checks every field, so nearly every mutation is refused; a
+    # changed free-text field could be taken, hence a share rather than all
+    assert refused >= 0.9 * n and refused + len(accepted) == n

@@ -8,7 +8,6 @@ import os
 import warnings
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from mvbench.cli import main
@@ -20,7 +19,8 @@ from mvbench.views.detection_files import detections_convert, detections_from_an
 from mvbench.views.detections2d import write_detections2d
 from mvbench.views.oracle import detections_from_annotations as oracle
 
-from test_detections2d_fuzz import SEED, mutate
+from fuzzing import assert_total
+from test_detections2d_fuzz import OPTIONS, SEED
 from test_outside_synth import make_scene
 
 PKG = Path(__file__).resolve().parents[1] / "mvbench"
@@ -153,18 +153,16 @@ def test_a_missing_parent_of_the_output_folder_is_an_error_not_created(scene, tm
 
 
 def test_annotate_outside_survives_seeded_mutations_of_its_detections(scene, tmp_path):
-    """Mutated detection files end in a report or an mvbench error: no other exception, no warning."""
+    """Mutated detection files end in a report or an mvbench error: no other exception, no warning.
+    One or two edits per mutant, flips half the time to a digit: most are refused by the detection
+    reader, a few are still valid boxes and go through the annotation itself (each costs most of
+    this test's time, hence the small budget)."""
     det = write_detections2d(tmp_path / "d.csv", oracle(load_dataset(scene), outside=True, jitter=1, false=0.1, seed=2))
-    original = det.read_bytes()
-    rng = np.random.default_rng([SEED, 11])
-    for case in range(25):
-        bad = mutate(original, rng)
-        det.write_bytes(bad)
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                annotate_outside(scene, det, out=tmp_path / "o", force=True, tracking=True, smooth=1)
-        except MvbenchError:
-            pass
-        except Exception as e:  # noqa: BLE001 -- the point of the test
-            pytest.fail(f"seed {SEED} case {case}: {type(e).__name__}: {e}; input {bad[:300]!r}")
+
+    def annotate(path):
+        annotate_outside(scene, path, out=tmp_path / "o", force=True, tracking=True, smooth=1)
+
+    n = 30
+    refused = assert_total(annotate, det, det.read_bytes(), SEED + 11, n, fail_on=Warning,
+                           **dict(OPTIONS, alphabet=b"0123456789", edits=(1, 2)))
+    assert n // 2 < refused < n
