@@ -7,7 +7,7 @@ from __future__ import annotations
 import click
 
 from mvbench.commands import calls
-from mvbench.leaderboard.records import METRICS
+from mvbench.evaluation.metrics import BOARD_METRICS as METRICS
 
 
 @calls("mvbench.leaderboard.publish:leaderboard_render")

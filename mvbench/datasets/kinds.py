@@ -149,6 +149,27 @@ _MULTIVIEWX = DatasetKind(
 KINDS: dict[str, DatasetKind] = {k.name: k for k in (*_pair(_WILDTRACK), *_pair(_MULTIVIEWX))}
 
 
+def register_kind(base: DatasetKind) -> tuple[DatasetKind, DatasetKind]:
+    """Add a base kind and its '+' variant to :data:`KINDS` (what an entry written in this file
+    does; docs/architecture.md, "Add a dataset kind"). Its ``camera_pattern`` must tell its
+    folders from the other kinds' (that is how a folder's kind is detected)."""
+    if base.plus or base.name != base.base:
+        raise ValueError("register the base kind (plus=False, base == name); its '+' variant comes with it")
+    pair = _pair(base)
+    clash = [k.name for k in pair if k.name in KINDS]
+    if clash:
+        raise ValueError(f"dataset kind {clash[0]!r} is already registered")
+    KINDS.update({k.name: k for k in pair})
+    return pair
+
+
+def unregister_kind(name: str) -> None:
+    """Remove a kind added by :func:`register_kind` (and its '+' variant)."""
+    k = get_kind(name)
+    for n in (k.base, k.base + "+"):
+        KINDS.pop(n, None)
+
+
 def dataset_aliases() -> dict[str, str]:
     """Lower-case spellings of dataset names seen in the wild -> kind name ('Wildtrack_dataset' ->
     'wildtrack', 'wildtrack_plus' -> 'wildtrack+'): names, aliases, and a base kind's folder names."""

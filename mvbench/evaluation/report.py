@@ -8,34 +8,35 @@ import csv
 import io
 import math
 
-from mvbench.evaluation.metrics import METRICS
+from mvbench.evaluation.metrics import METRICS, metric_table
 
 
-def _f(v, nd: int = 1) -> str:
+def _f(v, fmt: str = ".1f") -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-inf" if isinstance(v, float) and v == -math.inf else "n/a"
-    return f"{v:.{nd}f}"
+    return format(v, fmt)
 
 
 def table(report) -> str:
     """One row per method, sorted by MODA (best first), with bootstrap CIs when computed."""
     s = report.settings
     have_ci = bool(s.get("bootstrap"))
+    shown = [k for k in metric_table("detection") if k.table]
     rows = []
     for m in report.ranked():
         r = m.result
-        cell = {}
-        for k in METRICS:
-            v = _f(r.metrics[k])
-            if have_ci and m.ci.get(k):
-                lo, hi = m.ci[k]
-                v += f" [{_f(lo)}, {_f(hi)}]"
-            cell[k] = v
+        cells = []
+        for k in shown:
+            v = _f(r.metrics[k.name], k.fmt)
+            if have_ci and m.ci.get(k.name):
+                lo, hi = m.ci[k.name]
+                v += f" [{_f(lo, k.fmt)}, {_f(hi, k.fmt)}]"
+            cells.append(v)
         c = r.counts
-        rows.append([m.name, cell["MODA"], cell["MODP"], cell["precision"], cell["recall"],
-                     str(c["TP"]), str(c["FP"]), str(c["FN"]), str(c["N_gt"]), str(r.n_frames)])
+        rows.append([m.name] + cells + [str(c["TP"]), str(c["FP"]), str(c["FN"]), str(c["N_gt"]), str(r.n_frames)])
     ci_lbl = f" [{s['ci']:g}% CI]" if have_ci else ""
-    head = ["method", "MODA" + ci_lbl, "MODP", "precision", "recall", "TP", "FP", "FN", "GT", "frames"]
+    head = (["method"] + [k.title + (ci_lbl if i == 0 else "") for i, k in enumerate(shown)]
+            + ["TP", "FP", "FN", "GT", "frames"])
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
     lines = [_row(head, widths), _row(["-" * w for w in widths], widths)]
     lines += [_row(r, widths) for r in rows]

@@ -16,7 +16,7 @@ import numpy as np
 
 from mvbench.errors import FormatError, UsageError, plain_numbers
 from mvbench.evaluation.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
-from mvbench.evaluation.metrics import METRICS
+from mvbench.evaluation.metrics import CI_METRICS, METRICS
 from mvbench.evaluation.options import _parse_origin, _parse_sweep
 from mvbench.evaluation.predfiles import expand_preds
 from mvbench.evaluation.scoring import EvalResult, evaluate, sweep_rows
@@ -346,7 +346,7 @@ def _bootstrap(methods: list[MethodResult], bootstrap: int, seed: int, block: in
     samples = paired_bootstrap(mats, bootstrap, seed, block, compat)
     boot = {}
     for m, smp in zip(methods, samples):
-        m.ci = {k: percentile_ci(smp[k], ci) for k in METRICS}
+        m.ci = {k: percentile_ci(smp[k], ci) for k in CI_METRICS}
         boot[m.name] = smp["MODA"]
     ranked = sorted(methods, key=lambda m: (-_sortval(m.result.metrics["MODA"]), m.name))
     for i, a in enumerate(ranked):

@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.metrics import COMPAT_MODES, METRICS, clear_mod
+from mvbench.evaluation.metrics import COMPAT_MODES, METRICS, clear_mod, metric_table, undefined_note
 
 __all__ = ["evaluate", "EvalResult", "sweep", "sweep_rows", "METRICS", "COMPAT_MODES"]
 
@@ -259,10 +259,9 @@ def _result(compat, radius, fr, n_gt, n_pr, tp, sim, mg, mp, md, gt_f, notes, ma
     if metrics["MODA"] == -np.inf and compat != "matlab":
         notes.append("MODA is -inf: false positives but no GT (JSON null)")
     if compat == "strict":
-        for k, v in metrics.items():
-            if np.isnan(v):
-                notes.append(f"{k} is undefined here (" + {"MODA": "no GT", "recall": "no GT",
-                             "MODP": "no matches", "precision": "no predictions"}[k] + ")")
+        for m in metric_table("detection"):
+            if np.isnan(metrics[m.name]):
+                notes.append(undefined_note(m))
     return EvalResult(compat, radius, metrics, counts, per_frame, matches, notes, mask_mode, crashed)
 
 

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mvbench.evaluation.metrics import METRICS, clear_mod
+from mvbench.evaluation.metrics import CI_METRICS, clear_mod
 
 #: Column order of the per-frame count matrix: TP, FP, FN, N_gt, sim.
-COUNT_COLUMNS = ("tp", "fp", "fn", "n_gt", "sim")
 
 
 def resample_weights(n_frames: int, n_boot: int, seed: int = 0, block: int = 1) -> np.ndarray:
@@ -81,7 +80,7 @@ def _weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:
 
 
 def resampled_metrics(counts: np.ndarray, weights: np.ndarray, compat: str = "strict") -> dict[str, np.ndarray]:
-    """Metrics (percent) of every resample: ``counts`` is (n_frames, 5) in COUNT_COLUMNS order."""
+    """Metrics (percent) of every resample: ``counts`` is (n_frames, 5): tp, fp, fn, n_gt, sim."""
     tot = weights.astype(np.float64) @ counts.astype(np.float64)       # (n_boot, 5)
     return clear_mod(tot[:, 0], tot[:, 1], tot[:, 2], tot[:, 3], tot[:, 4], compat)
 
@@ -101,7 +100,7 @@ def bootstrap_ci(counts: np.ndarray, weights: np.ndarray, level: float = 95.0,
                  compat: str = "strict") -> dict[str, list[float | None]]:
     """Percentile CIs of MODA, MODP, precision, recall."""
     m = resampled_metrics(counts, weights, compat)
-    return {k: percentile_ci(m[k], level) for k in METRICS}
+    return {k: percentile_ci(m[k], level) for k in CI_METRICS}
 
 
 def p_better(moda_a: np.ndarray, moda_b: np.ndarray) -> float | None:

@@ -18,7 +18,8 @@ from typing import Any
 from mvbench.errors import FormatError, UsageError
 from mvbench.fileio import sha256_file
 from mvbench.datasets.kinds import dataset_aliases
-from mvbench.leaderboard.records import METRICS, MODES, Run, n_frames, read_json
+from mvbench.evaluation.metrics import BOARD_METRICS
+from mvbench.leaderboard.records import MODES, Run, n_frames, read_json
 from mvbench.leaderboard.text import one_line
 
 BOARDS_FORMAT = "mvbench-leaderboard-boards/1"
@@ -208,10 +209,26 @@ def load_published(board_dir: Path, boards: BoardSet) -> list[Entry]:
                 if not (row[col] or "").strip():
                     raise FormatError(f"quoted row {row['method']!r} on {row['board']!r} has no {col}: every quoted "
                                       "number names where it was copied from", path, line)
-            metrics = {m: _number(row[m], m, path, line) for m in METRICS}
+            # a column of a metric added after published.csv was written may be absent: not quoted
+            metrics = {m: _number(row.get(m) or "", m, path, line) for m in BOARD_METRICS}
             out.append(Entry(board=board.id, method=row["method"], provenance="quoted", metrics=metrics,
                              mode="paper", mask=mask, citation=row["citation"], cite_key=row["cite_key"],
                              source=row["source"], note=row["note"], inputs=row.get("inputs") or "images"))
+    return out
+
+
+def _run_metrics(m: dict) -> dict:
+    """The board's metrics of a verified method record; one the record lacks (added to the
+    metric table after it was written) comes from its verified counts where they give it."""
+    from mvbench.evaluation.metrics import metric_table
+    from mvbench.leaderboard.derived import record_metric
+
+    out = {}
+    for entry in metric_table("detection"):
+        if not entry.board:
+            continue
+        v = m["metrics"][entry.name] if entry.name in m["metrics"] else record_metric(entry, m["counts"])
+        out[entry.name] = None if v is None else float(v)
     return out
 
 
@@ -219,10 +236,10 @@ def run_entry(run: Run) -> Entry:
     """The leaderboard row of a verified run."""
     m, rec, s = run.method, run.record, run.settings
     ci = {k: (float(v[0]), float(v[1])) for k, v in (m.get("ci") or {}).items()
-          if k in METRICS and None not in v}
+          if k in BOARD_METRICS and None not in v}
     frames = n_frames(m)
     return Entry(board=run.board, method=rec["method"]["name"], provenance="computed",
-                 metrics={k: (None if m["metrics"][k] is None else float(m["metrics"][k])) for k in METRICS}, mode=s["compat"],
+                 metrics=_run_metrics(m), mode=s["compat"],
                  mask=mask_label(s), citation=rec["method"].get("citation", ""), cite_key="",
                  source=f"runs/{run.name}.json", note=rec["method"].get("note", ""), ci=ci,
                  counts={k: int(m["counts"][k]) for k in ("TP", "FP", "FN", "N_gt", "N_pred")},

@@ -11,7 +11,7 @@ import zlib
 
 from mvbench.leaderboard.boards import BoardSet, Entry
 from mvbench.leaderboard.rows import uses_ground_truth
-from mvbench.leaderboard.render import METRIC_NAMES, by_board, data_hash
+from mvbench.leaderboard.render import by_board, data_hash, metric_title
 
 HASH_KEY = "mvbench-data-sha256"
 COLOURS = {"quoted": "#8aa6dc", "computed": "#f0a640"}
@@ -63,11 +63,11 @@ def render_chart(boards: BoardSet, entries: list[Entry], metric: str, selected: 
             ax.set_axisbelow(True)
             for side in ("top", "right"):
                 ax.spines[side].set_visible(False)
-        axes[-1].set_xlabel(f"{METRIC_NAMES[metric]} (%)")
+        axes[-1].set_xlabel(f"{metric_title(metric)} (%)")
         fig.legend(handles=[Patch(color=COLOURS["quoted"], label="quoted (MvCHM paper, Table 1)"),
                             Patch(color=COLOURS["computed"], label="computed by mvbench (bars: CI)")],
                    loc="upper right", fontsize=8, frameon=False, ncol=2)
-    fig.suptitle(f"{METRIC_NAMES[metric]} by board", x=0.02, ha="left", fontsize=11)
+    fig.suptitle(f"{metric_title(metric)} by board", x=0.02, ha="left", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None,

@@ -7,7 +7,8 @@ from typing import Sequence
 from mvbench.errors import FormatError, UsageError
 from mvbench.leaderboard.boards import (BoardSet, Entry, board_mismatches, load_boards, load_published,
                                         normalise_dataset, run_entry)
-from mvbench.leaderboard.records import METRICS, Run, load_runs
+from mvbench.evaluation.metrics import BOARD_METRICS as METRICS
+from mvbench.leaderboard.records import Run, load_runs
 
 DEFAULT_DIR = Path("leaderboard")
 CHART = "leaderboard.png"

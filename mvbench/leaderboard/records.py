@@ -24,14 +24,12 @@ from pathlib import Path
 from typing import Any
 
 from mvbench.errors import FormatError
-from mvbench.evaluation.metrics import COMPAT_MODES, METRICS
+from mvbench.evaluation.metrics import COMPAT_MODES, METRICS, metric_table
+from mvbench.leaderboard.derived import check_metrics
 
 RUN_FORMAT = "mvbench-leaderboard-run/1"
 COUNTS = ("TP", "FP", "FN", "N_gt", "N_pred")
 MODES = COMPAT_MODES
-#: metrics may be written rounded; a value further than this (percentage points) from what the
-#: counts give is an inconsistent (edited) result
-TOLERANCE = 0.006
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9._-]{0,99}$")
 
 
@@ -156,7 +154,10 @@ def validate_result(result: Any, path: Path) -> None:
         if isinstance(frames, int) and frames <= 0:
             raise FormatError(f"field '{p}.frames' must be positive, found {frames}", path)
         met = {}
-        for k in METRICS:
+        for entry in metric_table("detection"):
+            k = entry.name
+            if not entry.required and k not in (m.get("metrics") or {}):
+                continue                  # a metric added after this record was written
             v = _get(result, f"{p}.metrics.{k}", path)
             if v is not None:
                 if not isinstance(v, num) or isinstance(v, bool):
@@ -170,7 +171,7 @@ def validate_result(result: Any, path: Path) -> None:
         if cnt["TP"] + cnt["FP"] != cnt["N_pred"] or cnt["TP"] + cnt["FN"] != cnt["N_gt"]:
             raise FormatError(f"method {name!r}: counts do not add up (TP+FP must equal N_pred and "
                               f"TP+FN must equal N_gt; found {cnt})", path)
-        _check_metrics(name, met, cnt, compat, path)
+        check_metrics(name, met, cnt, compat, path)
         ci = _get(result, f"{p}.ci", path, (dict,), optional=True)
         for k, v in (ci or {}).items():
             if k not in METRICS or v == [None, None]:
@@ -178,31 +179,6 @@ def validate_result(result: Any, path: Path) -> None:
             if (not isinstance(v, list) or len(v) != 2 or not all(isinstance(x, num) for x in v)
                     or not all(math.isfinite(x) for x in v) or v[0] > v[1]):
                 raise FormatError(f"field '{p}.ci.{k}' should be [low, high] with low <= high, found {v!r}", path)
-
-
-def _check_metrics(name: str, met: dict, cnt: dict, compat: str, path: Path) -> None:
-    tp, fp, fn, n = cnt["TP"], cnt["FP"], cnt["FN"], cnt["N_gt"]
-    expect = {
-        "MODA": 100.0 * (1 - (fp + fn) / n) if n else None,
-        "precision": 100.0 * tp / (tp + fp) if tp + fp else None,
-        "recall": 100.0 * tp / n if n else None,
-    }
-    for k, e in expect.items():
-        if e is None or met[k] is None:
-            if met[k] is None and e is not None and not (compat == "pyeval" and e <= 0):
-                raise FormatError(f"method {name!r}: {k} is null but its counts give {e:.4f}", path)
-            continue
-        ok = abs(met[k] - e) <= TOLERANCE
-        if compat == "pyeval" and e <= 0:  # the Python reference clamps non-positive results to 0
-            ok = ok or abs(met[k]) <= TOLERANCE
-        if not ok:
-            raise FormatError(f"method {name!r}: {k} is {met[k]:.4f} but its counts give {e:.4f} "
-                              "(edited by hand?)", path, hint="re-run `mvbench eval --json`")
-    if met["MODP"] is None:
-        if tp:
-            raise FormatError(f"method {name!r}: MODP is null although there are {tp} matches", path)
-    elif not 0 <= met["MODP"] <= 100 + TOLERANCE:
-        raise FormatError(f"method {name!r}: MODP {met['MODP']} is outside 0..100", path)
 
 
 # ---------------------------------------------------------------------------------------------

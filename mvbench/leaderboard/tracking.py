@@ -19,13 +19,13 @@ none are listed today (docs/leaderboard.md says what was searched).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
 from mvbench.errors import FormatError, OutputExistsError, UsageError
-from mvbench.leaderboard.records import (NAME_RE, TOLERANCE, _get, check_free_text, read_json, record_sha256,
+from mvbench.leaderboard.derived import check_track_metrics
+from mvbench.leaderboard.records import (NAME_RE, _get, check_free_text, read_json, record_sha256,
                                          sha256_json, slug)
 from mvbench.leaderboard.text import code, md, one_line
 from mvbench.leaderboard.rows import IMAGES, NOT_STATED, ORACLE_TEXT, oracle_title, split_sections
@@ -116,17 +116,7 @@ def validate_track_result(result: Any, path: Path) -> None:
             _get(m, key, path, kinds)
         for key in ("name", "file"):
             one_line(m[key], f"field 'methods.{i}.{key}'", path)
-        c, met = m["counts"], m["metrics"]
-        try:
-            n = c["num_objects"]
-            mota = 100 * (1 - (c["num_misses"] + c["num_switches"] + c["num_false_positives"]) / n)
-            idf1 = 100 * 2 * c["IDTP"] / (n + c["num_predictions"])
-        except (KeyError, TypeError, ZeroDivisionError):
-            raise FormatError(f"method {m['name']!r}: counts lack the CLEAR / identity totals", path) from None
-        for k, v in (("MOTA", mota), ("IDF1", idf1)):
-            if not isinstance(met.get(k), (int, float)) or not math.isclose(met[k], v, abs_tol=TOLERANCE):
-                raise FormatError(f"method {m['name']!r}: {k} is {met.get(k)!r} but its counts give {v:.4f} "
-                                  "(edited by hand?)", path)
+        check_track_metrics(m, path)
 
 
 def board_mismatches(board: dict, result: dict, m: dict) -> list[str]:

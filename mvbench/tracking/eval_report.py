@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import math
 
+from mvbench.evaluation.metrics import MetricNames
 from mvbench.tracking.metrics import METRIC_KEYS
 
 #: Columns of the table on the terminal (all keys are in the JSON and CSV).
-TABLE_KEYS = ("MOTA", "MOTP", "IDF1", "IDP", "IDR", "IDSW", "Frag", "MT", "PT", "ML", "HOTA", "DetA", "AssA",
-              "LocA", "MODA", "MODP")
+TABLE_KEYS = MetricNames("tracking", "table")
 #: Keys shown with their interval when the bootstrap ran.
-TABLE_CI_KEYS = ("IDF1", "HOTA", "MOTA")
+TABLE_CI_KEYS = MetricNames("tracking", "ci_shown")
 PER_FRAME_COLUMNS = ("frame", "gt", "pred", "matches", "switches", "misses", "false_positives", "dist_sum")
 
 

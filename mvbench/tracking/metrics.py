@@ -15,6 +15,7 @@ import numpy as np
 
 from mvbench.errors import UsageError
 from mvbench.evaluation.matching import candidate_pairs, max_matching_min_cost
+from mvbench.evaluation.metrics import TRACK_METRICS, tracking_metrics
 from mvbench.tracking.clear import FrameData, clear_counts, clear_events, per_frame_counts
 from mvbench.tracking.hota import hota
 from mvbench.tracking.tracks import as_tracks
@@ -22,8 +23,8 @@ from mvbench.tracking.tracks import as_tracks
 #: The field's tracking radius (EarlyBird, TrackTacular: a 1 m gate), metres.
 DEFAULT_RADIUS = 1.0
 
-METRIC_KEYS = ("MOTA", "MOTP", "MOTP_m", "IDF1", "IDP", "IDR", "IDSW", "Frag", "MT", "PT", "ML",
-               "HOTA", "DetA", "AssA", "LocA", "MODA", "MODP", "precision", "recall")
+#: the stable metric keys (the tracking entries of the metric table, mvbench.evaluation.metrics)
+METRIC_KEYS = TRACK_METRICS
 
 
 @dataclass
@@ -36,17 +37,6 @@ class TrackScore:
     frames: np.ndarray
     hota_alpha: dict = field(default_factory=dict)
     per_frame: dict = field(default_factory=dict)
-
-
-def _div(a, b) -> float:
-    return float(a) / float(b) if b else float("nan")
-
-
-def _accuracy(errors, n_gt) -> float:
-    """100 (1 - errors / GT) as MODA in ``mvbench eval``: -inf for errors without GT, NaN for 0/0."""
-    if n_gt == 0:
-        return float("-inf") if errors else float("nan")
-    return 100 * (1 - errors / n_gt)
 
 
 def _cut(df, frames: np.ndarray, keep_order: bool):
@@ -186,17 +176,9 @@ def score_tracks(gt, pred, radius: float = DEFAULT_RADIUS, frames=None) -> Track
     ids = identity(fd)
     h = hota(fd, radius)
     det = detection(fd, radius)
-    n_gt, n_pr = c["num_objects"], c["num_predictions"]
-    motp_m = _div(c["dist_sum"], c["num_detections"])
-    m = {"MOTA": _accuracy(c["num_misses"] + c["num_switches"] + c["num_false_positives"], n_gt),
-         "MOTP": 100 * (1 - motp_m / radius), "MOTP_m": motp_m,
-         "IDF1": 100 * _div(2 * ids["IDTP"], n_gt + n_pr), "IDP": 100 * _div(ids["IDTP"], n_pr),
-         "IDR": 100 * _div(ids["IDTP"], n_gt), "IDSW": c["num_switches"], "Frag": c["num_fragmentations"],
-         "MT": c["mostly_tracked"], "PT": c["partially_tracked"], "ML": c["mostly_lost"],
-         "HOTA": 100 * h["HOTA"], "DetA": 100 * h["DetA"], "AssA": 100 * h["AssA"], "LocA": 100 * h["LocA"],
-         "MODA": _accuracy(det["FN"] + det["FP"], n_gt), "MODP": 100 * _div(det["sim"], det["TP"]),
-         "precision": 100 * _div(c["num_detections"], c["num_detections"] + c["num_false_positives"]),
-         "recall": 100 * _div(c["num_detections"], n_gt)}
+    m = tracking_metrics({**c, **ids, "det_TP": det["TP"], "det_FP": det["FP"], "det_FN": det["FN"],
+                          "det_sim": det["sim"], "radius": radius,
+                          **{"hota_" + k: h[k] for k in ("HOTA", "DetA", "AssA", "LocA")}})
     counts = {**{k: v for k, v in c.items() if k != "dist_sum"}, **ids, "det_TP": det["TP"],
               "det_FP": det["FP"], "det_FN": det["FN"], "frames": int(fd.frames.size)}
     alpha = {k: h[k].tolist() for k in ("HOTA_a", "DetA_a", "AssA_a", "LocA_a")}

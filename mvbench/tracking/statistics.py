@@ -32,22 +32,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.metrics import MetricNames, resampled_tracking_metrics
 from mvbench.evaluation.statistics import CHUNK, _weights, p_better, percentile_ci
 
 #: Annotated frames per block (5 s of Wildtrack): 96-97 % of Wildtrack's GT rows lie on tracks at
 #: least this long (``python tools/track_block.py``), so most identities cross no block edge.
 DEFAULT_BLOCK = 10
 #: Metrics that get an interval (ratios and MOTP_m; the counts IDSW, Frag, MT/PT/ML get none).
-CI_KEYS = ("MOTA", "MOTP", "MOTP_m", "IDF1", "IDP", "IDR", "HOTA", "DetA", "AssA", "LocA",
-           "MODA", "MODP", "precision", "recall")
+CI_KEYS = MetricNames("tracking", "ci")
 #: Metrics recomputed per resample (a global id assignment, HOTA's global association): their
 #: resamples lean above the point estimate, so their intervals are shifted back by the lean
 #: (:func:`shifted_ci`; docs/tracking.md, "Intervals").
-SHIFTED_KEYS = ("IDF1", "IDP", "IDR", "HOTA", "DetA", "AssA", "LocA")
+SHIFTED_KEYS = MetricNames("tracking", "shifted")
+#: Metrics that are weighted sums of the per-frame table (the other interval metrics are recomputed)
+SUMMED_KEYS = MetricNames("tracking", "summed")
 #: How the intervals are made, as recorded in a report's ``bootstrap.interval``.
-INTERVAL = "percentile; IDF1, IDP, IDR, HOTA, DetA, AssA, LocA shifted by the resamples' lean"
+INTERVAL = "percentile; " + ", ".join(SHIFTED_KEYS) + " shifted by the resamples' lean"
 #: Metrics compared pairwise: P(A > B) over the paired resamples.
-COMPARE_KEYS = ("MOTA", "IDF1", "HOTA")
+COMPARE_KEYS = MetricNames("tracking", "compared")
 #: Columns of the per-frame table (counts of the whole evaluation, frame by frame).
 FRAME_COLUMNS = ("frame", "gt", "pred", "matches", "switches", "misses", "false_positives", "dist_sum",
                  "det_tp", "det_sim", "idtp")
@@ -87,27 +89,15 @@ def prepare_method(gt, pred, radius: float, frames) -> Prepared:
     return Prepared(fd, score, score.radius, table, matches(fd, score.radius), pairs)
 
 
-def _ratio(a, b):
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(b > 0, a / np.where(b > 0, b, 1), np.nan)
-
-
-def _accuracy(errors, n_gt):
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(n_gt > 0, 100 * (1 - errors / np.where(n_gt > 0, n_gt, 1)),
-                        np.where(errors > 0, -np.inf, np.nan))
-
-
 def summed_metrics(p: Prepared, w: np.ndarray) -> dict[str, np.ndarray]:
     """CLEAR MOT and MODA/MODP of every resample (rows of ``w``): weighted per-frame sums."""
     t = {k: np.asarray(w, np.float64) @ np.asarray(p.table[k], np.float64) for k in FRAME_COLUMNS[1:]}
-    det = t["matches"] + t["switches"]
-    motp_m = _ratio(t["dist_sum"], det)
-    return {"MOTA": _accuracy(t["misses"] + t["switches"] + t["false_positives"], t["gt"]),
-            "MOTP": 100 * (1 - motp_m / p.radius), "MOTP_m": motp_m,
-            "MODA": _accuracy((t["gt"] - t["det_tp"]) + (t["pred"] - t["det_tp"]), t["gt"]),
-            "MODP": 100 * _ratio(t["det_sim"], t["det_tp"]),
-            "precision": 100 * _ratio(det, det + t["false_positives"]), "recall": 100 * _ratio(det, t["gt"])}
+    counts = {"num_objects": t["gt"], "num_predictions": t["pred"], "num_misses": t["misses"],
+              "num_switches": t["switches"], "num_false_positives": t["false_positives"],
+              "num_detections": t["matches"] + t["switches"], "dist_sum": t["dist_sum"], "radius": p.radius,
+              "det_TP": t["det_tp"], "det_FP": t["pred"] - t["det_tp"], "det_FN": t["gt"] - t["det_tp"],
+              "det_sim": t["det_sim"]}
+    return resampled_tracking_metrics(counts, SUMMED_KEYS)
 
 
 def recomputed_metrics(p: Prepared, w: np.ndarray, exact_hota: bool = True) -> dict[str, float]:
@@ -120,9 +110,9 @@ def recomputed_metrics(p: Prepared, w: np.ndarray, exact_hota: bool = True) -> d
     n_gt, n_pr = float(w @ p.table["gt"]), float(w @ p.table["pred"])
     idtp = identity(p.fd, weights=w, pairs=p.id_pairs)["IDTP"]
     h = hota(p.fd, p.radius, weights=w, fixed=None if exact_hota else p.hota_matches)
-    return {"IDF1": 100 * _div(2 * idtp, n_gt + n_pr), "IDP": 100 * _div(idtp, n_pr),
-            "IDR": 100 * _div(idtp, n_gt), "HOTA": 100 * h["HOTA"], "DetA": 100 * h["DetA"],
-            "AssA": 100 * h["AssA"], "LocA": 100 * h["LocA"]}
+    counts = {"IDTP": idtp, "num_objects": n_gt, "num_predictions": n_pr,
+              **{"hota_" + k: h[k] for k in ("HOTA", "DetA", "AssA", "LocA")}}
+    return {k: float(v) for k, v in resampled_tracking_metrics(counts, SHIFTED_KEYS).items()}
 
 
 def circular_weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:
@@ -135,10 +125,6 @@ def circular_weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:
     idx = ((starts[:, :, None] + np.arange(block)[None, None, :]) % n_frames).reshape(k, -1)[:, :n_frames]
     idx = idx + (np.arange(k) * n_frames)[:, None]
     return np.bincount(idx.ravel(), minlength=k * n_frames).reshape(k, n_frames).astype(np.float64)
-
-
-def _div(a, b) -> float:
-    return float(a) / float(b) if b else float("nan")
 
 
 def resample(preps: list[Prepared], n_boot: int, seed: int = 0, block: int = DEFAULT_BLOCK,
@@ -160,7 +146,7 @@ def resample(preps: list[Prepared], n_boot: int, seed: int = 0, block: int = DEF
         w = (circular_weights if circular else _weights)(rng, n_frames, k, block)
         for q, o in zip(preps, out):
             s = summed_metrics(q, w)
-            for key in ("MOTA", "MOTP", "MOTP_m", "MODA", "MODP", "precision", "recall"):
+            for key in SUMMED_KEYS:
                 o[key][lo:lo + k] = s[key]
             for r in range(k):
                 for key, v in recomputed_metrics(q, w[r], mode == "exact").items():
