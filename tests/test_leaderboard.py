@@ -175,6 +175,12 @@ def test_cli_renders_checks_and_rejects_unknown_board(tmp_path, data_env):
     assert "## Wildtrack*" in text and "## Wildtrack (no mask)" in text and "## MultiviewX" not in text
     assert "best first by **recall**" in text
     r = run("check")
-    assert r.returncode == 0 and "up to date" in r.stdout, r.stderr
+    import importlib.util
+    if importlib.util.find_spec("matplotlib") is not None:
+        assert r.returncode == 0 and "up to date" in r.stdout, r.stderr
+    else:   # the core install verifies every run but cannot redraw leaderboard.png: it says so, exit 2
+        assert r.returncode == 2 and "1 problem(s)" in r.stderr, r.stderr
+        assert 'leaderboard.png: cannot be compared with a fresh drawing: matplotlib is not installed (pip install ' \
+            '"mvbench[images]")' in r.stderr
     r = run("--dataset", "kitti", "--out", str(tmp_path))
     assert r.returncode == 2 and "matches no board" in r.stderr and len(r.stderr.strip().splitlines()) == 1

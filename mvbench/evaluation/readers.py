@@ -93,6 +93,7 @@ def _read_csv(p: Path) -> RawTable:
 
     import pandas as pd
 
+    from mvbench.evaluation.textparse import pandas_float_options
     from mvbench.fileio import check_line_lengths, read_bytes
 
     data = read_bytes(p, "detection file")
@@ -100,7 +101,8 @@ def _read_csv(p: Path) -> RawTable:
     try:
         with warnings.catch_warnings():          # a row longer than the header would lose fields
             warnings.simplefilter("error", pd.errors.ParserWarning)
-            df = pd.read_csv(io.BytesIO(data), comment="#", skipinitialspace=True, index_col=False)
+            df = pd.read_csv(io.BytesIO(data), comment="#", skipinitialspace=True, index_col=False,
+                             **pandas_float_options())
     except pd.errors.ParserWarning:
         line, n_head, n_row = _row_wider_than_header(data)
         raise FormatError(f"{n_row} fields where the header has {n_head}", p, line,

@@ -108,6 +108,16 @@ def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.
     return out
 
 
+def pandas_float_options() -> dict:
+    """``read_csv`` options that make pandas parse floats correctly rounded (as Python and numpy
+    do): pandas < 2's default C converter is off by one unit in the last place on about one token
+    in ten (long decimals, integers from 2^53 on); its round-trip converter is exact. pandas >= 2
+    is exact by default (and pandas 3 deprecates the option)."""
+    import pandas as pd
+
+    return {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 2 else {}
+
+
 def _parse_pandas(data) -> np.ndarray | None:
     """pandas' C parser (faster than :func:`_parse_fast`, used only when pandas is loaded).
 
@@ -117,7 +127,8 @@ def _parse_pandas(data) -> np.ndarray | None:
 
     for sep in (" ", r"\s+"):
         try:
-            df = pd.read_csv(io.BytesIO(data) if isinstance(data, bytes) else data, sep=sep, header=None, dtype=np.float64, engine="c")
+            df = pd.read_csv(io.BytesIO(data) if isinstance(data, bytes) else data, sep=sep, header=None,
+                             dtype=np.float64, engine="c", **pandas_float_options())
         except pd.errors.EmptyDataError:
             return np.zeros((0, 0))
         except (ValueError, pd.errors.ParserError, UnicodeDecodeError):

@@ -90,7 +90,7 @@ def chart_differs(committed: bytes, boards, entries) -> str | None:
     try:
         fresh = render_chart(boards, entries, "MODA", boards.ids())
     except ImportError:
-        return "cannot be compared with a fresh drawing: matplotlib is not installed"
+        return 'cannot be compared with a fresh drawing: matplotlib is not installed (pip install "mvbench[images]")'
     if committed == fresh:
         return None
     return None if same_picture(committed, fresh) else "is not a drawing of the current data (its pixels differ from a fresh rendering)"

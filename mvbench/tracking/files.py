@@ -17,6 +17,7 @@ from __future__ import annotations
 import io
 import json
 import re
+import warnings
 from decimal import Decimal
 from pathlib import Path
 
@@ -93,10 +94,12 @@ def _integer_columns(body: str, a: np.ndarray, cols: dict, path, lines) -> dict:
     if a.shape[0] == 0:
         return {name: np.zeros(0, np.int64) for name in cols}
     try:
-        ints = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
-                          usecols=list(cols.values()))
+        with warnings.catch_warnings():       # numpy < 2 parses "1.5" or 2^64 through a float
+            warnings.simplefilter("error", DeprecationWarning)
+            ints = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
+                              usecols=list(cols.values()))
         return {name: ints[:, j] for j, name in enumerate(cols)}
-    except (ValueError, OverflowError):
+    except (ValueError, OverflowError, DeprecationWarning):
         pass
     rows = [ln for ln in body.split("\n") if ln.strip()]
     if len(rows) != a.shape[0]:
