@@ -132,7 +132,8 @@ def test_scored_file_gets_ap_map_curve_oracle_and_unknown_protocol(scored_files)
 def test_fixed_threshold_metrics_are_strict_evaluate_of_the_kept_predictions(scored_files, wildtrack):
     rep = _doc(scored_files / "test.csv", threshold=0.4)
     m = rep.methods[0]
-    df = pd.read_csv(scored_files / "test.csv")
+    from mvbench.evaluation.textparse import pandas_float_options
+    df = pd.read_csv(scored_files / "test.csv", **pandas_float_options())     # floats as mvbench reads them
     want = evaluate(wildtrack.ground_truth("test"), df[df.score >= 0.4], frames=wildtrack.split("test"))
     assert m.result.counts == want.counts and m.result.metrics == want.metrics
     d = rep.document()["methods"][0]
