@@ -1,4 +1,4 @@
-"""Issue 15 item 6 (baseline): a model trained on too little data validates at MODA 0 with no
+"""Baseline: a model trained on too little data validates at MODA 0 with no
 detection at any threshold; `baseline train` keeps it as model.pt and says so loudly, and
 `baseline predict` warns when its checkpoint never detected anything (tiny config)."""
 from __future__ import annotations

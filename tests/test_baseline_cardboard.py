@@ -62,7 +62,7 @@ CAM = look_at([0.0, 0.0, 3.0], [0.0, 10.0, 0.0])
 
 @pytest.mark.parametrize("depth", ["plane", "rows"])
 def test_cardboard_of_a_true_box_lies_on_the_true_vertical_plane(depth):
-    """The issue's geometry test. 'plane' is exact anywhere in the image; the reference 'rows'
+    """The geometry test. 'plane' is exact anywhere in the image; the reference 'rows'
     depth (constant across the box width) is exact only on the image's centre column, so it is
     checked for people within 4 degrees of the optical axis (its off-axis error is documented)."""
     rng = np.random.default_rng(1)

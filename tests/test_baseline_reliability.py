@@ -1,4 +1,4 @@
-"""Issue 11 for `mvbench baseline train|predict`: bad input is one line on stderr and exit 2,
+"""Reliability of `mvbench baseline train|predict`: bad input is one line on stderr and exit 2,
 never a traceback or a hang; outputs go through mvbench.fileio (special files refused)."""
 from __future__ import annotations
 

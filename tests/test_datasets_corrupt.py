@@ -1,5 +1,5 @@
-"""Corrupt or incomplete dataset folders are refused at load, naming the file and the record
-(issue 11 items 4, 5, 6, 7): never a silently different ground truth, never a traceback, never a hang."""
+"""Corrupt or incomplete dataset folders are refused at load, naming the file and the record:
+never a silently different ground truth, never a traceback, never a hang."""
 from __future__ import annotations
 
 import contextlib

@@ -32,7 +32,7 @@ def test_demo_prints_the_four_metrics_with_confidence_intervals(ran):
     doc = json.loads((out / "eval.json").read_text())
     assert {m["name"] for m in doc["methods"]} == set(default_methods())
     for m in doc["methods"]:
-        # the demo's CSVs carry a score: mvbench eval adds AP and mAP (issue 13, docs/scored.md)
+        # the demo's CSVs carry a score: mvbench eval adds AP and mAP (docs/scored.md)
         assert set(m["metrics"]) == {"MODA", "MODP", "precision", "recall", "AP", "AP@0.25", "AP@0.5", "AP@1", "mAP"}
         assert m["threshold"]["protocol"] == "unknown"
         assert m["ci"]["MODA"][0] <= m["metrics"]["MODA"] <= m["ci"]["MODA"][1]

@@ -209,7 +209,7 @@ def test_csv_and_json_round_trip_any_table(tmp_path_factory, rows):
     np.testing.assert_allclose(b.to_numpy(float), a.to_numpy(float))
 
 
-# ---- reliability (issue 11 items 4, 7, 9) ----------------------------------------------------
+# ---- reliability ----------------------------------------------------------------------
 def test_a_fifo_as_detections_or_mapping_is_an_error_not_a_hang(tmp_path):
     import os
     fifo = tmp_path / "d.csv"

@@ -1,4 +1,4 @@
-"""Issue 15 item 2: the compat modes solve all frames at once where the reference's matching is
+"""The compat modes solve all frames at once where the reference's matching is
 certain, and frame by frame (scipy's algorithm, Hungarian.m's padding) elsewhere; results must
 be identical to solving every frame with the reference's own solver, and no scipy import."""
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Issue 15 item 1: in --compat pyeval / matlab, prediction frames with no GT at all are scored as
-MVDet's evaluators score them, by default, with a warning; strict keeps refusing them.
+"""In --compat pyeval / matlab, prediction frames with no GT at all are scored as MVDet's
+evaluators score them, by default, with a warning; strict keeps refusing them.
 
 The reference behaviour (read in hou-yz/MVDet ``pyeval/evaluateDetection.py`` + ``CLEAR_MOD_HUN.py``
 and ``motchallenge-devkit/evaluateDetection.m`` + ``utils/CLEAR_MOD_HUN.m``), restated here as a

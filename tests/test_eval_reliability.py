@@ -1,4 +1,4 @@
-"""Issue 11 regressions of `mvbench eval`: no traceback, no hang, no silent wrong number, and a weak
+"""Reliability regressions of `mvbench eval`: no traceback, no hang, no silent wrong number, and a weak
 method is scorable. Each test is named after what it guards."""
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def _no_traceback(err):
     assert "Traceback" not in err and "RuntimeWarning" not in err, err
 
 
-# ---- item 1: a weak method against a dataset's GT (pandas 3 has DataFrame.select) -------------------
+# ---- a weak method against a dataset's GT (pandas 3 has DataFrame.select) -------------------
 def test_weak_method_against_dataset_annotations_is_scored_not_a_keyerror(tmp_path, capsys, demo, wt):
     p = _shifted(demo / "test-demo.txt", tmp_path / "shifted.txt")
     code, out, err = run(["eval", p, "--root", wt, "--bootstrap", "0", "--json", tmp_path / "r.json"], capsys)
@@ -98,7 +98,7 @@ def test_no_select_duck_typing_in_the_evaluation_package():
         assert 'hasattr(df, "select")' not in f.read_text() and ".select(" not in f.read_text(), f
 
 
-# ---- item 3: outputs -----------------------------------------------------------------------------
+# ---- outputs ------------------------------------------------------------------------------------
 def test_json_dash_writes_the_document_to_stdout_and_no_file_named_dash(tmp_path, capsys, demo, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code, out, err = run(["eval", demo / "test-demo.txt", "--gt", demo / "gt-demo.txt", "--bootstrap", "0",
@@ -169,7 +169,7 @@ def test_python_callers_get_the_same_output_files(tmp_path, demo):
                        json_out=str(tmp_path / "r.json"))             # exists, no force
 
 
-# ---- item 4: inputs ------------------------------------------------------------------------------
+# ---- inputs -------------------------------------------------------------------------------------
 def test_fifo_as_prediction_input_is_an_error_not_a_hang(tmp_path, demo):
     fifo = tmp_path / "pred.txt"
     os.mkfifo(fifo)
@@ -218,7 +218,7 @@ def test_unreadable_entry_in_a_folder_of_methods_is_an_error_naming_it(tmp_path,
     assert code == 2 and "b.txt" in err
 
 
-# ---- item 7: no traceback --------------------------------------------------------------------------
+# ---- no traceback ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("line", ["1800 1e308 5", "1800 1e300 1e300", "1800 -1e300 1e300"])
 @pytest.mark.parametrize("mode", ["strict", "pyeval", "matlab"])
 def test_huge_coordinates_do_not_overflow_the_spatial_hash(tmp_path, capsys, demo, line, mode):
@@ -272,7 +272,7 @@ def test_no_numpy_runtime_warning_from_eval_on_degenerate_inputs(tmp_path, demo,
                                mask="default")
 
 
-# ---- item 9: stricter parsers --------------------------------------------------------------------
+# ---- stricter parsers ---------------------------------------------------------------------------
 @pytest.mark.parametrize("text", ["1_800 10 20\n", "1800 1_0 20\n"])
 def test_underscore_digit_grouping_is_not_a_number(tmp_path, text):
     from mvbench import read_detections
@@ -346,7 +346,7 @@ def test_integer_too_large_for_a_float_in_json_is_a_format_error(tmp_path):
         read_detections(p)
 
 
-# ---- issue 12: one BEV plot, the API is the CLI ----------------------------------------------------
+# ---- one BEV plot, the API is the CLI ----------------------------------------------------
 def test_one_bev_plot_the_demo_draws_with_evaluations_plot_frame():
     import inspect
 

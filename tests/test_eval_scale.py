@@ -1,4 +1,4 @@
-"""Issue 11 item 10 (scale): the memory- and time-saving paths of strict matching give the same
+"""Scale: the memory- and time-saving paths of strict matching give the same
 pairs, matches and counts as the plain ones."""
 import numpy as np
 import pytest

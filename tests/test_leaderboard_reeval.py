@@ -1,6 +1,6 @@
 """`leaderboard add` / `check` re-run the recorded evaluation: numbers it never recomputed are refused.
 
-The attack of issue 11 item 2: counts edited consistently (TP + 50, FP - 50, FN - 50; MODA,
+The attack: counts edited consistently (TP + 50, FP - 50, FN - 50; MODA,
 precision and recall recomputed; CIs widened) pass every self-consistency check, so only a fresh
 evaluation of the hashed prediction file catches them.
 """
@@ -38,7 +38,7 @@ def strict_result(tmp_path_factory) -> Path:
 def _attack(result: dict) -> dict:
     """Counts edited consistently, metrics recomputed from them, CIs widened to hold the new values.
 
-    TP + d, FP - d, FN - d with d = 50 (the issue's) or fewer when FP or FN is smaller.
+    TP + d, FP - d, FN - d with d = 50 or fewer when FP or FN is smaller.
     """
     m = result["methods"][0]
     c = m["counts"]

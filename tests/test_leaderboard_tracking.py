@@ -107,7 +107,7 @@ def test_tracking_boards_render_below_detection_in_the_committed_readme():
 
 # ---------------------------------------------------------------------------------------------
 # inputs: what the tracked detections were made from; runs fed ground truth ranked apart
-# (the detection boards' rule, issue 15 item 6, with the same helpers: mvbench.leaderboard.rows)
+# (the detection boards' rule, with the same helpers: mvbench.leaderboard.rows)
 # ---------------------------------------------------------------------------------------------
 def _tracking_board_text(text: str, title: str) -> str:
     tracking = text[text.index("\n# Tracking\n"):]

@@ -1,5 +1,5 @@
-"""Masks: impossible cells and malformed or escaping .mask.json files are clean errors (issue 11
-items 7, 9): no ZeroDivisionError, no 322 GiB allocation, no file outside the mask's folder."""
+"""Masks: impossible cells and malformed or escaping .mask.json files are clean errors:
+no ZeroDivisionError, no 322 GiB allocation, no file outside the mask's folder."""
 from __future__ import annotations
 
 import json

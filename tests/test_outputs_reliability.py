@@ -1,5 +1,5 @@
 """Outputs never replace inputs or each other, every output is checked before any is written,
-folders are replaced only when mvbench made them, and numeric options have bounds (issue r3).
+folders are replaced only when mvbench made them, and numeric options have bounds.
 
 Each class of defect is one parametrized test: every command's output options against every
 input it reads, with and without --force; the bytes of the inputs are compared afterwards.

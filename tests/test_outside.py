@@ -281,7 +281,7 @@ def test_wildtrack_result_loads_as_wildtrack_plus(wildtrack, tmp_path):
     rep = main_report(root, det)
     assert rep["totals"]["outside"] == 0
     out = root / "annotations_positions_outside"
-    # issue 15: Wildtrack+ files are <frame>_all.json (cm), the name MvCHM's Wildtrack loader opens
+    # Wildtrack+ files are <frame>_all.json (cm), the name MvCHM's Wildtrack loader opens
     assert sorted(p.name for p in out.glob("*.json")) == ["00000000_all.json", "00000005_all.json", REPORT_NAME]
     ds = load_dataset(root)
     assert ds.kind == "wildtrack+" and ds.outside(0) == [] and ds.outside(5) == []

@@ -1,5 +1,5 @@
 """annotate-outside's Python API checks what its CLI checks, and odd inputs never leak a
-traceback or a numpy warning (issue 11 items 4 and 7, issue 12 item 3)."""
+traceback or a numpy warning."""
 from __future__ import annotations
 
 import ast
@@ -112,7 +112,7 @@ def test_detections_convert_takes_the_category_as_typed(scene, tmp_path):
         detections_convert(res, tmp_path / "d.csv", fmt="coco", category="people")
 
 
-# ---- structure (issue 12) ---------------------------------------------------------------------
+# ---- structure: imports and sizes -----------------------------------------------------------
 def _modules():
     return sorted((PKG / "outside").glob("*.py")) + sorted((PKG / "views").glob("*.py"))
 

@@ -1,4 +1,4 @@
-"""Wildtrack+ files as MvCHM's own Wildtrack loader reads them (issue 15 item 3).
+"""Wildtrack+ files as MvCHM's own Wildtrack loader reads them.
 
 MvCHM's loader (Jiahao-Ma/MvCHM, lib/data/wildtrack.py, ``load_outside=True``), as read there and
 restated below in our own words: for every file ``annotations_positions/<stem>.json`` (sorted by

@@ -1,4 +1,5 @@
-"""Issue 6's acceptance figures on a set written by `mvbench synth` (truth = its outside files)."""
+"""annotate-outside's acceptance figures (precision and recall at 0.3 m, docs/outside.md) on a
+set written by `mvbench synth` (truth = its outside files)."""
 import numpy as np
 import pytest
 

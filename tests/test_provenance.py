@@ -1,5 +1,5 @@
-"""Nothing shipped points outside the repository (issue 15 item 5), and the leaderboard's rows say
-what each method was given and merge modes that agree (item 6)."""
+"""Nothing shipped points outside the repository, and the leaderboard's rows say what each
+method was given and merge modes that agree."""
 from __future__ import annotations
 
 import json
@@ -172,7 +172,7 @@ def test_add_records_paths_under_mvbench_data_and_check_expands_them(tmp_path, m
 
 
 # ---------------------------------------------------------------------------------------------
-# item 6: one row for identical modes, inputs, runs fed ground truth apart
+# one row for identical modes, inputs, runs fed ground truth apart
 # ---------------------------------------------------------------------------------------------
 def _board_section(text: str, title: str) -> str:
     start = text.index(f"\n## {title}\n")

@@ -1,4 +1,4 @@
-"""Scored detections (issue 13): AP on the ground plane, the strict threshold curve, the threshold protocol."""
+"""Scored detections: AP on the ground plane, the strict threshold curve, the threshold protocol."""
 from __future__ import annotations
 
 import math
@@ -23,7 +23,7 @@ def arr(*points):
     return np.array(points, np.float64).reshape(-1, 2)
 
 
-# ---- an independent, slow AP: the issue's words as loops, exact fractions ------------------
+# ---- an independent, slow AP: the definition as loops, exact fractions ------------------
 def slow_ap(gf, gxy, pf, pxy, ps, radius=0.5):
     order = sorted(range(len(ps)), key=lambda i: (-float(ps[i]), i))
     by_frame = {}

@@ -1,4 +1,4 @@
-"""`mvbench eval` on scored detection files (issue 13): scores travel, AP in the JSON, the threshold
+"""`mvbench eval` on scored detection files: scores travel, AP in the JSON, the threshold
 protocol, the oracle, --plot-curves, the paired comparison at the protocol thresholds, the
 leaderboard's protocol column, and files without scores left exactly as they were."""
 from __future__ import annotations
@@ -44,7 +44,7 @@ def _doc(*preds, **kw):
     return evaluate_files([str(p) for p in preds], root=str(need_data("wildtrack")), **kw)
 
 
-# ---- item 1: scores travel ------------------------------------------------------------------
+# ---- scores travel -------------------------------------------------------------------------
 def test_score_column_reads_the_score_of_a_text_file(scored_files):
     from mvbench.evaluation.formats import read_detections
     df = read_detections(scored_files / "test.txt", "mvdet", score_column=4)
@@ -104,7 +104,7 @@ def test_split_train_val_lives_with_the_splits():
     assert split_train_val(list(range(0, 1800, 5)))[1] == list(range(1620, 1800, 5))
 
 
-# ---- item 2: AP and the protocol in the JSON ----------------------------------------------------
+# ---- AP and the protocol in the JSON ----------------------------------------------------
 def test_unscored_file_json_has_no_scored_keys(scored_files):
     d = _doc(scored_files / "plain.txt").document()
     m = d["methods"][0]
@@ -231,7 +231,7 @@ def test_thin_curve_keeps_the_ends_and_the_oracle():
     assert thin_curve(c, None, n=6000) is c
 
 
-# ---- item 4: the leaderboard's protocol column -------------------------------------------------
+# ---- the leaderboard's protocol column --------------------------------------------------------
 def test_leaderboard_shows_each_computed_runs_protocol():
     from types import SimpleNamespace
 

@@ -1,4 +1,4 @@
-"""mvbench synth --density (issue 15 item 4) and each layout's own outside files (item 3)."""
+"""mvbench synth --density and each layout's own outside files."""
 from __future__ import annotations
 
 import hashlib
@@ -25,7 +25,7 @@ import views_histogram as vh  # noqa: E402
 #: --density existed: synth(OUT, rig=R, frames=3, people=10, outside=4, scale=0.1, seed=7).
 #: (Pinned as raw bytes first; re-pinned with rounded numbers from the same code when a machine
 #: with another CPU's BLAS kernels wrote extrinsics differing in their last bits.)
-#: The outside files are left out: item 3 changed them on purpose (each rig now writes the key
+#: The outside files are left out: they were changed on purpose (each rig now writes the key
 #: spelling and unit its dataset's MvCHM loader reads; tests below check their content).
 BEFORE = {
     "wildtrack": "2e132187625ec78c28e6d61e32fb1db573ee8e611aaac8fc9e1424e44293c526",
@@ -113,7 +113,7 @@ def _real_views_by_split(root):
 def test_the_walk_model_reproduces_the_histogram_of_whichever_split_its_density_is_made_from(wildtrack_real):
     """The generator is faithful to the occupancy it is given: a density made (for this check
     only, never shipped) from the real TEST split's positions gives synthetic people seen by as
-    many cameras as the real test people (the issue's target, TV <= 0.15; measured pooled over 8
+    many cameras as the real test people (the target, TV <= 0.15; measured pooled over 8
     seeds: 0.046), and one made from the train split matches the train split (0.065) -- while
     each is far from the other split (the two real splits are TV 0.387 apart)."""
     real = _real_views_by_split(wildtrack_real)
@@ -201,7 +201,7 @@ def test_shipped_densities_record_their_command_and_train_inputs_and_no_machine_
     assert d.grid.extent == make_rig(name).grid.extent and abs(d.prob.sum() - 1) < 1e-9
 
 
-# ---- item 3: each layout's own outside files ------------------------------------------------------
+# ---- each layout's own outside files -------------------------------------------------------------
 def _mvchm_wildtrack_outsiders(path: Path) -> list[tuple[int, float, float]]:
     """A restatement of MvCHM's Wildtrack loader (lib/data/wildtrack.py, load_outside=True): a list
     of {cam_id, outsiders}; skip an outsider whose four box values are -1; world points in cm go

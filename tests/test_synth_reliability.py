@@ -1,4 +1,4 @@
-"""mvbench synth under hostile use (issue 11): interrupted runs, bad arguments, impossible crowds."""
+"""mvbench synth under hostile use: interrupted runs, bad arguments, impossible crowds."""
 from __future__ import annotations
 
 import json

@@ -1,4 +1,4 @@
-"""Benchmark of `mvbench eval` on a large synthetic field-format pair (issue 3 targets).
+"""Benchmark of `mvbench eval` on a large synthetic field-format pair, against its speed targets.
 
 Generates 5 000 frames x 30 people on the Wildtrack grid (150 000 GT points) and ~150 000
 predictions (GT + 10 cm noise, 5 % missed, 5 % false positives) as `frame gx gy` text, then
@@ -14,7 +14,7 @@ measures, best of ``--repeat`` runs:
 
 With ``--whole`` only the whole command runs (once per ``--repeat``, bootstrap 1000 as a user
 would) and its wall time and peak memory (the child's maximum resident set) are printed: the
-issue-11 scale check is ``--frames 333334 --whole`` (10 M predictions; target < 20 s, < 1.5 GB).
+scale check is ``--frames 333334 --whole`` (10 M predictions; target < 20 s, < 1.5 GB).
 
 Usage: python tools/bench_eval.py [--frames 5000] [--people 30] [--repeat 5] [--keep DIR] [--whole]
 """

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Benchmark the foundation: `import mvbench`, and loading all 400 Wildtrack annotation files +
-building the ground-truth table. Targets (issue 2): import < 0.5 s without torch/cv2/matplotlib;
+building the ground-truth table. Targets: import < 0.5 s without torch/cv2/matplotlib;
 load + ground truth < 1 s. Prints the best of N runs, each in a fresh interpreter.
 
     python tools/bench_load.py [--data tests/data] [--repeat 5]

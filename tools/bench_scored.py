@@ -1,4 +1,4 @@
-"""Benchmark of the scored-detection core (issue 13): AP, mAP and the whole threshold curve, in process.
+"""Benchmark of the scored-detection core: AP, mAP and the whole threshold curve, in process.
 
 Generates 5 000 frames x 30 people on the Wildtrack area (12 m x 36 m, 150 000 GT points) and
 ~150 000 scored predictions (GT + 10 cm noise with scores ~ U(0.3, 1), 5 % missed, 5 % false

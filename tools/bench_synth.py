@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark `mvbench synth`: wall time, CPU time and peak memory of a fresh process.
 
-Default: the issue's target, 40 frames x 7 views (Wildtrack-like rig) at --scale 0.25, which must
+Default: the target case, 40 frames x 7 views (Wildtrack-like rig) at --scale 0.25, which must
 take under 30 s and 2 GiB. The generator runs in a child process so that its peak resident set
 size is measured alone (resource.getrusage(RUSAGE_CHILDREN)). Exit status 1 when a target is
 missed.

@@ -1,4 +1,5 @@
-"""How many cameras see each person: a synthetic set against the real Wildtrack (issue 15 item 4).
+"""How many cameras see each person: a synthetic set against the real Wildtrack
+(the check behind `mvbench synth --density`).
 
     python tools/views_histogram.py SYNTH_SET [--real DATASET_FOLDER]
     python tools/views_histogram.py --fidelity [--real DATASET_FOLDER] [--seeds 8]

@@ -1,4 +1,4 @@
-"""Threshold-free scores of scored detections (issue 13): AP on the ground plane and the threshold curve.
+"""Threshold-free scores of scored detections: AP on the ground plane and the threshold curve.
 
 Inputs are numpy arrays in metres: GT ``frame, xy`` and predictions ``frame, xy, score``.
 Definitions (docs/scored.md):

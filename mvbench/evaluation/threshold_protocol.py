@@ -70,7 +70,7 @@ def scored_report(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, radius: floa
                   frames=None, threshold: float | None = None, validation: dict | None = None,
                   n_boot: int = 0, seed: int = 0, level: float = 95.0, block: int = 1,
                   extra_frames: str = "error", nuscenes_unit: str = "m") -> dict:
-    """Everything issue 13 reports for one scored test file; see :func:`scored_report_and_curve`."""
+    """Everything mvbench reports for one scored test file; see :func:`scored_report_and_curve`."""
     return scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, radius, frames, threshold,
                                    validation, n_boot, seed, level, block, extra_frames, nuscenes_unit)[0]
 
@@ -79,7 +79,7 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
                             frames=None, threshold: float | None = None, validation: dict | None = None,
                             n_boot: int = 0, seed: int = 0, level: float = 95.0, block: int = 1,
                             extra_frames: str = "error", nuscenes_unit: str = "m") -> tuple[dict, ThresholdCurve]:
-    """Everything issue 13 reports for one scored test file (metres; percent).
+    """Everything mvbench reports for one scored test file (metres; percent).
 
     ``threshold`` (fixed protocol) or ``validation`` (a record from
     :func:`threshold_from_validation`) sets the threshold; with neither, the protocol is
