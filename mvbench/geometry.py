@@ -85,10 +85,6 @@ class Camera:
 
     # ---- construction --------------------------------------------------------------
     @classmethod
-    def from_rvec(cls, K, rvec, tvec, **kw) -> "Camera":
-        return cls(K=K, R=rodrigues(rvec), t=tvec, **kw)
-
-    @classmethod
     def look_at(cls, centre, target, f: float = 1000.0, image_size=(1920, 1080), roll: float = 0.0,
                 **kw) -> "Camera":
         """A distortion-free camera at ``centre`` (m) looking at ``target`` (m), focal ``f`` px,

@@ -139,12 +139,3 @@ def as_tracks(table, path=None, lines: Sequence | None = None, keep_order: bool 
         order = np.argsort(out["frame"], kind="stable")
     return pd.DataFrame({c: v[order] for c, v in out.items()}).reset_index(drop=True)
 
-
-def empty_tracks(score: bool = False):
-    """A track table with no rows."""
-    import pandas as pd
-
-    cols = {"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64), "x": np.zeros(0), "y": np.zeros(0)}
-    if score:
-        cols["score"] = np.zeros(0)
-    return pd.DataFrame(cols)
