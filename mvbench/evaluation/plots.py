@@ -1,5 +1,5 @@
 """The bird's-eye-view plot of one frame: GT (matched / missed), predictions (TP / FP), the matches,
-the area and the mask; optionally cameras and people outside the area (matplotlib, lazy).
+the area and the mask; optionally cameras and people outside the area (matplotlib through mvbench.extras, lazy).
 
 One function draws it for ``mvbench eval --plot`` (one panel per method) and for the demo (one
 method, with its cameras). Nothing here knows about camera models: callers pass what to draw.
@@ -33,13 +33,11 @@ def plot_frame(report, path: str | Path, frame: int | None = None, force: bool =
     ``cameras`` and ``outside`` (x, y of people outside the area) are drawn when given;
     ``margin`` (metres in x, y) widens the view beyond the area.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from mvbench.errors import UsageError
-    from mvbench.fileio import atomic_open
+    from mvbench.extras import figure_png, pyplot
+    from mvbench.fileio import write_bytes
+
+    plt = pyplot()
 
     chosen = report.ranked() if methods is None else [report.methods[i] for i in methods]
     if not chosen:
@@ -68,10 +66,7 @@ def plot_frame(report, path: str | Path, frame: int | None = None, force: bool =
         ax.set_ylabel("y (m)")
     axes[0][0].legend(loc="lower left", fontsize=6, framealpha=0.9)
     fig.tight_layout()
-    with atomic_open(path, "wb", force) as f:
-        fig.savefig(f, format="png", dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return Path(path)
+    return write_bytes(path, figure_png(fig, dpi=110), force)
 
 
 def _columns(table) -> dict[str, np.ndarray]:
