@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tools"))
+sys.path.insert(0, str(REPO / "tools" / "leaderboard"))      # headless_chromium.py
 from headless_chromium import Chromium, find_chromium  # noqa: E402
 
 PAGE = REPO / "leaderboard" / "index.html"

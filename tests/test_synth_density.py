@@ -17,7 +17,8 @@ from mvbench.synth.density import load_density, resolve_density, shipped_path  #
 from mvbench.synth.scene import MARKER, make_rig, synth  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tools"))
+sys.path.insert(0, str(REPO / "tools" / "studies"))    # views_histogram.py
+sys.path.insert(0, str(REPO / "tools" / "make"))       # make_density.py
 import views_histogram as vh  # noqa: E402
 
 #: sha256 over (name, sha256 of the text with numbers at 9 decimal places) of the non-image files
@@ -192,7 +193,7 @@ def test_shipped_densities_record_their_command_and_train_inputs_and_no_machine_
     path = shipped_path(name)
     text = path.read_text()
     doc = json.loads(text)
-    assert doc["command"].startswith("python tools/make_density.py ") and "$MVBENCH_DATA/" in doc["command"]
+    assert doc["command"].startswith("python tools/make/make_density.py ") and "$MVBENCH_DATA/" in doc["command"]
     assert "../shared" not in text and "/work/" not in text and doc["use_test_labels"] is False
     inputs = next(iter(doc["inputs"].values()))
     assert inputs["split"] == "train" and any(len(str(v)) == 64 for v in inputs.values())

@@ -169,14 +169,14 @@ def test_a_short_sequence_gets_blocks_short_enough_for_intervals_that_are_not_po
 
 
 def test_track_ci_lean_tool_measures_the_lean_it_documents(wildtrack_root, capsys):
-    """tools/track_ci_lean.py (docs/tracking.md): on MVDet's Wildtrack tracks the re-fitted IDF1
+    """tools/studies/track_ci_lean.py (docs/tracking.md): on MVDet's Wildtrack tracks the re-fitted IDF1
     resamples lean above the point estimate, the full-sequence assignment's do not (docs: 64 %
     vs 47 % of 1 000 resamples)."""
     import re
     import sys
     from pathlib import Path
     repo = Path(__file__).resolve().parents[1]
-    sys.path.insert(0, str(repo / "tools"))
+    sys.path.insert(0, str(repo / "tools" / "studies"))
     import track_ci_lean
     tracks = repo / "leaderboard" / "predictions" / "mvdet-demo-wildtrack.tracks.csv"
     assert track_ci_lean.main([str(tracks), "--root", str(wildtrack_root), "--resamples", "200"]) == 0
@@ -211,11 +211,11 @@ def test_identity_and_hota_intervals_are_shifted_back_by_the_resamples_lean_and_
 
 
 def test_track_ci_coverage_tool_runs_and_prints_every_metric(capsys):
-    """tools/track_ci_coverage.py (the coverage table of docs/tracking.md), on a tiny budget."""
+    """tools/studies/track_ci_coverage.py (the coverage table of docs/tracking.md), on a tiny budget."""
     import re
     import sys
     from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools" / "studies"))
     import track_ci_coverage
     assert track_ci_coverage.main(["--clips", "3", "--truth-clips", "4", "--resamples", "30", "--frames", "20"]) == 0
     out = capsys.readouterr().out

@@ -6,7 +6,7 @@ train positions counted per cell, smoothed by a Gaussian of ``sigma`` metres, mi
 ``floor`` fraction of uniform mass over the map, normalised to sum 1. It is written as
 ``<name>.density.json`` (grid, parameters, the command that made it, input hashes) beside the
 float64 array ``<name>.density.npy`` (index ``[gx, gy]``), like the masks (annotations/README.md).
-``tools/make_density.py`` makes them; ``annotations/wildtrack.density.json`` and
+``tools/make/make_density.py`` makes them; ``annotations/wildtrack.density.json`` and
 ``annotations/multiviewx.density.json`` ship with mvbench.
 """
 from __future__ import annotations

@@ -36,7 +36,7 @@ from mvbench.evaluation.metrics import MetricNames, resampled_tracking_metrics
 from mvbench.evaluation.statistics import CHUNK, _weights, p_better, percentile_ci
 
 #: Annotated frames per block (5 s of Wildtrack): 96-97 % of Wildtrack's GT rows lie on tracks at
-#: least this long (``python tools/track_block.py``), so most identities cross no block edge.
+#: least this long (``python tools/studies/track_block.py``), so most identities cross no block edge.
 DEFAULT_BLOCK = 10
 #: Metrics that get an interval (ratios and MOTP_m; the counts IDSW, Frag, MT/PT/ML get none).
 CI_KEYS = MetricNames("tracking", "ci")
@@ -160,7 +160,7 @@ def shifted_ci(samples, point, level: float = 95.0) -> list[float | None]:
     to each resample makes resamples score higher than the sequence itself; the lean estimates
     by how much (the bootstrap's own bias estimate). On simulated clips with a known expected
     value this brought the 95 % intervals' coverage from 0.73-0.87 to 0.91-0.96 where blocks
-    are many enough (``python tools/track_ci_coverage.py``). Plain percentile when ``point`` is
+    are many enough (``python tools/studies/track_ci_coverage.py``). Plain percentile when ``point`` is
     undefined."""
     lo, hi = percentile_ci(samples, level)
     if lo is None or point is None or not np.isfinite(point):

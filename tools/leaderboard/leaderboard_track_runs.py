@@ -6,7 +6,7 @@ the released detectors, "GT boxes + noise" for the baseline fed the annotated bo
 board ranks apart). Paths are recorded as $MVBENCH_DATA/... (set MVBENCH_DATA to the data
 folder; default here: $MVBENCH_TEST_DATA or tests/data).
 
-    python tools/leaderboard_track_runs.py [--force]
+    python tools/leaderboard/leaderboard_track_runs.py [--force]
 """
 from __future__ import annotations
 
@@ -40,8 +40,8 @@ ROOT = "$MVBENCH_DATA/wildtrack"
 def main(argv=None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     force = "--force" in argv
-    os.chdir(Path(__file__).resolve().parents[1])
-    os.environ.setdefault("MVBENCH_DATA", os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
+    os.chdir(Path(__file__).resolve().parents[2])
+    os.environ.setdefault("MVBENCH_DATA", os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[2] / "tests" / "data")))
     from mvbench.leaderboard.add import leaderboard_add
     from mvbench.datasets.datapaths import expand_data_path
     from mvbench.tracking.eval_files import evaluate_tracks

@@ -1,6 +1,6 @@
 """The bootstrap's default block length: how many annotated frames a GT track lasts.
 
-    python tools/track_block.py [--data DIR]
+    python tools/studies/track_block.py [--data DIR]
 
 For Wildtrack and MultiviewX (all annotated frames, Wildtrack ids split at jumps as the
 evaluation does, and the test split alone) prints the distribution of GT track lengths in
@@ -41,7 +41,7 @@ def report(name, gt, frames, blocks=(3, 5, 8, 10, 15, 20)) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
+    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[2] / "tests" / "data")))
     a = ap.parse_args(argv)
     from mvbench.datasets import load_dataset
     from mvbench.tracking.eval_files import load_track_gt

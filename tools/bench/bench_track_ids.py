@@ -1,6 +1,6 @@
 """Tracking metrics with many ids: N one-row GT tracks and N one-row predicted tracks.
 
-    python tools/bench_track_ids.py [--ids 15000 200000] [--per-frame 30]
+    python tools/bench/bench_track_ids.py [--ids 15000 200000] [--per-frame 30]
 
 Each GT id appears in one frame only (``--per-frame`` ids per frame, 3 m apart, so no two ids
 of a frame compete within the 1 m radius); each prediction lies 0.1 m from one GT row and has

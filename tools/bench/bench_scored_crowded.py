@@ -5,7 +5,7 @@ One frame of N GT points and N scored predictions, uniform in 2 m x 2 m (seeded)
 incremental matching. Prints the wall and CPU time of ``threshold_curve`` and of the unscored
 strict ``evaluate`` of the same points (for scale), for N = 1 000 and 2 000 by default.
 
-Usage: python tools/bench_scored_crowded.py [--sizes 1000 2000] [--radius 0.5]
+Usage: python tools/bench/bench_scored_crowded.py [--sizes 1000 2000] [--radius 0.5]
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 data, with and without boxes clipped by the image border, and the MultiviewX+ outsiders' "3d" ->
 "2d" error.
 
-    python tools/reprojection_report.py [--data tests/data]
+    python tools/studies/reprojection_report.py [--data tests/data]
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def cameras(ds, **kw) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[1] / "tests" / "data"))
+    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[2] / "tests" / "data"))
     data = Path(ap.parse_args().data)
     for name, kw in (("wildtrack", {}), ("wildtrack", {"intrinsics": "original"}), ("multiviewx_demo_v1", {})):
         print(f"{name} {kw or ''}")

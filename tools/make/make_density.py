@@ -1,9 +1,9 @@
 """Make a ground-plane density for `mvbench synth --density` from a dataset's TRAIN annotations.
 
     # Wildtrack: the train split (frames 0..1795) of a dataset folder
-    python tools/make_density.py $MVBENCH_DATA/wildtrack --out annotations/wildtrack.density.json
+    python tools/make/make_density.py $MVBENCH_DATA/wildtrack --out annotations/wildtrack.density.json
     # MultiviewX: the release's positions as MVDet's gt.txt (frame gx gy, 2.5 cm cells), train frames
-    python tools/make_density.py --gt $MVBENCH_DATA/predictions/mvdet_multiviewx_early/gt.txt \
+    python tools/make/make_density.py --gt $MVBENCH_DATA/predictions/mvdet_multiviewx_early/gt.txt \
         --dataset multiviewx --frames 0:359 --out annotations/multiviewx.density.json
 
 Writes ``<name>.density.json`` + ``<name>.density.npy`` (see mvbench/synth/density.py): the probability
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
         argv_rec = [as_user_has_it(a) if Path(a).exists() and a not in ("-",) else a for a in (argv or sys.argv[1:])]
         meta = {"dataset": base, "method": f"{args.split}-position occupancy, Gaussian-smoothed, with a uniform floor",
                 "parameters": {"cell_m": args.cell, "sigma_m": args.sigma, "floor": args.floor},
-                "command": " ".join(["python tools/make_density.py", *map(_quote, argv_rec)]),
+                "command": " ".join(["python tools/make/make_density.py", *map(_quote, argv_rec)]),
                 "inputs": inputs, "positions": int(len(xy)), "positions_on_grid": int(on.sum()),
                 "use_test_labels": args.split == "test"}
         p = save_density(args.out, Density(base, grid, prob), meta, force=args.force)

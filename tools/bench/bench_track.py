@@ -1,7 +1,7 @@
 """Tracking speed: 5 000 frames x 30 tracks (seeded random walks, noisy predictions with misses,
 false positives and identity changes).
 
-    python tools/bench_track.py [--frames 5000] [--tracks 30] [--repeat 3] [--no-oracle]
+    python tools/bench/bench_track.py [--frames 5000] [--tracks 30] [--repeat 3] [--no-oracle]
 
 Prints: the whole ``mvbench eval PRED --track --gt GT --bootstrap 0`` command on CSV track files,
 interpreter start and file reading included (best and median of --repeat; target < 1.5 s),

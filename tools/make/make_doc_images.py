@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerate the pictures of docs/synth.md (small PNGs, deterministic):
 
-    python tools/make_doc_images.py            # writes docs/images/synth_view.png, demo_bev.png
+    python tools/make/make_doc_images.py            # writes docs/images/synth_view.png, demo_bev.png
 
 synth_view.png: one rendered view (CVLab1, frame 45) of `mvbench synth --rig wildtrack --frames 10
 --seed 0 --image-format png` at the default 480 x 270; demo_bev.png: the bird's-eye view that
@@ -14,7 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 

@@ -4,9 +4,9 @@
 # with `mvbench eval --json` (strict and matlab modes; Wildtrack with and without the MvCHM border
 # mask), then `mvbench leaderboard add` it. The runs record paths under $MVBENCH_DATA as
 # `$MVBENCH_DATA/...` and the dataset as `--dataset NAME`, and cite each released file as
-# repository@commit:path. Run from the repository root:  tools/leaderboard_runs.sh [--force]
+# repository@commit:path. Run from the repository root:  tools/leaderboard/leaderboard_runs.sh [--force]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 FORCE=${1:-}
 export MVBENCH_DATA=${MVBENCH_DATA:-tests/data}
 P=$MVBENCH_DATA/predictions

@@ -1,6 +1,6 @@
 """Reference-tracker motion noise on the Wildtrack train split (docs/tracking.md).
 
-    python tools/track_tune.py      (reads tests/data/wildtrack)
+    python tools/studies/track_tune.py      (reads tests/data/wildtrack)
 """
 import dataclasses
 
@@ -11,7 +11,7 @@ import mvbench
 import mvbench.tracking.tracker as T
 from mvbench.tracking.metrics import track_metrics
 from mvbench.tracking.gt import split_jumps
-ds = mvbench.load_dataset(__import__('pathlib').Path(__file__).resolve().parents[1] / 'tests' / 'data' / 'wildtrack')
+ds = mvbench.load_dataset(__import__('pathlib').Path(__file__).resolve().parents[2] / 'tests' / 'data' / 'wildtrack')
 gt, _ = split_jumps(ds.ground_truth('train'), 10)
 levels = [(0.1, 0.1, 0), (0.2, 0.1, 500), (0.3, 0.2, 2000)]
 orig = T._params

@@ -6,7 +6,7 @@ take under 30 s and 2 GiB. The generator runs in a child process so that its pea
 size is measured alone (resource.getrusage(RUSAGE_CHILDREN)). Exit status 1 when a target is
 missed.
 
-    python tools/bench_synth.py [--frames 40] [--rig wildtrack] [--scale 0.25] [--image-format png]
+    python tools/bench/bench_synth.py [--frames 40] [--rig wildtrack] [--scale 0.25] [--image-format png]
 """
 from __future__ import annotations
 

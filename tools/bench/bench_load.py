@@ -3,7 +3,7 @@
 building the ground-truth table. Targets: import < 0.5 s without torch/cv2/matplotlib;
 load + ground truth < 1 s. Prints the best of N runs, each in a fresh interpreter.
 
-    python tools/bench_load.py [--data tests/data] [--repeat 5]
+    python tools/bench/bench_load.py [--data tests/data] [--repeat 5]
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def run(code: str) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[1] / "tests" / "data"))
+    ap.add_argument("--data", default=str(Path(__file__).resolve().parents[2] / "tests" / "data"))
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
     imports = [run(IMPORT) for _ in range(a.repeat)]

@@ -1,6 +1,6 @@
 """Reference-tracker figures for docs/tracking.md: Wildtrack test split, radius 1 m.
 
-    python tools/track_figures.py [DATA]     (DATA: the folder holding wildtrack/ and predictions/)
+    python tools/studies/track_figures.py [DATA]     (DATA: the folder holding wildtrack/ and predictions/)
 
 Rows: MVDet's released test-demo.txt, MvCHM's released all_res.txt, mvbench's MvCHM baseline
 predictions (leaderboard/predictions/), and the GT positions with
@@ -20,7 +20,7 @@ from mvbench.tracking.tracker import track
 
 KEYS = ["MOTA", "MOTP", "IDF1", "IDP", "IDR", "IDSW", "Frag", "MT", "PT", "ML", "HOTA", "DetA", "AssA", "LocA",
         "MODA", "MODP"]
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 LEVELS = [(0.0, 0.0, 0), (0.1, 0.0, 0), (0.1, 0.1, 0), (0.2, 0.1, 50), (0.3, 0.2, 200)]
 
 

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Render, check or screenshot the leaderboard (maintenance helper around `mvbench leaderboard`).
 
-    python tools/render_leaderboard.py                    # = mvbench leaderboard
-    python tools/render_leaderboard.py --check            # exit 1 when runs or rendering are stale
-    python tools/render_leaderboard.py --screenshot docs/leaderboard-page.png [--sort recall]
+    python tools/leaderboard/render_leaderboard.py                    # = mvbench leaderboard
+    python tools/leaderboard/render_leaderboard.py --check            # exit 1 when runs or rendering are stale
+    python tools/leaderboard/render_leaderboard.py --screenshot docs/leaderboard-page.png [--sort recall]
 
-The screenshot opens leaderboard/index.html in headless Chromium (tools/headless_chromium.py),
+The screenshot opens leaderboard/index.html in headless Chromium (tools/leaderboard/headless_chromium.py),
 optionally clicks a column header of the first table, and saves a PNG of the page.
 """
 from __future__ import annotations
@@ -15,8 +15,8 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tools"))
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))      # headless_chromium.py, beside this file
 
 
 def main(argv=None) -> int:

@@ -1,8 +1,8 @@
 """Bootstrap speed: 1 000 resamples of mvbench.tracking.statistics on Wildtrack's test split (the
-reference tracker on MVDet's test-demo.txt) and on 5 000 frames x 30 tracks (tools/bench_track.py's
+reference tracker on MVDet's test-demo.txt) and on 5 000 frames x 30 tracks (tools/bench/bench_track.py's
 load).
 
-    python tools/bench_track_stats.py [--resamples 1000] [--data DIR] [--hota exact|fixed] [--skip-large]
+    python tools/bench/bench_track_stats.py [--resamples 1000] [--data DIR] [--hota exact|fixed] [--skip-large]
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import numpy as np
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resamples", type=int, default=1000)
-    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[1] / "tests" / "data")))
+    ap.add_argument("--data", default=os.environ.get("MVBENCH_TEST_DATA", str(Path(__file__).resolve().parents[2] / "tests" / "data")))
     ap.add_argument("--hota", default="exact")
     ap.add_argument("--skip-large", action="store_true")
     a = ap.parse_args(argv)

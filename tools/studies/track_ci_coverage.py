@@ -1,6 +1,6 @@
 """Coverage of the tracking bootstrap intervals on a simulated process with a known expected value.
 
-    python tools/track_ci_coverage.py [--clips 300] [--truth-clips 600] [--resamples 400] [--frames 40] [--switch-rate 0.03]
+    python tools/studies/track_ci_coverage.py [--clips 300] [--truth-clips 600] [--resamples 400] [--frames 40] [--switch-rate 0.03]
 
 A clip is a seeded simulation of the Wildtrack rig (mvbench.synth.people, the shipped density,
 20 people, ``--frames`` annotated frames 0.5 s apart) scored against a noisy tracker made from

@@ -16,7 +16,7 @@ With ``--whole`` only the whole command runs (once per ``--repeat``, bootstrap 1
 would) and its wall time and peak memory (the child's maximum resident set) are printed: the
 scale check is ``--frames 333334 --whole`` (10 M predictions; target < 20 s, < 1.5 GB).
 
-Usage: python tools/bench_eval.py [--frames 5000] [--people 30] [--repeat 5] [--keep DIR] [--whole]
+Usage: python tools/bench/bench_eval.py [--frames 5000] [--people 30] [--repeat 5] [--keep DIR] [--whole]
 """
 from __future__ import annotations
 

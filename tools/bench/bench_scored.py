@@ -17,7 +17,7 @@ Each line gives the best wall time and the CPU time of that run (on a shared mac
 time is the steadier figure). The worst case of the curve, one crowded frame that is a single
 component, has its own benchmark: tools/bench_scored_crowded.py.
 
-Usage: python tools/bench_scored.py [--frames 5000] [--people 30] [--repeat 3] [--bootstrap 1000]
+Usage: python tools/bench/bench_scored.py [--frames 5000] [--people 30] [--repeat 3] [--bootstrap 1000]
 """
 from __future__ import annotations
 

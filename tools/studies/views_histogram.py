@@ -1,8 +1,8 @@
 """How many cameras see each person: a synthetic set against the real Wildtrack
 (the check behind `mvbench synth --density`).
 
-    python tools/views_histogram.py SYNTH_SET [--real DATASET_FOLDER]
-    python tools/views_histogram.py --fidelity [--real DATASET_FOLDER] [--seeds 8]
+    python tools/studies/views_histogram.py SYNTH_SET [--real DATASET_FOLDER]
+    python tools/studies/views_histogram.py --fidelity [--real DATASET_FOLDER] [--seeds 8]
 
 Real: the ground-truth positions of the real dataset's test split (and, for comparison, its train
 split) projected through its own calibration with mvbench.views.visibility (a person is seen by a
@@ -33,7 +33,7 @@ import numpy as np
 
 
 def default_real() -> Path:
-    base = os.environ.get("MVBENCH_TEST_DATA") or str(Path(__file__).resolve().parents[1] / "tests" / "data")
+    base = os.environ.get("MVBENCH_TEST_DATA") or str(Path(__file__).resolve().parents[2] / "tests" / "data")
     return Path(base) / "wildtrack"
 
 
@@ -74,9 +74,12 @@ def _row(name, counts, n):
 
 
 def density_of_positions(xy, name: str):
-    """A Density made from positions (N, 2) m exactly as tools/make_density.py made the shipped
+    """A Density made from positions (N, 2) m exactly as tools/make/make_density.py made the shipped
     ``wildtrack`` one (its grid, cell, smoothing and floor, read from that file) -- used here for
     checks only, never written."""
+    make = str(Path(__file__).resolve().parents[1] / "make")     # tools/make/make_density.py
+    if make not in sys.path:
+        sys.path.insert(0, make)
     from make_density import density_grid
     from mvbench.datasets.kinds import get_kind
     from mvbench.synth.density import Density, occupancy_density, shipped_path

@@ -1,6 +1,6 @@
 """Drive a headless Chromium over the DevTools protocol on a pipe (no websocket library needed).
 
-Used by the leaderboard's browser test and by `tools/render_leaderboard.py --screenshot`.
+Used by the leaderboard's browser test and by `tools/leaderboard/render_leaderboard.py --screenshot`.
 Chromium started with ``--remote-debugging-pipe`` reads protocol commands from fd 3 and writes
 replies and events to fd 4, each message a JSON text terminated by a NUL byte.
 

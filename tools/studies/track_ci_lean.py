@@ -1,6 +1,6 @@
 """How far the tracking bootstrap leans: point estimate against its resamples (a known limitation).
 
-    python tools/track_ci_lean.py TRACKS.csv --root DATASET [--split test] [--resamples 1000] [--seed 0]
+    python tools/studies/track_ci_lean.py TRACKS.csv --root DATASET [--split test] [--resamples 1000] [--seed 0]
 
 Scores a track file against a dataset's GT tracks (ids split at jumps, as `mvbench eval --track`)
 and draws the same circular-block resamples as `mvbench eval --track` (default block, shortened

@@ -4,7 +4,7 @@ with true and noisy boxes (truth = the sets' own outside files).
 
     mvbench synth synw --frames 10 --people 20 --outside 30 --scale 1.0 --seed 1
     mvbench synth synm --rig multiviewx --frames 10 --people 20 --outside 30 --scale 1.0 --seed 1
-    python tools/outside_figures.py synw synm
+    python tools/studies/outside_figures.py synw synm
 """
 from __future__ import annotations
 

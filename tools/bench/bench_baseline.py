@@ -1,11 +1,11 @@
 """Benchmarks of the MvCHM baseline (figures go to docs/baseline.md).
 
-    python tools/bench_baseline.py cardboard            # cardboards of a Wildtrack-size frame
-    python tools/bench_baseline.py geometry             # cardboard vs true person plane, real rig
-    python tools/bench_baseline.py detector --root SYNTH  # the classical detector's 2D recall/precision
-    python tools/bench_baseline.py recall-by-views --root ROOT --pred PRED  # recall vs views with a box
-    python tools/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
-    python tools/bench_baseline.py train-memory [--config cpu] [--frames 8]
+    python tools/bench/bench_baseline.py cardboard            # cardboards of a Wildtrack-size frame
+    python tools/bench/bench_baseline.py geometry             # cardboard vs true person plane, real rig
+    python tools/bench/bench_baseline.py detector --root SYNTH  # the classical detector's 2D recall/precision
+    python tools/bench/bench_baseline.py recall-by-views --root ROOT --pred PRED  # recall vs views with a box
+    python tools/bench/bench_baseline.py inference --ckpt RUN/model.pt [--root ROOT]
+    python tools/bench/bench_baseline.py train-memory [--config cpu] [--frames 8]
 
 ``cardboard``: 7 views (the real Wildtrack rig when tests/data is present, else a synthetic
 ring of 7 cameras), 25 people standing in the area, boxes = the 1080p image boxes of a
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 
