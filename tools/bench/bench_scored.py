@@ -1,4 +1,4 @@
-"""Benchmark of the scored-detection core (issue 13): AP, mAP and the whole threshold curve, in process.
+"""Benchmark of the scored-detection core: AP, mAP and the whole threshold curve, in process.
 
 Generates 5 000 frames x 30 people on the Wildtrack area (12 m x 36 m, 150 000 GT points) and
 ~150 000 scored predictions (GT + 10 cm noise with scores ~ U(0.3, 1), 5 % missed, 5 % false
@@ -17,7 +17,7 @@ Each line gives the best wall time and the CPU time of that run (on a shared mac
 time is the steadier figure). The worst case of the curve, one crowded frame that is a single
 component, has its own benchmark: tools/bench_scored_crowded.py.
 
-Usage: python tools/bench_scored.py [--frames 5000] [--people 30] [--repeat 3] [--bootstrap 1000]
+Usage: python tools/bench/bench_scored.py [--frames 5000] [--people 30] [--repeat 3] [--bootstrap 1000]
 """
 from __future__ import annotations
 
