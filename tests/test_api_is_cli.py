@@ -1,6 +1,8 @@
-"""The API is the CLI: every command wraps one Python function with the same parameters and defaults."""
+"""The API is the CLI: every command wraps one Python function with the same parameters and defaults
+(or, for `mvbench eval`, option dataclasses whose fields are the command's options)."""
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 
@@ -40,7 +42,23 @@ def _same_default(click_default, api_default):
     return a == b
 
 
-@pytest.mark.parametrize("name,cmd", LEAVES, ids=[n for n, _ in LEAVES])
+def _click_default(p):
+    default = p.default() if callable(p.default) else p.default
+    if "UNSET" in repr(default):       # click >= 8.2 leaves a flag's implicit default unset
+        default = False if getattr(p, "is_flag", False) else None
+    return default
+
+
+def _option_classes(cmd) -> list:
+    return [getattr(importlib.import_module(spec.split(":")[0]), spec.split(":")[1])
+            for spec in getattr(cmd, "option_classes", ())]
+
+
+PLAIN = [(n, c) for n, c in LEAVES if not _option_classes(c)]
+WITH_CLASSES = [(n, c) for n, c in LEAVES if _option_classes(c)]
+
+
+@pytest.mark.parametrize("name,cmd", PLAIN, ids=[n for n, _ in PLAIN])
 def test_every_command_option_is_a_parameter_of_its_api_function_with_the_same_default(name, cmd):
     api = getattr(cmd, "api", None)
     assert api, f"`mvbench {name}` does not say which API function it calls (mvbench.commands.calls)"
@@ -54,12 +72,36 @@ def test_every_command_option_is_a_parameter_of_its_api_function_with_the_same_d
         ap = sig.parameters[p.name]
         if p.required:  # a required argument or option has no default to compare
             continue
-        default = p.default() if callable(p.default) else p.default
-        if "UNSET" in repr(default):       # click >= 8.2 leaves a flag's implicit default unset
-            default = False if getattr(p, "is_flag", False) else None
+        default = _click_default(p)
         assert ap.default is not inspect.Parameter.empty, f"{api}: {p.name!r} has no default (the CLI's is {default!r})"
         assert _same_default(default, ap.default), \
             f"`mvbench {name}` --{p.name} defaults to {default!r}, {api} to {ap.default!r}"
+
+
+@pytest.mark.parametrize("name,cmd", WITH_CLASSES, ids=[n for n, _ in WITH_CLASSES])
+def test_every_command_option_is_a_field_of_its_option_classes_with_the_same_flag_and_default(name, cmd):
+    """`mvbench eval`: each option is a field of EvalOptions, TrackOptions or Outputs (detection-only
+    ones of EvalOptions and Outputs only), with the click option's long flag and default (click's
+    None where the field takes None for its own default: --radius, --block), and every field is
+    an option of the command."""
+    classes = _option_classes(cmd)
+    api = cmd.api.split(":")
+    assert {"options", "outputs"} <= set(inspect.signature(getattr(importlib.import_module(api[0]), api[1])).parameters)
+    owners = {}
+    for cls in classes:
+        for f in dataclasses.fields(cls):
+            owners.setdefault(f.name, []).append((cls, f))
+    params = [p for p in cmd.params if p.name not in cmd.cli_only and not isinstance(p, click.Argument)]
+    assert {p.name for p in params} == set(owners), \
+        f"options without a field: {sorted({p.name for p in params} - set(owners))}, " \
+        f"fields without an option: {sorted(set(owners) - {p.name for p in params})}"
+    for p in params:
+        flag = next(o for o in p.opts if o.startswith("--"))
+        default = _click_default(p)
+        for cls, f in owners[p.name]:
+            assert f.metadata["flag"] == flag, f"{cls.__name__}.{f.name} is {f.metadata['flag']}, the option {flag}"
+            same = _same_default(default, f.default) or (default is None and f.metadata["none_is_default"])
+            assert same, f"`mvbench {name}` {flag} defaults to {default!r}, {cls.__name__}.{f.name} to {f.default!r}"
 
 
 @pytest.mark.parametrize("name,cmd", LEAVES, ids=[n for n, _ in LEAVES])

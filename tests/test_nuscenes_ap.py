@@ -242,7 +242,7 @@ def test_nuscenes_unit_option_is_recorded_and_checked(scored_file):
     assert "(thresholds in cm)" in table(rep)
     from mvbench.evaluation.run import evaluate_files
     from mvbench.leaderboard.reeval import eval_options
-    again = evaluate_files([str(scored_file)], **eval_options(d, [], scored_file.parent / "run.json")).document()
+    again = evaluate_files([str(scored_file)], eval_options(d, [], scored_file.parent / "run.json")).document()
     assert again["settings"] == d["settings"] and again["methods"][0]["nuscenes"] == d["methods"][0]["nuscenes"]
     with pytest.raises(UsageError, match="bad nuScenes unit"):
         _eval(scored_file, score_column=4, nuscenes_unit="inch")

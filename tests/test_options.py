@@ -130,3 +130,19 @@ def test_unknown_or_contradictory_options_fail_when_built_with_the_commands_mess
 
 def test_options_left_at_their_defaults_by_the_click_layer_are_accepted_by_tracking():
     assert TrackOptions(axes=None, sweep=None, threshold_from=(), nuscenes_unit="m", track=True) == TrackOptions()
+
+
+def test_the_keyword_form_and_the_option_objects_give_the_same_report(tmp_path):
+    from conftest import need_data
+
+    from mvbench.evaluation.run import evaluate_files
+    src = need_data("predictions", "mvdet_wildtrack")
+    pred, gt = str(src / "test-demo.txt"), str(src / "gt-demo.txt")
+    a = evaluate_files([pred], gt=gt, radius=0.7, sweep="0.2:0.6:0.2", bootstrap=20, json_out=str(tmp_path / "a.json"))
+    b = evaluate_files([pred], EvalOptions(gt=gt, radius=0.7, sweep="0.2:0.6:0.2", bootstrap=20),
+                       Outputs(json_out=str(tmp_path / "b.json")))
+    c = evaluate_files([pred], EvalOptions(gt=gt, radius=0.7, sweep="0.2:0.6:0.2"), bootstrap=20)
+    assert a.document() == b.document() == c.document()
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+    with pytest.raises(UsageError, match="'bootstrp' is not an option"):
+        evaluate_files([pred], gt=gt, bootstrp=0)

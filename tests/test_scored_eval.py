@@ -247,7 +247,7 @@ def test_scored_run_reevaluates_with_its_recorded_options(scored_files, tmp_path
     from mvbench.leaderboard.reeval import eval_options
     d = _doc(scored_files / "test.csv", threshold_from=[str(scored_files / "val.csv")]).document()
     opts = eval_options(d, [], tmp_path / "run.json")
-    again = evaluate_files([str(scored_files / "test.csv")], **opts).document()
+    again = evaluate_files([str(scored_files / "test.csv")], opts, command=d["command"]).document()
     assert again["methods"][0]["threshold"] == d["methods"][0]["threshold"]
     assert again["settings"] == d["settings"]
     json.dumps(again)

@@ -2,7 +2,6 @@
 their outputs; errors are one line and exit status 2."""
 from __future__ import annotations
 
-import inspect
 import json
 import subprocess
 import sys
@@ -85,19 +84,29 @@ def test_evaluate_files_refuses_track_mode_and_names_the_tracking_function(files
             evaluate_files([str(d / "good.csv")], gt=str(d / "gt.csv"), **kw)
 
 
-def test_evaluate_tracks_takes_every_eval_option_with_the_same_default():
+def test_every_eval_option_is_a_track_option_or_refused_as_detection_only(files):
+    """Each option of `mvbench eval` is a field of TrackOptions or Outputs (same default as the
+    command: tests/test_api_is_cli.py) or a detection-only one that evaluate_tracks refuses,
+    naming its flag, as `eval --track` does."""
+    from dataclasses import fields
+
     from mvbench.cli import cli
+    from mvbench.evaluation.options import Outputs
+    from mvbench.tracking.options import TrackOptions, detection_only
     cmd = cli.get_command(None, "eval")
-    sig = inspect.signature(evaluate_tracks)
-    for p in cmd.params:
-        if p.name in cmd.cli_only or p.name == "track" or p.required:
-            continue
-        default = p.default() if callable(p.default) else p.default
-        if "UNSET" in repr(default):
-            default = False if getattr(p, "is_flag", False) else None
-        assert p.name in sig.parameters, p.name
-        assert sig.parameters[p.name].default == default or (default in (None, ()) and
-                                                             sig.parameters[p.name].default in (None, ())), p.name
+    names = {p.name for p in cmd.params if p.name not in cmd.cli_only and not p.required}
+    detection = set(detection_only())
+    tracking = {f.name for f in fields(TrackOptions)} | {f.name for f in fields(Outputs)} - detection
+    assert names == tracking | detection and not tracking & detection
+    d = files[0]
+    sample = {"axes": "yx", "unit": "cm", "frames": "split-index", "origin": "0,0", "sweep": "0.5",
+              "plot_frame": 1800, "score_column": 4, "threshold": 0.5, "threshold_from": ["v.csv"],
+              "val_frames": "1:2", "plot_curves": "c.png", "nuscenes_unit": "cm"}
+    assert set(sample) == set(detection_only())
+    for name, value in sample.items():
+        flag = next(o for p in cmd.params if p.name == name for o in p.opts if o.startswith("--"))
+        with pytest.raises(UsageError, match=f"^{flag}: only for detection files, not with --track"):
+            evaluate_tracks([str(d / "good.csv")], gt=str(d / "gt.csv"), **{name: value})
 
 
 def test_eval_track_on_real_wildtrack_tracks_matches_the_documented_figures(tmp_path, wildtrack_root,

@@ -1,7 +1,8 @@
 """`mvbench eval PRED...`: thin CLI over :func:`mvbench.evaluation.run.evaluate_files`.
 
-The click function only parses, calls and prints; every check, the recorded command line and the
-output files live in the API. Only click (and the light format table) is imported at module level
+The click function only parses, builds the options and outputs (:mod:`mvbench.evaluation.options`;
+with ``--track`` :mod:`mvbench.tracking.options`), calls and prints; every check, the recorded
+command line and the output files live in the API. Only click (and the light format table) is imported at module level
 so that ``mvbench eval --help`` stays fast.
 """
 from __future__ import annotations
@@ -12,7 +13,8 @@ from mvbench.commands import calls
 from mvbench.evaluation.layouts import presets_help
 
 
-#: The options of ``mvbench eval``, in --help order (their names are evaluate_files' parameters).
+#: The options of ``mvbench eval``, in --help order: their names are the fields of EvalOptions,
+#: TrackOptions and Outputs (mvbench.evaluation.options; tests/test_api_is_cli.py compares them).
 OPTIONS = [
     click.argument("preds", nargs=-1, required=True, metavar="PRED..."),
     click.option("--dataset", default=None, metavar="NAME", help="wildtrack, multiviewx (+ variants): finds the data at --root, "
@@ -83,10 +85,12 @@ def _options(f):
     return f
 
 
-@calls("mvbench.evaluation.run:evaluate_files", cli_only=("quiet",))
+@calls("mvbench.evaluation.run:evaluate_files", cli_only=("quiet", "track"),
+       options=("mvbench.evaluation.options:EvalOptions", "mvbench.evaluation.options:Outputs",
+                "mvbench.tracking.options:TrackOptions"))
 @click.command("eval", context_settings={"help_option_names": ["-h", "--help"]})
 @_options
-def eval_cmd(preds, quiet, **options):
+def eval_cmd(preds, quiet, track, **parsed):
     """Score prediction files (or folders with one file per method) against ground truth.
 
     PRED is a file, a folder (one file per method) or NAME=PATH; PATH@FORMAT reads that file
@@ -101,14 +105,17 @@ def eval_cmd(preds, quiet, **options):
       mvbench eval all_res.txt --format mvchm --dataset wildtrack --mask n_mask.npy --mask-grid mvchm-wildtrack
       mvbench eval mota_pred.txt --track --gt mota_gt.txt --dataset wildtrack --compat motmetrics
     """
-    from mvbench.evaluation import report as rep
-    from mvbench.evaluation.run import evaluate_files
     from mvbench.fileio import is_stdout
 
-    if options["track"]:                      # the tracking layer sits above evaluation: dispatch here
+    if track:                                 # the tracking layer sits above evaluation: dispatch here
         from mvbench.tracking import eval_files as api, eval_report as rep
-    result = (api.evaluate_tracks if options["track"] else evaluate_files)(
-        preds, warn=lambda msg: click.echo(f"mvbench: warning: {msg}", err=True), **options)
-    to_stdout = any(is_stdout(options[k]) for k in ("json_out", "csv_out", "per_frame"))
-    if not quiet and not to_stdout:           # an output on stdout is not mixed with the table
-        click.echo(rep.table(result))
+        from mvbench.tracking.options import track_arguments as arguments
+        evaluate = api.evaluate_tracks
+    else:
+        from mvbench.evaluation import report as rep
+        from mvbench.evaluation.options import eval_arguments as arguments
+        from mvbench.evaluation.run import evaluate_files as evaluate
+    options, outputs = arguments(None, None, parsed)
+    result = evaluate(preds, options, outputs, warn=lambda msg: click.echo(f"mvbench: warning: {msg}", err=True))
+    if not quiet and not any(is_stdout(p) for p in (outputs.json_out, outputs.csv_out, outputs.per_frame)):
+        click.echo(rep.table(result))             # an output on stdout is not mixed with the table

@@ -7,7 +7,6 @@ its layout, checks it, scores it, bootstraps, writes the requested outputs and r
 from __future__ import annotations
 
 import math
-import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -17,7 +16,7 @@ import numpy as np
 from mvbench.errors import FormatError, UsageError, plain_numbers
 from mvbench.evaluation.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
 from mvbench.evaluation.metrics import METRICS
-from mvbench.evaluation.options import _parse_origin, _parse_sweep
+from mvbench.evaluation.options import EvalOptions, Outputs
 from mvbench.evaluation.predfiles import expand_preds
 from mvbench.evaluation.scoring import EvalResult, evaluate, sweep_rows
 
@@ -133,49 +132,29 @@ class _Scoring:
         return evaluate(self.G.df, pred, self.radius, **self.kwargs())
 
 
-def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: str | None = None,
-                   gt: str | None = None, split: str | None = None, format: str = "auto",
-                   gt_format: str = "mvdet", axes: str | None = None, unit: str | None = None,
-                   frames: str | None = None, origin: str | Sequence[float] | None = None,
-                   compat: str = "strict", radius: float | None = None, mask: str | None = None,
-                   mask_grid: str | None = None, mask_mode: str = "both", ci: float = 95.0,
-                   bootstrap: int = 1000, seed: int = 0, block: int | None = None,
-                   sweep: str | Sequence[float] | None = None, allow_extra_frames: bool = False,
-                   no_check: bool = False, json_out: str | None = None,
-                   csv_out: str | None = None, per_frame: str | None = None, plot: str | None = None,
-                   plot_frame: int | None = None, force: bool = False, command: str | None = None,
-                   warn: Callable[[str], None] | None = None, track: bool = False,
-                   score_column: int | None = None, threshold: float | None = None,
-                   threshold_from: str | Sequence[str] = (), val_frames: str | Sequence[int] | None = None,
-                   plot_curves: str | None = None, nuscenes_unit: str = "m") -> EvalReport:
+def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, outputs: Outputs | None = None, *,
+                   warn: Callable[[str], None] | None = None, command: str | None = None, **kw) -> EvalReport:
     """Score prediction files (or folders of them) the way ``mvbench eval`` does; see its --help.
 
-    ``origin`` ('X,Y' or a pair) and ``sweep`` ('START:STOP:STEP', one radius, or a list) accept
-    the command line's strings. ``json_out``, ``csv_out``, ``per_frame`` (``-`` = standard
-    output) and ``plot`` are written as the command writes them, after every check passed.
-    ``no_check=True`` skips the swapped-axes / wrong-unit / outside-the-area checks.
-    ``command`` defaults to the canonical ``mvbench eval ...`` line of these arguments.
-    ``radius`` defaults to 0.5 m, ``block`` to 1. ``track=True`` (``mvbench eval --track``) is
-    :func:`mvbench.tracking.eval_files.evaluate_tracks` (tracking sits above evaluation).
-    Scored files (``score_column``, ``threshold``, ``threshold_from``, ``val_frames``,
-    ``plot_curves``, ``nuscenes_unit``): :mod:`mvbench.evaluation.scored_eval`.
+    ``options`` (:class:`~mvbench.evaluation.options.EvalOptions`) say how, ``outputs``
+    (:class:`~mvbench.evaluation.options.Outputs`) what is written (``-`` = standard output),
+    after every check passed. The keyword form takes the command line's options under their
+    Python names (``evaluate_files(preds, dataset="wildtrack", bootstrap=0, json_out="r.json")``)
+    and builds both (or changes those given); ``origin`` ('X,Y' or a pair), ``sweep``
+    ('START:STOP:STEP', one radius, or a list) and ``val_frames`` accept the command line's
+    strings. ``command`` defaults to the canonical ``mvbench eval ...`` line of the options. Track
+    files (``mvbench eval --track``) are :func:`mvbench.tracking.eval_files.evaluate_tracks`
+    (tracking sits above evaluation). Scored files: :mod:`mvbench.evaluation.scored_eval`.
     """
     from mvbench.evaluation import scored_eval
+    from mvbench.evaluation.options import eval_arguments
     from mvbench.masks.maskfile import resolve_mask
 
-    if track or compat == "motmetrics":         # tracking sits above evaluation: it cannot hand over
-        raise UsageError("track files are scored by mvbench.tracking.eval_files.evaluate_tracks",
-                         hint="or mvbench eval --track")
-    radius, block = (0.5 if radius is None else radius), (1 if block is None else block)
-    args = dict(locals())
-    origin, radii = _parse_origin(origin), _parse_sweep(sweep)
-    _check_options(ci, bootstrap, radius, seed, block)
-    outputs = {"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot,
-               "--plot-curves": plot_curves}
-    _check_outputs(outputs, force, given_inputs(preds, gt=gt, root=root, mask=mask, threshold_from=threshold_from))
-    sopts = scored_eval.parse_options(threshold, threshold_from, val_frames, plot_curves, compat, mask, mask_mode,
-                                      nuscenes_unit)
-    sopts.boot = (int(bootstrap), int(seed), float(ci), int(block))
+    o, out = eval_arguments(options, outputs, kw)
+    _check_outputs(out.paths(), out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask,
+                                                        threshold_from=o.threshold_from))
+    sopts = scored_eval.parse_options(o, out.plot_curves)
+    sopts.boot = (int(o.bootstrap), int(o.seed), float(o.ci), int(o.block))
     warnings: list[str] = []
 
     def _warn(msg):
@@ -184,46 +163,31 @@ def evaluate_files(preds: Sequence[str], *, dataset: str | None = None, root: st
         if warn is not None:
             warn(msg)
 
-    G = load_ground_truth(dataset, root, gt, split, gt_format, compat, _warn)
-    _note_gt(G, compat, split, _warn)
-    mk = resolve_mask(mask, G.kind or dataset, mask_grid)
+    G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn)
+    _note_gt(G, o.compat, o.split, _warn)
+    mk = resolve_mask(o.mask, G.kind or o.dataset, o.mask_grid)
     if mk is not None and G.kind and mk.meta.get("dataset") and mk.meta["dataset"].rstrip("+") != G.kind.rstrip("+"):
         _warn(f"mask {mk.path} is for {mk.meta['dataset']}, the data is {G.kind}")
-    sc = _Scoring(G, compat, float(radius), mk, mask_mode, bool(allow_extra_frames), not no_check)
-    layout_opts = dict(axes=axes, unit=unit, frames=frames, origin=origin, score_column=score_column)
+    sc = _Scoring(G, o.compat, float(o.radius), mk, o.mask_mode, bool(o.allow_extra_frames), not o.no_check)
     methods = []
-    for name, path, own_fmt in expand_preds(preds, exclude=[Path(gt)] if gt else []):
-        m = _score_file(name, path, own_fmt or format, layout_opts, sc, sopts)
+    for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else []):
+        m = _score_file(name, path, own_fmt or o.format, o.layout, sc, sopts)
         for s in m.warnings:
             _warn(s)
-        if radii:
-            m.sweep = sweep_rows(G.df, m.columns, radii, **sc.kwargs())
+        if o.radii:
+            m.sweep = sweep_rows(G.df, m.columns, o.radii, **sc.kwargs())
         methods.append(m)
-    comparisons = _bootstrap(methods, bootstrap, seed, block, compat, ci)
-    settings = {**_settings(args, G, mk, origin, radii),
-                **scored_eval.settings_of(sopts, any(m.scored for m in methods), score_column)}
+    comparisons = _bootstrap(methods, o.bootstrap, o.seed, o.block, o.compat, o.ci)
+    settings = {**_settings(o, G, mk), **scored_eval.settings_of(sopts, any(m.scored for m in methods))}
     report = EvalReport(settings, G.info, G.df, G.grid, mk, methods, comparisons,
-                        _command_line(args) if command is None else command, warnings)
-    _check_outputs(outputs, force, read_inputs(methods, gt=gt, root=root, mask=mk,
-                                               threshold_from=list(sopts.validation.values())))
-    write_outputs(report, json_out=json_out, csv_out=csv_out, per_frame=per_frame, plot=plot,
-                  plot_frame=plot_frame, force=force)
-    if plot_curves:
-        scored_eval.plot(report, sopts, force)
+                        o.command_line(preds) if command is None else command, warnings)
+    _check_outputs(out.paths(), out.force, read_inputs(methods, gt=o.gt, root=o.root, mask=mk,
+                                                       threshold_from=list(sopts.validation.values())))
+    write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, plot=out.plot,
+                  plot_frame=o.plot_frame, force=out.force)
+    if out.plot_curves:
+        scored_eval.plot(report, sopts, out.force)
     return report
-
-
-def _check_options(ci, bootstrap, radius, seed=0, block=1) -> None:
-    from mvbench.bounds import check_block, check_resamples, check_seed
-
-    if not (0 < ci < 100):
-        raise UsageError(f"--ci must be between 0 and 100, got {ci}")
-    check_resamples(bootstrap)
-    check_seed(seed)
-    if block is not None:
-        check_block(block)
-    if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
-        raise UsageError(f"--radius must be a positive number of metres, got {radius!r}")
 
 
 def _check_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
@@ -355,19 +319,13 @@ def _bootstrap(methods: list[MethodResult], bootstrap: int, seed: int, block: in
     return comparisons
 
 
-def _settings(a: dict, G: GroundTruth, mk, origin, radii) -> dict:
-    """The ``settings`` object of the JSON document."""
+def _settings(o: EvalOptions, G: GroundTruth, mk) -> dict:
+    """The ``settings`` object of the JSON document: the options' own, with what the run resolved
+    (the dataset kind, the split, the mask file) and the number of frames scored."""
     split_frames = G.split_frames
-    return {"dataset": G.kind, "root": str(a["root"]) if a["root"] else None, "split": G.info.get("split"),
-            "compat": a["compat"], "radius": float(a["radius"]),
-            "mask": (mk.path if mk is not None else None), "mask_mode": a["mask_mode"] if mk is not None else None,
-            "mask_grid": a["mask_grid"], "ci": float(a["ci"]), "bootstrap": int(a["bootstrap"]),
-            "block": int(a["block"]), "seed": int(a["seed"]), "format": a["format"],
-            "gt_format": a["gt_format"] if a["gt"] else None, "axes": a["axes"], "unit": a["unit"],
-            "frames": a["frames"], "origin": list(origin) if origin else None,
-            "allow_extra_frames": bool(a["allow_extra_frames"]), "check": not a["no_check"],
-            "sweep": [float(r) for r in radii] if radii else None,
-            "frames_scored": (len(split_frames) if a["compat"] == "strict" and split_frames is not None
+    return {**o.settings(), "dataset": G.kind, "split": G.info.get("split"),
+            "mask": (mk.path if mk is not None else None), "mask_mode": o.mask_mode if mk is not None else None,
+            "frames_scored": (len(split_frames) if o.compat == "strict" and split_frames is not None
                               else "predicted frames")}
 
 
@@ -402,47 +360,3 @@ def _check_compat_frames(pdf, G: GroundTruth, compat: str, path, mw: list) -> No
     msg = frames_without_gt_warning(pdf["frame"], G.df["frame"], compat, G.split_frames)
     if msg:
         mw.append(f"{path}: {msg}")
-
-
-#: The options of ``mvbench eval`` as the recorded command line shows them, in --help order:
-#: (parameter, flag, default). Output-only options (--json, --csv, --per-frame, --plot, --force,
-#: --quiet) are left out, so the JSON document depends only on the inputs and settings.
-COMMAND_OPTIONS = (
-    ("dataset", "--dataset", None), ("root", "--root", None), ("gt", "--gt", None),
-    ("gt_format", "--gt-format", "mvdet"), ("split", "--split", None), ("format", "--format", "auto"),
-    ("axes", "--axes", None), ("unit", "--unit", None), ("frames", "--frames", None),
-    ("origin", "--origin", None), ("compat", "--compat", "strict"), ("radius", "--radius", 0.5),
-    ("mask", "--mask", None), ("mask_grid", "--mask-grid", None), ("mask_mode", "--mask-mode", "both"),
-    ("ci", "--ci", 95.0), ("bootstrap", "--bootstrap", 1000), ("block", "--block", 1), ("seed", "--seed", 0),
-    ("plot_frame", "--plot-frame", None), ("sweep", "--sweep", None),
-    ("allow_extra_frames", "--allow-extra-frames", False), ("no_check", "--no-check", False),
-    ("score_column", "--score-column", None), ("threshold", "--threshold", None),
-    ("threshold_from", "--threshold-from", ()), ("val_frames", "--val-frames", None),
-    ("nuscenes_unit", "--nuscenes-unit", "m"),
-)
-
-
-def _command_line(a: dict) -> str:
-    """The command as a canonical string: arguments, then non-default options in --help order."""
-    vals = a
-    parts = ["mvbench", "eval"] + [shlex.quote(str(p)) for p in a["preds"]]
-    for name, flag, default in COMMAND_OPTIONS:
-        v = vals[name]
-        if v is None or v == default or v is False or (name == "threshold_from" and not v):
-            continue
-        if name == "threshold_from":
-            parts += [f"{flag} {shlex.quote(str(x))}" for x in ([v] if isinstance(v, (str, Path)) else v)]
-            continue
-        if v is True or (name == "mask" and v == "default"):
-            parts.append(flag)
-            continue
-        if isinstance(default, float):
-            v = float(v)
-        elif name == "origin" and not isinstance(v, str):
-            v = ",".join(str(float(c)) for c in v)
-        elif name == "val_frames" and not isinstance(v, str):
-            v = ",".join(str(int(f)) for f in v)
-        elif name == "sweep" and not isinstance(v, str):
-            v = ":".join(str(float(c)) for c in v) if len(v) == 1 else ",".join(str(float(c)) for c in v)
-        parts.append(f"{flag} {shlex.quote(str(v))}")
-    return " ".join(parts)

@@ -19,7 +19,6 @@ import numpy as np
 
 from mvbench.errors import UsageError
 from mvbench.evaluation.scored import MAP_RADII
-from mvbench.views.frames import check_range
 
 #: At most this many curve points go into the JSON (evenly spaced, the oracle's and the last kept).
 CURVE_POINTS = 1000
@@ -50,26 +49,14 @@ class ScoredOptions:
         return self.threshold is not None or bool(self.validation) or self.plot_curves is not None
 
 
-def parse_options(threshold, threshold_from, val_frames, plot_curves, compat: str, mask, mask_mode: str,
-                  nuscenes_unit: str = "m") -> ScoredOptions:
-    """Check the scored options (the command line's strings accepted) before anything is read."""
-    from mvbench.evaluation.nuscenes_ap import unit_scale
+def parse_options(options, plot_curves=None) -> ScoredOptions:
+    """The scored options of a run (``options``: its checked :class:`mvbench.evaluation.options.EvalOptions`):
+    each ``--threshold-from`` file named and checked readable before anything is read."""
+    from mvbench.evaluation.options import SCORES_NEED_STRICT, SCORES_NEED_STRICT_HINT
     from mvbench.fileio import check_readable
 
-    unit_scale(nuscenes_unit)
-
-    if threshold is not None:
-        try:
-            threshold = float(threshold)
-        except (TypeError, ValueError):
-            raise UsageError(f"bad --threshold {threshold!r}", hint="a score, e.g. 0.5") from None
-        if not math.isfinite(threshold):
-            raise UsageError(f"--threshold must be a finite number, got {threshold!r}")
-    tf = [threshold_from] if isinstance(threshold_from, (str, Path)) else list(threshold_from or ())
-    if threshold is not None and tf:
-        raise UsageError("--threshold and --threshold-from exclude each other", hint="give one")
     validation = {}
-    for item in tf:
+    for item in options.threshold_from:
         s = str(item)
         name, path = (s.split("=", 1) if "=" in s and not Path(s).exists() else (None, s))
         if name in validation:
@@ -77,37 +64,11 @@ def parse_options(threshold, threshold_from, val_frames, plot_curves, compat: st
         validation[name] = check_readable(Path(path), "validation prediction file")
     if None in validation and len(validation) > 1:
         raise UsageError("--threshold-from: name every validation file (NAME=PATH) when there are several")
-    if val_frames is not None and not validation:
-        raise UsageError("--val-frames needs --threshold-from", hint="the validation frames are those of its file")
-    opts = ScoredOptions(threshold, validation, _parse_frames(val_frames), val_frames is not None, plot_curves or None,
-                         nuscenes_unit=nuscenes_unit)
-    if opts.declared and (compat != "strict" or (mask is not None and mask_mode == "ignore")):
-        raise UsageError("--threshold, --threshold-from and --plot-curves need --compat strict without --mask-mode ignore",
-                         hint="the threshold curve has strict mode's matching and no don't-care region")
+    opts = ScoredOptions(options.threshold_value, validation, options.val_frame_items, options.val_frames is not None,
+                         plot_curves or None, nuscenes_unit=options.nuscenes_unit)
+    if opts.declared and not options.scores_usable:
+        raise UsageError(SCORES_NEED_STRICT, hint=SCORES_NEED_STRICT_HINT)
     return opts
-
-
-def _parse_frames(text):
-    """'A,B,C' / 'START:STOP' (inclusive) / a list -> sorted frame numbers; None stays None."""
-    if text is None:
-        return None
-    if not isinstance(text, str):
-        out = [int(f) for f in text]
-    else:
-        out = []
-        try:
-            for part in text.split(","):
-                if ":" in part:
-                    a, b = (int(v) for v in part.split(":"))
-                    check_range(a, b, "--val-frames", part)
-                    out.append(("range", a, b))
-                elif part.strip():
-                    out.append(int(part))
-        except ValueError:
-            raise UsageError(f"bad --val-frames {text!r}", hint="frame numbers 'A,B,C' or a range 'START:STOP'") from None
-    if not out:
-        raise UsageError("--val-frames lists no frames")
-    return out
 
 
 def _expand_frames(items, known: list[int] | None) -> list[int]:
@@ -235,17 +196,12 @@ def thin_curve(curve: dict, keep_t=None, n: int = CURVE_POINTS) -> dict:
     return {**cols, "thinned_from": len(t)}
 
 
-def settings_of(opts: ScoredOptions, any_scored: bool, score_column) -> dict:
-    """The keys added to ``settings`` (none for a run without scores or scored options: its JSON is unchanged)."""
-    out = {}
-    if score_column is not None:
-        out["score_column"] = int(score_column)
-    if opts.nuscenes_unit != "m":
-        out["nuscenes_unit"] = opts.nuscenes_unit
+def settings_of(opts: ScoredOptions, any_scored: bool) -> dict:
+    """The threshold protocol's keys of ``settings`` (none for a run without scores or scored
+    options: its JSON is unchanged); ``score_column`` and ``nuscenes_unit`` are the options' own."""
     if not (any_scored or opts.declared):
-        return out
-    out["threshold_protocol"] = opts.protocol
-    out["threshold"] = opts.threshold
+        return {}
+    out = {"threshold_protocol": opts.protocol, "threshold": opts.threshold}
     out["threshold_from"] = {(k or ""): str(v) for k, v in opts.validation.items()} or None
     out["val_frames"] = next(iter(opts.records.values()))[0]["val_frames"] if len(opts.records) == 1 else (
         {str(p): r[0]["val_frames"] for p, r in opts.records.items()} or None)

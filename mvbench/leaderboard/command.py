@@ -2,8 +2,9 @@
 
 A result's ``command`` is free text that ``mvbench eval`` wrote; nothing re-runs it. A run therefore
 records, and the leaderboard shows, the canonical command line of the options its re-evaluation
-runs (:func:`mvbench.leaderboard.reeval.recorded_options`, the same table of options ``mvbench
-eval`` writes its own line from): ``add`` writes it, and every loader refuses a run whose
+runs (:func:`mvbench.leaderboard.reeval.recorded_options`: options rebuilt by
+:meth:`mvbench.evaluation.options.EvalOptions.from_settings`, whose ``command_line`` is the line
+``mvbench eval`` writes): ``add`` writes it, and every loader refuses a run whose
 ``command`` is not that line (:func:`check_command`), so an edited command cannot be shown.
 """
 from __future__ import annotations
@@ -12,50 +13,34 @@ import shlex
 
 from mvbench.errors import FormatError
 
-#: tracking options of the recorded settings -> (``mvbench eval --track`` flag), in --help order
-TRACK_FLAGS = (("dataset", "--dataset"), ("root", "--root"), ("gt", "--gt"), ("gt_format", "--gt-format"),
-               ("split", "--split"), ("format", "--format"), ("radius", "--radius"), ("ci", "--ci"),
-               ("bootstrap", "--bootstrap"), ("block", "--block"), ("seed", "--seed"))
-
-
-def _track_defaults() -> dict:
-    from mvbench.tracking.metrics import DEFAULT_RADIUS
-    from mvbench.tracking.statistics import DEFAULT_BLOCK
-    return {"split": "test", "gt_format": "auto", "format": "auto", "radius": DEFAULT_RADIUS, "ci": 95.0,
-            "bootstrap": 1000, "block": DEFAULT_BLOCK, "seed": 0}
-
-
-#: what ``mvbench eval --track`` scores when a TRACK_FLAGS option is left out (with --root or
-#: --dataset: the test split; the bootstrap block of the tracking statistics)
-TRACK_DEFAULTS = _track_defaults()
-
-
 def eval_command(result: dict) -> str:
     """``mvbench eval ...`` of a detection result's methods and settings (paths as recorded)."""
     from mvbench.datasets.datapaths import shell_join
-    from mvbench.evaluation.run import COMMAND_OPTIONS, _command_line
     from mvbench.leaderboard.reeval import recorded_options
 
     preds, opts = recorded_options(result)
-    args = {name: default for name, _, default in COMMAND_OPTIONS}
-    args.update({k: v for k, v in opts.items() if k in args})
-    args["preds"] = preds
-    return shell_join(shlex.split(_command_line(args)))
+    return shell_join(shlex.split(opts.command_line(preds)))
 
 
 def track_command(result: dict) -> str:
     """``mvbench eval --track ...`` of a tracking result's methods and the options its
-    re-evaluation passes to :func:`mvbench.tracking.eval_files.evaluate_tracks` (those that
-    differ from :data:`TRACK_DEFAULTS`)."""
+    re-evaluation passes to :func:`mvbench.tracking.eval_files.evaluate_tracks`: each option whose
+    value as scored (:meth:`~mvbench.tracking.options.TrackOptions.effective`) differs from what
+    leaving it out scores, in field order, numbers written short (``0.5``, ``90``)."""
+    from dataclasses import fields
+
     from mvbench.datasets.datapaths import shell_join
     from mvbench.leaderboard.tracking import track_options
+    from mvbench.tracking.options import TrackOptions
 
-    preds, kw = track_options(result)
+    preds, opts = track_options(result)
+    left_out = TrackOptions()
     words = ["mvbench", "eval", "--track", *preds]
-    for key, flag in TRACK_FLAGS:
-        v = kw.get(key)
-        if v is not None and v != TRACK_DEFAULTS.get(key):
-            words += [flag, f"{v:g}" if isinstance(v, float) else str(v)]
+    for f in fields(TrackOptions):
+        v = opts.effective(f.name)
+        if v is None or v is False or v == left_out.effective(f.name):
+            continue
+        words += [f.metadata["flag"]] + ([] if v is True else [f"{v:g}" if isinstance(v, float) else str(v)])
     return shell_join(words)
 
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 import math
 import shlex
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from mvbench.errors import FormatError, MvbenchError, UsageError
 from mvbench.leaderboard.records import COUNTS, METRICS
+
+if TYPE_CHECKING:
+    from mvbench.evaluation.options import EvalOptions
 
 SPLITS = ("train", "test", "all")
 #: per-method fields that must equal a fresh evaluation (counts first: the others follow from them)
@@ -78,62 +81,43 @@ def _format_suffix(m: dict, fmt: str) -> str:
     return f"@{own}" if own and own != fmt and (own in PRESETS or own in ALIASES) else ""
 
 
-def recorded_options(result: dict) -> tuple[list[str], dict]:
-    """(PRED arguments, options of :func:`mvbench.evaluation.run.evaluate_files`) that a result's
-    methods and settings record, paths as recorded: what its re-evaluation runs (paths located) and
-    what its command line shows (:func:`mvbench.leaderboard.command.eval_command`)."""
+def recorded_options(result: dict) -> tuple[list[str], EvalOptions]:
+    """(PRED arguments, :class:`~mvbench.evaluation.options.EvalOptions`) that a result's methods
+    and settings record (:meth:`~mvbench.evaluation.options.EvalOptions.from_settings`), paths as
+    recorded: what its re-evaluation runs (paths located) and what its command line shows
+    (:func:`mvbench.leaderboard.command.eval_command`). The split is the one the command gave
+    (the settings record the split scored), the test split left out."""
+    from dataclasses import replace
     from pathlib import PurePosixPath
 
-    s, gt = result["settings"], result.get("gt") or {}
+    from mvbench.evaluation.options import EvalOptions
+
+    s = result["settings"]
     fmt = s.get("format") or "auto"
     preds = []
     for m in result["methods"]:
         stem = PurePosixPath(m["file"].replace("\\", "/")).stem
         preds.append((m["file"] if m["name"] == stem else f"{m['name']}={m['file']}") + _format_suffix(m, fmt))
     split = _split_arg(result)
-    opts: dict[str, Any] = {"dataset": s.get("dataset"), "split": None if split == "test" else split,
-                            "format": fmt, "compat": s["compat"], "radius": s["radius"],
-                            "mask_grid": s.get("mask_grid"), "mask_mode": s.get("mask_mode") or "both"}
-    for key in ("axes", "unit", "frames", "gt_format"):
-        if s.get(key) is not None:
-            opts[key] = s[key]
-    for key, default in (("ci", 95.0), ("bootstrap", 1000), ("seed", 0), ("block", 1)):
-        opts[key] = s.get(key, default)
-    opts["origin"] = tuple(s["origin"]) if s.get("origin") else None
-    opts["sweep"] = list(s["sweep"]) if s.get("sweep") else None
-    opts["allow_extra_frames"] = bool(s.get("allow_extra_frames", False))
-    opts["no_check"] = not bool(s.get("check", True))
-    for key in ("score_column", "threshold", "nuscenes_unit"):    # a scored run (docs/scored.md)
-        if s.get(key) is not None:
-            opts[key] = s[key]
-    if s.get("threshold_from"):
-        opts["threshold_from"] = [(f"{n}=" if n else "") + p for n, p in s["threshold_from"].items()]
-        vf = s.get("val_frames")
-        opts["val_frames"] = vf if isinstance(vf, list) else None
-    # --dataset NAME finds its folder under $MVBENCH_DATA (the GT's sha256 is compared); --root as given
-    root = s.get("root") or (gt.get("root") if "path" not in gt and not s.get("dataset") else None)
-    if root:
-        opts["root"] = root
-    if isinstance(gt.get("path"), str):
-        opts["gt"] = gt["path"]
-    if isinstance(s.get("mask"), str) and s["mask"]:
-        opts["mask"] = s["mask"]
-    return preds, opts
+    opts = EvalOptions.from_settings(s, result.get("gt") or {})
+    return preds, replace(opts, split=None if split == "test" else split)
 
 
-def eval_options(result: dict, bases: Sequence[Path], path: Path, found: dict[str, str] | None = None) -> dict:
-    """Options of :func:`mvbench.evaluation.run.evaluate_files` that re-run ``result`` here: the
+def eval_options(result: dict, bases: Sequence[Path], path: Path, found: dict[str, str] | None = None) -> EvalOptions:
+    """The :class:`~mvbench.evaluation.options.EvalOptions` that re-run ``result`` here: the
     recorded options (:func:`recorded_options`) with every file located (``$MVBENCH_DATA``
     expanded, relative paths found from ``bases``); ``found`` collects {located: recorded}."""
+    from dataclasses import replace
+
     _, opts = recorded_options(result)
-    if opts.get("threshold_from"):
-        opts["threshold_from"] = [(f"{n}=" if n else "") + _here(p, "validation prediction file", bases, path, found)
-                                  for n, p in result["settings"]["threshold_from"].items()]
+    here = {}
+    if opts.threshold_from:
+        here["threshold_from"] = tuple((f"{n}=" if n else "") + _here(p, "validation prediction file", bases, path, found)
+                                       for n, p in result["settings"]["threshold_from"].items())
     for key, what in (("root", "dataset folder"), ("gt", "ground-truth file"), ("mask", "mask file")):
-        if key in opts:
-            opts[key] = _here(opts[key], what, bases, path, found)
-    opts["command"] = result["command"]
-    return opts
+        if getattr(opts, key) is not None:
+            here[key] = _here(getattr(opts, key), what, bases, path, found)
+    return replace(opts, **here)
 
 
 def _here(recorded: str, what: str, bases: Sequence[Path], path: Path, found: dict[str, str] | None) -> str:
@@ -158,7 +142,7 @@ def reevaluate(result: dict, path: Path, bases: Sequence[Path] = ()) -> dict:
     opts = eval_options(result, bases, path, found)
     preds = _pred_args(result, bases, path, found)
     try:
-        doc = evaluate_files(preds, **opts).document()
+        doc = evaluate_files(preds, opts, command=result["command"]).document()
     except MvbenchError as e:
         raise FormatError(f"re-evaluation with the recorded settings fails: {e}", path) from None
     return recorded_paths(doc, found)

@@ -22,13 +22,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from mvbench.errors import FormatError, OutputExistsError, UsageError
 from mvbench.leaderboard.records import (NAME_RE, TOLERANCE, _get, check_free_text, read_json, record_sha256,
                                          sha256_json, slug)
 from mvbench.leaderboard.text import code, md, one_line
 from mvbench.leaderboard.rows import IMAGES, NOT_STATED, ORACLE_TEXT, oracle_title, split_sections
+
+if TYPE_CHECKING:
+    from mvbench.tracking.options import TrackOptions
 
 BOARDS_FILE = "tracking-boards.json"
 BOARDS_FORMAT = "mvbench-leaderboard-tracking-boards/1"
@@ -159,61 +162,46 @@ def _not_compared() -> dict:
 #: ``evaluate_tracks`` lack the first group
 TRACK_NOT_COMPARED = _not_compared()
 
-#: splits a dataset numbers; a result scored against a GT file records another text there
-DATASET_SPLITS = ("train", "test", "all")
 
+def track_options(result: dict) -> tuple[list[str], TrackOptions]:
+    """(NAME=PATH arguments, :class:`~mvbench.tracking.options.TrackOptions`) a tracking result
+    records (:meth:`~mvbench.tracking.options.TrackOptions.from_settings`), paths as recorded:
+    what its command line shows (:func:`mvbench.leaderboard.command.track_command`) and, located,
+    what its re-evaluation passes to :func:`mvbench.tracking.eval_files.evaluate_tracks`.
+    ``gt_jumps``, ``hota`` and ``circular`` are recorded values the command has no option for:
+    the re-evaluation gives the command's own, and the comparison refuses any other."""
+    from mvbench.tracking.options import TrackOptions
 
-def track_options(result: dict) -> tuple[list[str], dict]:
-    """(NAME=PATH arguments, options) a tracking result records, paths as recorded: what its
-    command line shows (:func:`mvbench.leaderboard.command.track_command`) and, located, what its
-    re-evaluation passes to :func:`mvbench.tracking.eval_files.evaluate_tracks`. ``gt_jumps``,
-    ``hota`` and ``circular`` are recorded values the command has no option for: the
-    re-evaluation gives the command's own, and the comparison refuses any other."""
-    s, gt = result["settings"], result.get("gt") or {}
     preds = [f"{m['name']}={m['file']}" for m in result["methods"]]
-    kw = {k: s[k] for k in ("split", "radius", "gt_jumps", "format", "bootstrap", "seed", "block", "ci", "hota",
-                            "circular") if s.get(k) is not None}
-    if s.get("root"):
-        kw["root"] = s["root"]
-    else:
-        kw["dataset"] = s["dataset"]
-    if isinstance(gt.get("path"), str):
-        kw["gt"] = gt["path"]
-        kw["gt_format"] = s.get("gt_format") or "auto"
-        kw["dataset"] = s["dataset"]
-        if kw.get("split") not in DATASET_SPLITS:
-            kw.pop("split", None)                 # scored every frame of the GT file
-    return preds, kw
-
-
-#: recorded options that are settings of the scorer, not options of ``mvbench eval --track``
-_NOT_OPTIONS = ("gt_jumps", "hota", "circular")
+    return preds, TrackOptions.from_settings(result["settings"], result.get("gt") or {})
 
 
 def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
     """The JSON document a fresh ``mvbench eval --track --json`` with the recorded settings
     writes (:func:`mvbench.tracking.eval_files.evaluate_tracks`, as detection's
     :func:`mvbench.leaderboard.reeval.reevaluate` calls ``evaluate_files``)."""
+    from dataclasses import replace
+
     from mvbench.datasets.datapaths import expand_data_path
     from mvbench.errors import MvbenchError
     from mvbench.leaderboard.reeval import need_file
     from mvbench.tracking.eval_files import evaluate_tracks
 
-    _, kw = track_options(result)
-    kw = {k: v for k, v in kw.items() if k not in _NOT_OPTIONS}
+    _, opts = track_options(result)
     preds = [f"{m['name']}={need_file(m['file'], 'track file', bases, path)}" for m in result["methods"]]
-    if "root" in kw:
-        root = kw["root"]
+    here = {}
+    if opts.root is not None:
+        root = opts.root
         if expand_data_path(root) == root:
-            kw["root"] = str(need_file(root, "dataset folder", bases, path))
+            here["root"] = str(need_file(root, "dataset folder", bases, path))
         elif not Path(expand_data_path(root)).exists():
             raise UsageError(f"cannot re-evaluate: dataset folder {root} ({expand_data_path(root)}) is not found", path)
         else:
-            kw["root"] = expand_data_path(root)
-    if "gt" in kw:
-        kw["gt"] = str(need_file(kw["gt"], "GT track file", bases, path))
+            here["root"] = expand_data_path(root)
+    if opts.gt is not None:
+        here["gt"] = str(need_file(opts.gt, "GT track file", bases, path))
     try:
-        return evaluate_tracks(preds, command=result["command"], **kw).document()
+        return evaluate_tracks(preds, replace(opts, **here), command=result["command"]).document()
     except MvbenchError as e:
         raise FormatError(f"re-evaluation with the recorded settings fails: {e}", path) from None
 

@@ -1,13 +1,13 @@
 """``evaluate_tracks``: what ``mvbench eval TRACKS... --track`` does, as a Python function.
 
-It takes every parameter of :func:`mvbench.evaluation.run.evaluate_files` (same names, same
-defaults; the command hands its options over unchanged) and scores track files instead of
-detection files: the ground-truth tracks (a dataset's annotations, or a GT track file), the
+It takes the options both evaluations share (:class:`mvbench.tracking.options.TrackOptions`,
+under the same names, with tracking's defaults) and the same outputs, and scores track files
+instead of detection files: the ground-truth tracks (a dataset's annotations, or a GT track file), the
 split, a mask, folders of methods, ranking by IDF1 then HOTA, JSON/CSV/per-frame outputs, the
 bootstrap (through :mod:`mvbench.tracking.statistics` when present) and ``--plot`` (through
 :mod:`mvbench.tracking.plots`). The layering: tracking sits above evaluation, so the command
 layer picks this function when ``--track`` is given; ``evaluate_files(track=True)`` refuses
-and names it.
+and names it. Detection-only options are refused, naming their flags, as the command does.
 """
 from __future__ import annotations
 
@@ -19,15 +19,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.options import Outputs
 from mvbench.tracking.files import FORMATS
 from mvbench.tracking.metrics import DEFAULT_RADIUS, METRIC_KEYS
-
-#: Options of ``mvbench eval`` that only detection files have (parameter, its default).
-DETECTION_ONLY = (("axes", None), ("unit", None), ("frames", None), ("origin", None), ("sweep", None),
-                  ("plot_frame", None),
-                  ("score_column", None), ("threshold", None), ("threshold_from", ()), ("val_frames", None),
-                  ("plot_curves", None), ("nuscenes_unit", "m"))
-COMPAT_MODES = ("strict", "motmetrics")
+from mvbench.tracking.options import TrackOptions
 
 
 @dataclass
@@ -91,22 +86,13 @@ def _sortval(v) -> float:
     return -math.inf if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
 
-def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: str | None = None,
-                    gt: str | None = None, split: str | None = None, format: str = "auto",
-                    gt_format: str = "mvdet", axes: str | None = None, unit: str | None = None,
-                    frames: str | None = None, origin=None, compat: str = "strict",
-                    radius: float | None = None, mask: str | None = None, mask_grid: str | None = None,
-                    mask_mode: str = "both", ci: float = 95.0, bootstrap: int = 1000, seed: int = 0,
-                    block: int | None = None, sweep=None, allow_extra_frames: bool = False,
-                    no_check: bool = False, json_out: str | None = None, csv_out: str | None = None,
-                    per_frame: str | None = None, plot: str | None = None, plot_frame: int | None = None,
-                    force: bool = False, command: str | None = None,
-                    warn: Callable[[str], None] | None = None, track: bool = True,
-                    score_column: int | None = None, threshold: float | None = None,
-                    threshold_from: Sequence[str] = (), val_frames=None,
-                    plot_curves: str | None = None, nuscenes_unit: str = "m") -> TrackReport:
+def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, outputs: Outputs | None = None, *,
+                    warn: Callable[[str], None] | None = None, command: str | None = None, **kw) -> TrackReport:
     """Score track files (or folders of them) the way ``mvbench eval --track`` does.
 
+    ``options`` (:class:`~mvbench.tracking.options.TrackOptions`) say how, ``outputs``
+    (:class:`~mvbench.evaluation.options.Outputs`) what is written; the keyword form takes the
+    command's options under their Python names and builds both (or changes those given).
     ``radius`` defaults to 1.0 m (the field's tracking gate); ``gt_format`` 'mvdet' (the
     detection default) reads the GT track file as 'auto'; ``compat='motmetrics'`` gives the
     numbers of EarlyBird's / TrackTacular's ``mot_bev.py``. ``block`` (bootstrap block length)
@@ -114,16 +100,12 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
     (``axes``, ``unit``, ``frames``, ``origin``, ``sweep``, ...) are refused when set.
     """
     from mvbench.evaluation.run import given_inputs, read_inputs
-    from mvbench.tracking.eval_report import check_outputs, command_line, write_outputs
+    from mvbench.tracking.eval_report import check_outputs, write_outputs
+    from mvbench.tracking.options import track_arguments
 
-    args = dict(locals())
-    if not track:
-        raise UsageError("evaluate_tracks scores track files: for detections call "
-                         "mvbench.evaluation.run.evaluate_files")
-    radius = DEFAULT_RADIUS if radius is None else radius
-    _check_options(args, compat, radius, ci, bootstrap, mask_mode, format)
-    outputs = {"--json": json_out, "--csv": csv_out, "--per-frame": per_frame, "--plot": plot}
-    check_outputs(outputs, force, given_inputs(preds, gt=gt, root=root, mask=mask))
+    o, out = track_arguments(options, outputs, kw)
+    paths = {k: v for k, v in out.paths().items() if k != "--plot-curves"}
+    check_outputs(paths, out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask))
     warnings: list[str] = []
 
     def _warn(msg):
@@ -131,49 +113,24 @@ def evaluate_tracks(preds: Sequence[str], *, dataset: str | None = None, root: s
         if warn is not None:
             warn(msg)
 
-    G = load_track_gt(dataset, root, gt, split, gt_format, compat, check=not no_check, warn=_warn)
+    G = load_track_gt(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, check=not o.no_check, warn=_warn)
     for c in G.changes:
         _warn(f"ground truth id {c['id']} jumps {c['distance']:.2f} m in frames {c['frame_from']} -> "
               f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
-    mk = _mask(mask, mask_grid, G, mask_mode)
+    mk = _mask(o.mask, o.mask_grid, G, o.mask_mode)
     methods = []
     from mvbench.evaluation.predfiles import expand_preds
-    for name, path, own_fmt in expand_preds(preds, exclude=[Path(gt)] if gt else [], formats=FORMATS):
-        methods.append(_score_file(name, path, own_fmt or format, G, compat, float(radius), mk, mask_mode,
-                                   check=not no_check, allow_extra_frames=allow_extra_frames, warn=_warn))
-    comparisons, boot = _statistics(G, methods, float(radius), compat, bootstrap, seed, block, ci, _warn)
-    settings = {**_settings(args, G, mk, float(radius)), **{k: v for k, v in boot.items() if k != "resamples"}}
+    for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else [], formats=FORMATS):
+        methods.append(_score_file(name, path, own_fmt or o.format, G, o.compat, float(o.radius), mk, o.mask_mode,
+                                   check=not o.no_check, allow_extra_frames=o.allow_extra_frames, warn=_warn))
+    comparisons, boot = _statistics(G, methods, float(o.radius), o.compat, o.bootstrap, o.seed, o.block, o.ci, _warn)
+    settings = {**_settings(o, G, mk), **{k: v for k, v in boot.items() if k != "resamples"}}
     report = TrackReport(settings, G.info, G.tracks, methods, comparisons,
-                         command_line(args) if command is None else command, warnings, G.changes, G.frames)
-    check_outputs(outputs, force, read_inputs(methods, gt=gt, root=root, mask=mk))
-    write_outputs(report, json_out=json_out, csv_out=csv_out, per_frame=per_frame, plot=plot, force=force)
+                         o.command_line(preds) if command is None else command, warnings, G.changes, G.frames)
+    check_outputs(paths, out.force, read_inputs(methods, gt=o.gt, root=o.root, mask=mk))
+    write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, plot=out.plot,
+                  force=out.force)
     return report
-
-
-def _check_options(a: dict, compat, radius, ci, bootstrap, mask_mode, format) -> None:
-    given = [k for k, default in DETECTION_ONLY if a[k] not in (default, None, (), [], "")]
-    if given:
-        flags = ", ".join("--" + k.replace("_", "-") for k in given)
-        raise UsageError(f"{flags}: only for detection files, not with --track",
-                         hint="track files have fixed layouts: --format " + "|".join(FORMATS))
-    if compat not in COMPAT_MODES:
-        raise UsageError(f"--compat {compat} is a detection mode; with --track use strict or motmetrics")
-    if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
-        raise UsageError(f"--radius must be a positive number of metres, got {radius!r}")
-    if compat == "motmetrics" and float(radius) != DEFAULT_RADIUS:
-        raise UsageError("--compat motmetrics uses mot_bev.py's own 1 m gate: leave --radius out")
-    if not (0 < ci < 100):
-        raise UsageError(f"--ci must be between 0 and 100, got {ci}")
-    from mvbench.bounds import MAX_TRACK_BOOTSTRAP, check_block, check_resamples, check_seed
-    check_resamples(bootstrap, most=MAX_TRACK_BOOTSTRAP)
-    check_seed(a["seed"])
-    if a["block"] is not None:
-        check_block(a["block"])
-    if mask_mode == "ignore":
-        raise UsageError("--mask-mode ignore (GT outside as don't-care) is not defined for tracks",
-                         hint="use --mask-mode both or pred-only")
-    if (format or "auto").lower() not in FORMATS:
-        raise UsageError(f"unknown track format {format!r}", hint="use --format " + "|".join(FORMATS))
 
 
 def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: bool = True, warn=None) -> TrackGT:
@@ -344,14 +301,11 @@ def _statistics(G: TrackGT, methods, radius, compat, bootstrap, seed, block, ci,
     return rep.get("comparisons", []), rep.get("bootstrap", {})
 
 
-def _settings(a: dict, G: TrackGT, mk, radius: float) -> dict:
-    """The ``settings`` object of the JSON document."""
-    return {"track": True, "gt_jumps": "split" if a["compat"] == "strict" else "keep", "dataset": G.kind,
-            "root": str(a["root"]) if a["root"] else None,
-            "split": G.info.get("split"), "compat": a["compat"], "radius": radius,
-            "mask": (mk.path if mk is not None else None), "mask_mode": a["mask_mode"] if mk is not None else None,
-            "mask_grid": a["mask_grid"], "ci": float(a["ci"]), "bootstrap": int(a["bootstrap"]),
-            "block": a["block"], "seed": int(a["seed"]), "format": a["format"],
+def _settings(o: TrackOptions, G: TrackGT, mk) -> dict:
+    """The ``settings`` object of the JSON document: the options' own, with what the run resolved
+    (the dataset kind, the split, the mask file, the GT file's format) and the frames scored."""
+    return {**o.settings(), "dataset": G.kind, "split": G.info.get("split"),
+            "mask": (mk.path if mk is not None else None), "mask_mode": o.mask_mode if mk is not None else None,
             "gt_format": G.info.get("format"),
             "frames_scored": (int(np.asarray(G.frames).size) if G.frames is not None
                               else "every frame with GT or predictions")}

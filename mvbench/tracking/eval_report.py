@@ -141,22 +141,6 @@ def check_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> Non
     _check_outputs(outputs, force, inputs)
 
 
-def command_line(args: dict) -> str:
-    """The canonical ``mvbench eval ... --track`` line. ``--radius`` and ``--block`` are written
-    whenever given: their tracking defaults (1.0 m, the statistics' block) differ from the
-    detection defaults the shared option table leaves out."""
-    from mvbench.evaluation.run import _command_line
-    from mvbench.tracking.metrics import DEFAULT_RADIUS
-
-    a = {**args, "radius": None, "block": None}
-    extra = []
-    if args["radius"] is not None and float(args["radius"]) != DEFAULT_RADIUS:
-        extra.append(f"--radius {float(args['radius'])}")
-    if args["block"] is not None:
-        extra.append(f"--block {int(args['block'])}")
-    return " ".join([_command_line(a), *extra, "--track"])
-
-
 def write_outputs(report, json_out=None, csv_out=None, per_frame=None, plot=None, force: bool = False) -> None:
     """Write the report's files (``-`` = standard output); each one atomically."""
     from mvbench.fileio import write_json, write_text
