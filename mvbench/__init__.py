@@ -21,8 +21,8 @@ _LAZY = {
     "OutsidePerson": "mvbench.datasets",
     "evaluate": "mvbench.evaluation",
     "EvalResult": "mvbench.evaluation",
-    "read_detections": "mvbench.evaluation.formats",
-    "write_detections": "mvbench.evaluation.formats",
+    "read_detections": "mvbench.evaluation.files.readers",
+    "write_detections": "mvbench.evaluation.files.writers",
 }
 
 __all__ = ["__version__", "MvbenchError", "DataError", "CalibrationError", "FormatError",

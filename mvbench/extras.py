@@ -55,7 +55,7 @@ def extra_of_import_error(exc: BaseException) -> str | None:
 
 
 # ---- images (OpenCV, the 'images' extra) -------------------------------------------------------
-def _cv2():
+def opencv():
     try:
         import cv2
     except ImportError:
@@ -65,7 +65,7 @@ def _cv2():
 
 def read_image(path) -> np.ndarray:
     """RGB uint8 (H, W, 3)."""
-    cv2 = _cv2()
+    cv2 = opencv()
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
         raise DataError("cannot decode image", path)
@@ -74,7 +74,7 @@ def read_image(path) -> np.ndarray:
 
 def encode_image(rgb: np.ndarray, ext: str, quality: int = 90) -> bytes:
     """Encode an RGB uint8 image as PNG or JPEG bytes (deterministic for the same input)."""
-    cv2 = _cv2()
+    cv2 = opencv()
     params = [cv2.IMWRITE_JPEG_QUALITY, quality] if ext.lower() in (".jpg", ".jpeg") else [cv2.IMWRITE_PNG_COMPRESSION, 3]
     ok, buf = cv2.imencode(ext, np.ascontiguousarray(rgb[:, :, ::-1]), params)
     if not ok:

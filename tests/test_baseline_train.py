@@ -47,7 +47,7 @@ def test_train_refuses_a_used_folder_and_resumes(trained, wildtrack_root, capsys
 
 def test_predict_writes_a_file_that_mvbench_eval_reads(trained, wildtrack_root, tmp_path):
     from mvbench.baseline.predict import predict
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     out = tmp_path / "pred.csv"
     df = predict(wildtrack_root, trained / "model.pt", frames=[1800, 1805], out=out, threshold=0.0)
     back = read_detections(out)
@@ -94,7 +94,7 @@ def test_predict_from_a_detections_file(trained, wildtrack_root, tmp_path):
 def test_predict_all_scores_writes_every_peak_above_the_floor_with_its_score(trained, wildtrack_root, tmp_path):
     from mvbench.baseline.decode import ALL_SCORES_FLOOR
     from mvbench.baseline.predict import predict
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     frames = [1800, 1805]
     usual = predict(wildtrack_root, trained / "model.pt", frames=frames)
     every = predict(wildtrack_root, trained / "model.pt", frames=frames, all_scores=True, out=tmp_path / "all.txt")

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from mvbench.evaluation import compat
-from mvbench.evaluation.compat_batch import CertainPairs, segment_sums
-from mvbench.evaluation.lsap import linear_sum_assignment
+from mvbench.evaluation.compat import reference as compat
+from mvbench.evaluation.compat.batch import CertainPairs, segment_sums
+from mvbench.evaluation.matching.lsap import linear_sum_assignment
 
 FIELDS = ("frames", "n_gt", "n_pred", "tp", "sim", "gt_idx", "pred_idx", "dist")
 
@@ -51,12 +51,12 @@ def test_lsap_port_returns_scipy_assignment_on_tie_heavy_matrices():
 def test_compiled_solver_is_scipys_own_and_loads_without_scipy_optimize():
     """lsap.compiled() is the function scipy.optimize exports, loaded in a process that never
     imports the scipy.optimize package (a fresh interpreter says which modules it loaded)."""
-    code = ("import sys, numpy as np; from mvbench.evaluation.lsap import compiled, solve; fn = compiled(); "
+    code = ("import sys, numpy as np; from mvbench.evaluation.matching.lsap import compiled, solve; fn = compiled(); "
             "print(fn is not None, 'scipy.optimize' in sys.modules, solve(np.array([[1., 2.], [2., 1.]]))[1].tolist())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["True", "False", "[0,", "1]"], out
     import scipy.optimize
-    from mvbench.evaluation.lsap import compiled
+    from mvbench.evaluation.matching.lsap import compiled
     assert compiled() is scipy.optimize.linear_sum_assignment
 
 
@@ -64,7 +64,7 @@ def test_solve_gives_the_same_answer_before_and_after_it_switches_to_scipy(monke
     """Where scipy's compiled module cannot be loaded alone, solve() runs the restatement until it
     has cost SCIPY_AFTER_S, then scipy: the same pairs, maximize included, so a bootstrap's
     thousands of assignments never change a number."""
-    from mvbench.evaluation import lsap
+    from mvbench.evaluation.matching import lsap
     rng = np.random.default_rng(4)
     mats = [_tie_matrix(rng, t) for t in range(400)]
     mats = [c for c in mats if np.isfinite(c).all()]

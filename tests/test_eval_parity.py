@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 import mvbench
-from mvbench.evaluation.compat import hungarian_m, munkres
+from mvbench.evaluation.compat.reference import hungarian_m, munkres
 
 R = 0.5
 TD = 20.0
@@ -223,7 +223,7 @@ def test_matlab_on_integer_grid_ties_is_an_optimum_of_the_model():
 @pytest.mark.parametrize("seed", range(5))
 def test_small_assignment_solver_is_optimal(seed):
     from scipy.optimize import linear_sum_assignment
-    from mvbench.evaluation.matching import min_cost_assignment
+    from mvbench.evaluation.matching.strict import min_cost_assignment
     rng = np.random.default_rng(seed)
     for _ in range(200):
         n, m = rng.integers(1, 9, 2)
@@ -235,7 +235,7 @@ def test_small_assignment_solver_is_optimal(seed):
 
 
 def test_connected_components_labels():
-    from mvbench.evaluation.matching import connected_components
+    from mvbench.evaluation.matching.strict import connected_components
     lab = connected_components(np.array([0, 1, 3, 5]), np.array([1, 2, 4, 6]), 8)
     groups = {tuple(np.flatnonzero(lab == k)) for k in np.unique(lab)}
     assert groups == {(0, 1, 2), (3, 4), (5, 6), (7,)}
@@ -244,7 +244,7 @@ def test_connected_components_labels():
 @pytest.mark.parametrize("frame_step", [1, 10 ** 6])     # dense key table / sorted-key fallback
 def test_spatial_hash_pairs_equal_kdtree_pairs(frame_step):
     from scipy.spatial import cKDTree
-    from mvbench.evaluation.matching import candidate_pairs
+    from mvbench.evaluation.matching.strict import candidate_pairs
     rng = np.random.default_rng(3)
     gf, pf = rng.integers(0, 50, 3000) * frame_step, rng.integers(0, 50, 3000) * frame_step
     g, p = rng.uniform(-3, 9, (3000, 2)), rng.uniform(-3, 9, (3000, 2))

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import mvbench
-from mvbench.evaluation.formats import read_detections
+from mvbench.evaluation.files.readers import read_detections
 from mvbench.grid import MULTIVIEWX_GRID, WILDTRACK_GRID
 
 from conftest import need_data

@@ -233,7 +233,7 @@ def test_huge_coordinates_do_not_overflow_the_spatial_hash(tmp_path, capsys, dem
 
 
 def test_huge_coordinates_in_metres_match_nothing_and_each_other_correctly():
-    from mvbench.evaluation.matching import candidate_pairs
+    from mvbench.evaluation.matching.strict import candidate_pairs
     gxy = np.array([[1e300, 1e300], [0.0, 0.0], [-1e308, 1e308]])
     pxy = np.array([[1e300, 1e300 + 0.1], [0.1, 0.0], [1e308, 1e308]])
     gi, pj, d = candidate_pairs(np.zeros(3, np.int64), gxy, np.zeros(3, np.int64), pxy, 0.5)

@@ -3,7 +3,8 @@ pairs, matches and counts as the plain ones."""
 import numpy as np
 import pytest
 
-from mvbench.evaluation import buckets, matching
+from mvbench.evaluation.matching import buckets
+from mvbench.evaluation.matching import strict as matching
 
 
 def _points(rng, n, frames, grid=False):
@@ -56,12 +57,12 @@ def test_local_index_combined_key_matches_row_version():
     rng = np.random.default_rng(11)
     comp = rng.integers(0, 50, 2000)
     node = rng.integers(0, 300, 2000)
-    for a, b in zip(matching._local_index(comp, node), matching._local_index_rows(comp, node)):
+    for a, b in zip(matching.local_index(comp, node), matching._local_index_rows(comp, node)):
         np.testing.assert_array_equal(a, b)
 
 
 def test_duplicate_rows_counts_signed_zero_and_repeats():
-    from mvbench.evaluation.checks import duplicate_rows
+    from mvbench.evaluation.files.checks import duplicate_rows
 
     df = {"frame": np.array([0, 0, 0, 1, 1]), "x": np.array([0.0, -0.0, 1.0, 1.0, 1.0]),
           "y": np.array([2.0, 2.0, 2.0, 2.0, 2.0])}

@@ -8,8 +8,10 @@ import pandas as pd
 import pytest
 
 from mvbench.errors import FormatError, UsageError
-from mvbench.evaluation.formats import (PRESETS, check_area, check_spread, read_detections, read_raw,
-                             resolve_layout, to_metres, write_detections)
+from mvbench.evaluation.files.layouts import PRESETS, resolve_layout
+from mvbench.evaluation.files.checks import check_area, check_spread
+from mvbench.evaluation.files.readers import read_detections, read_raw, to_metres
+from mvbench.evaluation.files.writers import write_detections
 from mvbench.grid import MULTIVIEWX_GRID, WILDTRACK_GRID
 
 from conftest import need_data
@@ -265,7 +267,7 @@ PARSE_CASES = [b"1 2 3\n4 5 6\n", b"1 2 3\n4 5\n", b"1 2 3\n4 5 6 7\n", b"1 2 x\
 
 @pytest.mark.parametrize("data", PARSE_CASES)
 def test_numpy_and_pandas_parsers_agree(tmp_path, data):
-    from mvbench.evaluation.textparse import _parse_fast, _parse_pandas
+    from mvbench.evaluation.files.textparse import _parse_fast, _parse_pandas
     p = tmp_path / "t.txt"
     p.write_bytes(data)
     a, b = _parse_fast(data), _parse_pandas(p)
@@ -276,7 +278,7 @@ def test_numpy_and_pandas_parsers_agree(tmp_path, data):
 
 @pytest.mark.parametrize("rel", [r[0] for r in REAL])
 def test_numpy_parser_reads_real_files_like_pandas(rel):
-    from mvbench.evaluation.textparse import _parse_fast, _parse_pandas
+    from mvbench.evaluation.files.textparse import _parse_fast, _parse_pandas
     p = need_data("predictions", *rel.split("/"))
     a = _parse_fast(p.read_bytes())
     assert a is not None and np.array_equal(a, _parse_pandas(p))

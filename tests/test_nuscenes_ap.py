@@ -1,4 +1,4 @@
-"""The nuScenes block of scored files (mvbench.evaluation.nuscenes_ap): its rule on hand-made cases,
+"""The nuScenes block of scored files (mvbench.evaluation.scored.nuscenes_ap): its rule on hand-made cases,
 and equality with nuscenes-devkit itself (run in its own interpreter, $MVBENCH_NUSCENES_PYTHON) on
 random, tied, empty and real cases, and on EarlyBird-style result files read with --format nuscenes-cm."""
 from __future__ import annotations
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from mvbench.errors import FormatError, UsageError
-from mvbench.evaluation import nuscenes_ap as nap
-from mvbench.evaluation.nuscenes_ap import KEYS, devkit_distance, fused_distance, nuscenes_ap, plain_distance
-from mvbench.evaluation.readers import read_detections
+from mvbench.evaluation.scored import nuscenes_ap as nap
+from mvbench.evaluation.scored.nuscenes_ap import KEYS, devkit_distance, fused_distance, nuscenes_ap, plain_distance
+from mvbench.evaluation.files.readers import read_detections
 
 TOL = 1e-9
 

@@ -10,13 +10,13 @@ import pytest
 
 from conftest import need_data
 from mvbench.errors import MvbenchError, UsageError
-from mvbench.evaluation.matching import candidate_pairs
-from mvbench.evaluation.scored import (ORACLE_LABEL, ap_bootstrap_ci, ap_resamples, average_precision,
+from mvbench.evaluation.matching.strict import candidate_pairs
+from mvbench.evaluation.scored.ap import (ORACLE_LABEL, ap_bootstrap_ci, ap_resamples, average_precision,
                                        choose_threshold, mean_ap, oracle_threshold, prepare, threshold_curve)
-from mvbench.evaluation.scored_matching import DENSE_MAX_GT, threshold_deltas
+from mvbench.evaluation.scored.matching import DENSE_MAX_GT, threshold_deltas
 from mvbench.evaluation.scoring import evaluate
 from mvbench.evaluation.statistics import resample_weights
-from mvbench.evaluation.threshold_protocol import protocol_record, scored_report, threshold_from_validation
+from mvbench.evaluation.scored.threshold_protocol import protocol_record, scored_report, threshold_from_validation
 
 
 def arr(*points):
@@ -286,7 +286,7 @@ def test_curve_of_one_crowded_frame_equals_strict_scoring():
 @pytest.fixture(scope="module")
 def mvdet_scored(wildtrack):
     """The real MVDet test file with seeded synthetic scores (ties: 2 decimals), and the test GT."""
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
 
     pred = read_detections(need_data("predictions", "mvdet_wildtrack", "test-demo.txt"), grid=wildtrack.grid)
     gt = wildtrack.ground_truth("test")
@@ -456,7 +456,7 @@ def test_scored_report_fixed_and_unknown_protocols():
 def test_plot_curves_writes_one_png_and_never_overwrites(tmp_path):
     pytest.importorskip("matplotlib")
     from mvbench.errors import OutputExistsError
-    from mvbench.evaluation.curves_plot import plot_curves
+    from mvbench.evaluation.scored.curves_plot import plot_curves
 
     c1 = threshold_curve(*tie_case())
     gf, gxy, pf, pxy, ps = tie_case()
@@ -472,15 +472,15 @@ def test_plot_curves_writes_one_png_and_never_overwrites(tmp_path):
 
 
 def test_ap_bootstrap_draws_the_same_frames_as_the_moda_bootstrap():
-    from mvbench.evaluation.scored import _resampled_aps
-    from mvbench.evaluation.statistics import CHUNK, _weights, paired_bootstrap, resampled_metrics
+    from mvbench.evaluation.scored.ap import _resampled_aps
+    from mvbench.evaluation.statistics import CHUNK, block_weights, paired_bootstrap, resampled_metrics
 
     gf, gxy, pxy, ps = _noisy_scored(3, 30, 4, 8, 0.3)
     ap = average_precision(gf, gxy, gf, pxy, ps)
     counts = evaluate(df(gf, gxy), df(gf, pxy)).counts_matrix()
     n_boot, seed, block = 150, 4, 2
     draw = np.random.default_rng(seed)
-    W = np.vstack([_weights(draw, 30, min(CHUNK, n_boot - lo), block) for lo in range(0, n_boot, CHUNK)])
+    W = np.vstack([block_weights(draw, 30, min(CHUNK, n_boot - lo), block) for lo in range(0, n_boot, CHUNK)])
     # W are the MODA bootstrap's resamples ...
     assert np.array_equal(resampled_metrics(counts, W)["MODA"], paired_bootstrap([counts], n_boot, seed, block)[0]["MODA"])
     # ... and the AP bootstrap evaluates AP on exactly those

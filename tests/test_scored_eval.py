@@ -46,7 +46,7 @@ def _doc(*preds, **kw):
 
 # ---- scores travel -------------------------------------------------------------------------
 def test_score_column_reads_the_score_of_a_text_file(scored_files):
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     df = read_detections(scored_files / "test.txt", "mvdet", score_column=4)
     raw = np.loadtxt(scored_files / "test.txt")
     assert list(df.columns[:4]) == ["frame", "x", "y", "score"]
@@ -55,7 +55,7 @@ def test_score_column_reads_the_score_of_a_text_file(scored_files):
 
 
 def test_score_column_refuses_the_frame_or_a_coordinate_and_non_numbers():
-    from mvbench.evaluation.layouts import resolve_layout
+    from mvbench.evaluation.files.layouts import resolve_layout
     for bad in (1, 2, 3, 0, "x", True):
         with pytest.raises(UsageError):
             resolve_layout("mvdet", score_column=bad)
@@ -65,7 +65,7 @@ def test_score_column_refuses_the_frame_or_a_coordinate_and_non_numbers():
 
 
 def test_score_column_on_a_three_column_file_names_the_line(tmp_path):
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     p = tmp_path / "d.txt"
     p.write_text("1800 10 20\n")
     with pytest.raises(FormatError, match="3 columns"):
@@ -73,7 +73,7 @@ def test_score_column_on_a_three_column_file_names_the_line(tmp_path):
 
 
 def test_four_column_text_without_score_column_hints_at_it(tmp_path):
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     p = tmp_path / "d.txt"
     p.write_text("1800 10 20 0.5\n")
     with pytest.raises(FormatError) as e:
@@ -82,7 +82,8 @@ def test_four_column_text_without_score_column_hints_at_it(tmp_path):
 
 
 def test_text_writer_keeps_the_score_as_a_fourth_column(tmp_path, wildtrack):
-    from mvbench.evaluation.formats import read_detections, write_detections
+    from mvbench.evaluation.files.readers import read_detections
+    from mvbench.evaluation.files.writers import write_detections
     xy = wildtrack.grid.cell_to_xy(np.array([[10, 20], [30, 40]]))
     df = pd.DataFrame({"frame": [1800, 1805], "x": xy[:, 0], "y": xy[:, 1], "score": [0.25, 0.125]})
     write_detections(df, tmp_path / "d.txt", "mvdet", grid=wildtrack.grid, text_score=True)
@@ -115,7 +116,7 @@ def test_unscored_file_json_has_no_scored_keys(scored_files):
 
 
 def test_scored_file_gets_ap_map_curve_oracle_and_unknown_protocol(scored_files):
-    from mvbench.evaluation.scored import ORACLE_LABEL
+    from mvbench.evaluation.scored.ap import ORACLE_LABEL
     text = _doc(scored_files / "test.txt", score_column=4).document()
     csv = _doc(scored_files / "test.csv").document()
     for d in (text, csv):
@@ -132,7 +133,7 @@ def test_scored_file_gets_ap_map_curve_oracle_and_unknown_protocol(scored_files)
 def test_fixed_threshold_metrics_are_strict_evaluate_of_the_kept_predictions(scored_files, wildtrack):
     rep = _doc(scored_files / "test.csv", threshold=0.4)
     m = rep.methods[0]
-    from mvbench.evaluation.textparse import pandas_float_options
+    from mvbench.evaluation.files.textparse import pandas_float_options
     df = pd.read_csv(scored_files / "test.csv", **pandas_float_options())     # floats as mvbench reads them
     want = evaluate(wildtrack.ground_truth("test"), df[df.score >= 0.4], frames=wildtrack.split("test"))
     assert m.result.counts == want.counts and m.result.metrics == want.metrics
@@ -150,7 +151,7 @@ def test_bootstrap_adds_the_ap_ci_beside_the_others(scored_files):
 
 
 def test_validation_threshold_is_chosen_on_the_last_tenth_of_train(scored_files, wildtrack):
-    from mvbench.evaluation.scored import choose_threshold, threshold_curve
+    from mvbench.evaluation.scored.ap import choose_threshold, threshold_curve
     from mvbench.fileio import sha256_file
     val = pd.read_csv(scored_files / "val.csv")
     frames = wildtrack.split("train")[-36:]
@@ -224,7 +225,7 @@ def test_plot_curves_writes_a_png_and_the_table_shows_ap(scored_files, tmp_path)
 
 
 def test_thin_curve_keeps_the_ends_and_the_oracle():
-    from mvbench.evaluation.scored_eval import thin_curve
+    from mvbench.evaluation.scored.run import thin_curve
     c = {"radius": 0.5, "N_gt": 3, "threshold": [1 - i / 5000 for i in range(5000)], "TP": list(range(5000))}
     t = thin_curve(c, c["threshold"][1234], n=100)
     assert t["thinned_from"] == 5000 and len(t["threshold"]) <= 101

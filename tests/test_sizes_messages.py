@@ -8,7 +8,7 @@ import pytest
 
 from clirun import run
 from mvbench.errors import FormatError, MvbenchError, UsageError, plain_numbers
-from mvbench.evaluation.readers import read_detections
+from mvbench.evaluation.files.readers import read_detections
 from mvbench.fileio import MAX_LINE_BYTES
 from mvbench.views.detections2d import read_detections2d
 

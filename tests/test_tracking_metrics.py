@@ -18,7 +18,7 @@ def _trackeval_hota():
     fails here instead of skipping silently."""
     return oracle("trackeval.metrics.hota")
 
-from mvbench.evaluation.matching import RADIUS_TOL  # noqa: E402
+from mvbench.evaluation.matching.strict import RADIUS_TOL  # noqa: E402
 from mvbench.tracking.metrics import METRIC_KEYS, score_tracks, track_metrics  # noqa: E402
 
 TOL = 1e-9

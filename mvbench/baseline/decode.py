@@ -60,12 +60,12 @@ def detections_table(frames, xys, scores) -> "pd.DataFrame":
 
 
 def write_predictions(df, path, force: bool = False, grid=None, text_score: bool = False):
-    """Write detections with :func:`mvbench.evaluation.formats.write_detections`: '.txt' -> the field's
+    """Write detections with :func:`mvbench.evaluation.files.writers.write_detections`: '.txt' -> the field's
     grid text (cells of ``grid``, rounded: needs the dataset grid; ``text_score``: a 4th column, the
     score), '.json' -> mvbench JSON, anything else -> CSV in metres (frame,x,y,score)."""
     from pathlib import Path
 
-    from mvbench.evaluation.formats import write_detections
+    from mvbench.evaluation.files.writers import write_detections
     p = Path(path)
     if p.suffix.lower() == ".txt":
         if grid is None:

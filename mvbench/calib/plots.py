@@ -90,8 +90,8 @@ def grid_overlay(image, cam, grid, path, force: bool = False, step: float = 1.0,
     """The image with the ground grid (every ``step`` m, yellow) and the area outline (cyan)
     projected into it; optional annotated foot points (N, 2 px, red circles) and box bottom
     centres (N, 2 px, green crosses). Drawn with OpenCV, written as JPEG (or PNG by suffix)."""
-    from mvbench.extras import _cv2, encode_image
-    cv2 = _cv2()
+    from mvbench.extras import opencv, encode_image
+    cv2 = opencv()
     img = np.ascontiguousarray(image[:, :, :3]).copy()
     h, w = img.shape[:2]
     x0, x1, y0, y1 = grid.extent

@@ -10,7 +10,7 @@ from __future__ import annotations
 import click
 
 from mvbench.commands import calls
-from mvbench.evaluation.layouts import presets_help
+from mvbench.evaluation.files.layouts import presets_help
 
 
 #: The options of ``mvbench eval``, in --help order: their names are the fields of EvalOptions,

@@ -325,7 +325,7 @@ def _run(out: Path, methods, seed, bootstrap, echo, synth_args, relocate) -> dic
     from mvbench.datasets import load_dataset
     from mvbench.evaluation import report as rep
     from mvbench.evaluation.run import evaluate_files
-    from mvbench.evaluation.writers import write_detections
+    from mvbench.evaluation.files.writers import write_detections
     from mvbench.fileio import prepare_dir, write_json
 
     t0 = time.perf_counter()

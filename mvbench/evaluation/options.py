@@ -105,7 +105,7 @@ def _repeated(flag, v, default) -> list[str]:
     return [f"{flag} {shlex.quote(str(x))}" for x in v]
 
 
-def _whole(flag, v, default) -> list[str]:
+def whole_number(flag, v, default) -> list[str]:
     return [f"{flag} {int(v)}"]
 
 
@@ -136,7 +136,7 @@ def _value(f, v):
     return v
 
 
-def _unknown(name: str, task: str = "mvbench eval") -> UsageError:
+def unknown_option(name: str, task: str = "mvbench eval") -> UsageError:
     return UsageError(f"{name!r} is not an option of {task}",
                       hint="see mvbench eval --help: Python names use _ for -, e.g. no_check; --json is json_out")
 
@@ -154,7 +154,7 @@ class _Table:
 
     def _extra(self, kw: dict) -> None:
         for name in kw:
-            raise _unknown(name)
+            raise unknown_option(name)
 
     def _validate(self) -> None:
         pass
@@ -253,7 +253,7 @@ class EvalOptions(Options):
             raise _tracks_elsewhere()
         for name in kw:
             if name != "track":
-                raise _unknown(name)
+                raise unknown_option(name)
 
     def _validate(self) -> None:
         from mvbench.bounds import check_block, check_resamples, check_seed
@@ -271,7 +271,7 @@ class EvalOptions(Options):
 
     def _check_scored(self) -> None:
         """The scored options on their own (the validation files are read by the run)."""
-        from mvbench.evaluation.nuscenes_ap import unit_scale
+        from mvbench.evaluation.scored.nuscenes_ap import unit_scale
 
         unit_scale(self.nuscenes_unit)
         t = self.threshold
@@ -316,7 +316,7 @@ class EvalOptions(Options):
 
     @property
     def layout(self) -> dict:
-        """The keywords of :func:`mvbench.evaluation.layouts.resolve_layout` these options give."""
+        """The keywords of :func:`mvbench.evaluation.files.layouts.resolve_layout` these options give."""
         return dict(axes=self.axes, unit=self.unit, frames=self.frames, origin=self.origin_xy,
                     score_column=self.score_column)
 

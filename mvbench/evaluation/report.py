@@ -58,7 +58,7 @@ def table(report) -> str:
             lines.append(f"note ({m.name}): {n}")
         if m.sweep:
             lines.append(f"sweep ({m.name}): " + "  ".join(f"{row['radius']:g} m: {_f(row['MODA'])}" for row in m.sweep))
-    from mvbench.evaluation.scored_eval import table_lines
+    from mvbench.evaluation.scored.run import table_lines
     lines += table_lines(report)
     return "\n".join(lines)
 

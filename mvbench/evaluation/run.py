@@ -14,10 +14,10 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mvbench.errors import FormatError, UsageError, plain_numbers
-from mvbench.evaluation.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
+from mvbench.evaluation.files.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
 from mvbench.evaluation.metrics import CI_METRICS, METRICS
 from mvbench.evaluation.options import EvalOptions, Outputs
-from mvbench.evaluation.predfiles import expand_preds
+from mvbench.evaluation.files.predfiles import expand_preds
 from mvbench.evaluation.scoring import EvalResult, evaluate, sweep_rows
 
 
@@ -91,7 +91,7 @@ class EvalReport:
                  "ci": {k: [_num(v[0]), _num(v[1])] for k, v in m.ci.items()},
                  "notes": list(r.notes) + list(m.warnings)}
             if m.scored:
-                from mvbench.evaluation.scored_eval import method_document
+                from mvbench.evaluation.scored.run import method_document
                 method_document(d, m.scored)
             if m.sweep:
                 d["sweep"] = [{k: (_num(v) if isinstance(v, float) else v) for k, v in row.items()} for row in m.sweep]
@@ -144,16 +144,16 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     ('START:STOP:STEP', one radius, or a list) and ``val_frames`` accept the command line's
     strings. ``command`` defaults to the canonical ``mvbench eval ...`` line of the options. Track
     files (``mvbench eval --track``) are :func:`mvbench.tracking.eval_files.evaluate_tracks`
-    (tracking sits above evaluation). Scored files: :mod:`mvbench.evaluation.scored_eval`.
+    (tracking sits above evaluation). Scored files: :mod:`mvbench.evaluation.scored.run`.
     """
-    from mvbench.evaluation import scored_eval
+    from mvbench.evaluation.scored import run as scored_run
     from mvbench.evaluation.options import eval_arguments
     from mvbench.masks.maskfile import resolve_mask
 
     o, out = eval_arguments(options, outputs, kw)
-    _check_outputs(out.paths(), out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask,
+    check_eval_outputs(out.paths(), out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask,
                                                         threshold_from=o.threshold_from))
-    sopts = scored_eval.parse_options(o, out.plot_curves)
+    sopts = scored_run.parse_options(o, out.plot_curves)
     sopts.boot = (int(o.bootstrap), int(o.seed), float(o.ci), int(o.block))
     warnings: list[str] = []
 
@@ -178,19 +178,19 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
             m.sweep = sweep_rows(G.df, m.columns, o.radii, **sc.kwargs())
         methods.append(m)
     comparisons = _bootstrap(methods, o.bootstrap, o.seed, o.block, o.compat, o.ci)
-    settings = {**_settings(o, G, mk), **scored_eval.settings_of(sopts, any(m.scored for m in methods))}
+    settings = {**_settings(o, G, mk), **scored_run.settings_of(sopts, any(m.scored for m in methods))}
     report = EvalReport(settings, G.info, G.df, G.grid, mk, methods, comparisons,
                         o.command_line(preds) if command is None else command, warnings)
-    _check_outputs(out.paths(), out.force, read_inputs(methods, gt=o.gt, root=o.root, mask=mk,
+    check_eval_outputs(out.paths(), out.force, read_inputs(methods, gt=o.gt, root=o.root, mask=mk,
                                                        threshold_from=list(sopts.validation.values())))
     write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, plot=out.plot,
                   plot_frame=o.plot_frame, force=out.force)
     if out.plot_curves:
-        scored_eval.plot(report, sopts, out.force)
+        scored_run.plot(report, sopts, out.force)
     return report
 
 
-def _check_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
+def check_eval_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
     """Every output writable, distinct and none an input (:func:`mvbench.fileio.check_outputs`), and
     the plotting options' extra installed, before anything is read or written."""
     from mvbench.extras import require
@@ -226,7 +226,7 @@ def read_inputs(methods, gt=None, root=None, mask=None, threshold_from=()) -> di
 
 
 def _note_gt(G: GroundTruth, compat: str, split, warn) -> None:
-    from mvbench.evaluation.checks import duplicate_rows
+    from mvbench.evaluation.files.checks import duplicate_rows
 
     if compat != "strict":
         G.info["split"] = "the frames of each prediction file (as the reference does)"
@@ -241,9 +241,9 @@ def _note_gt(G: GroundTruth, compat: str, split, warn) -> None:
 
 def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring, sopts=None) -> MethodResult:
     """Read, check and score one prediction file."""
-    from mvbench.evaluation.checks import check_area, check_spread, duplicate_rows
-    from mvbench.evaluation.layouts import resolve_layout
-    from mvbench.evaluation.readers import read_raw, to_table
+    from mvbench.evaluation.files.checks import check_area, check_spread, duplicate_rows
+    from mvbench.evaluation.files.layouts import resolve_layout
+    from mvbench.evaluation.files.readers import read_raw, to_table
     from mvbench.fileio import sha256_file
 
     G = sc.G
@@ -262,7 +262,7 @@ def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring
     try:
         if sc.compat != "strict":
             _check_compat_frames(pdf, G, sc.compat, path, mw)
-        from mvbench.evaluation.scored_eval import ScoredOptions, score_method
+        from mvbench.evaluation.scored.run import ScoredOptions, score_method
         res, scored, curve = score_method(name, pdf, sc, sopts or ScoredOptions(), fmt, layout_opts, mw)
     except UsageError as e:
         if e.path is None:
@@ -282,7 +282,7 @@ def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring
 
 def _refuse_if_another_layout_fits(raw, lay, pdf, res: EvalResult, sc: _Scoring, path) -> None:
     """Few matches: if another axis/unit reading matches GT well, the file was read wrongly."""
-    from mvbench.evaluation.checks import check_fit
+    from mvbench.evaluation.files.checks import check_fit
 
     G = sc.G
     gf = np.asarray(G.df["frame"])
@@ -353,7 +353,7 @@ def _sortval(v):
 def _check_compat_frames(pdf, G: GroundTruth, compat: str, path, mw: list) -> None:
     """pyeval/matlab: prediction frames absent from the GT are scored as the reference scores them
     (--allow-extra-frames changes nothing here), with a warning saying what the reference did."""
-    from mvbench.evaluation.compat_frames import frames_without_gt_warning
+    from mvbench.evaluation.compat.frames import frames_without_gt_warning
 
     if len(pdf["frame"]) == 0:
         return

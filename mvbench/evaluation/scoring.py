@@ -152,7 +152,7 @@ def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
 
 
 def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, extra_frames):
-    from mvbench.evaluation.matching import Matches, match_strict
+    from mvbench.evaluation.matching.strict import Matches, match_strict
 
     notes: list[str] = []
     if frames is None:
@@ -165,7 +165,7 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
     if not pr_sel.all():
         extra = np.unique(pr_f[~pr_sel])
         msg = (f"{int((~pr_sel).sum())} prediction(s) in {extra.size} frame(s) outside the scored "
-               f"frames: {_list(extra)}")
+               f"frames: {shown_list(extra)}")
         if extra_frames == "error":
             raise UsageError(msg, hint=_frames_hint(extra, fr))
         notes.append(msg + " (dropped)")
@@ -210,7 +210,7 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
 
 
 def _evaluate_compat(gt_f, gt_xy, pr_f, pr_xy, radius, compat, mask, mask_mode, frames, grid):
-    from mvbench.evaluation.compat import matlab_frames, pyeval_frames
+    from mvbench.evaluation.compat.reference import matlab_frames, pyeval_frames
 
     notes: list[str] = []
     gsel = np.ones(gt_f.shape, bool)
@@ -279,7 +279,7 @@ def _member(sorted_vals: np.ndarray, x: np.ndarray, pos: np.ndarray) -> np.ndarr
     return sorted_vals[np.minimum(pos, sorted_vals.size - 1)] == x
 
 
-def _list(a: np.ndarray, k: int = 8) -> str:
+def shown_list(a: np.ndarray, k: int = 8) -> str:
     a = a.tolist()
     return ", ".join(map(str, a[:k])) + (f", ... ({len(a)} in all)" if len(a) > k else "")
 

@@ -56,7 +56,7 @@ def paired_bootstrap(counts: list[np.ndarray], n_boot: int, seed: int = 0, block
     chunk = max(1, min(CHUNK, CHUNK_CELLS // max(n_frames, 1)))
     for lo in range(0, n_boot, chunk):
         k = min(chunk, n_boot - lo)
-        w = _weights(rng, n_frames, k, block)
+        w = block_weights(rng, n_frames, k, block)
         tot[lo:lo + k] = w @ stacked
     out = []
     for i in range(len(counts)):
@@ -65,7 +65,7 @@ def paired_bootstrap(counts: list[np.ndarray], n_boot: int, seed: int = 0, block
     return out
 
 
-def _weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:
+def block_weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:
     if n_frames == 0:
         return np.zeros((k, 0))
     block = max(1, min(int(block), n_frames))

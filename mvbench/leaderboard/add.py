@@ -57,7 +57,8 @@ def _prediction_frames(result: dict, m: dict, bases: Sequence[Path]) -> dict | N
         return None
     try:
         from mvbench.datasets import standard_split
-        from mvbench.evaluation.formats import read_raw, resolve_layout, to_metres
+        from mvbench.evaluation.files.readers import read_raw, to_metres
+        from mvbench.evaluation.files.layouts import resolve_layout
         lay = resolve_layout(s.get("format") or "auto", p, axes=s.get("axes"), unit=s.get("unit"),
                              frames=s.get("frames"), origin=s.get("origin"))
         df = to_metres(read_raw(p, lay), lay, grid_for(kind), standard_split(kind, None, "test"))

@@ -75,7 +75,7 @@ def read_json(path: Path, what: str = "file") -> Any:
     return _read(path, what, label="not valid JSON", finite=True)
 
 
-def _get(obj: Any, dotted: str, path: Path, kinds: tuple = (), optional: bool = False):
+def get_field(obj: Any, dotted: str, path: Path, kinds: tuple = (), optional: bool = False):
     """obj[a][b]... for ``dotted='a.b'``; FormatError naming the field when missing or mistyped."""
     cur = obj
     for part in dotted.split("."):
@@ -118,39 +118,39 @@ def validate_result(result: Any, path: Path) -> None:
     num = (int, float)
     if not isinstance(result, dict):
         raise FormatError("an eval result must be a JSON object", path)
-    _get(result, "mvbench_version", path, (str,))
-    _check_command(_get(result, "command", path, (str, list)), "command", path)
+    get_field(result, "mvbench_version", path, (str,))
+    _check_command(get_field(result, "command", path, (str, list)), "command", path)
     from mvbench.leaderboard.settings import check_settings
     from mvbench.leaderboard.text import one_line
-    check_settings(_get(result, "settings", path, (dict,)), path)
+    check_settings(get_field(result, "settings", path, (dict,)), path)
     for key in ("dataset", "split", "compat", "radius"):
-        _get(result, f"settings.{key}", path)
-    _get(result, "settings.split", path, (str,))
-    compat = _get(result, "settings.compat", path, (str,))
+        get_field(result, f"settings.{key}", path)
+    get_field(result, "settings.split", path, (str,))
+    compat = get_field(result, "settings.compat", path, (str,))
     if compat not in MODES:
         raise FormatError(f"settings.compat is {compat!r}; expected one of {', '.join(MODES)}", path)
-    _finite(_get(result, "settings.radius", path, num), "settings.radius", path)
+    _finite(get_field(result, "settings.radius", path, num), "settings.radius", path)
     if "mask" not in result["settings"]:
         raise FormatError("missing field 'settings.mask' (null when no mask was used)", path)
-    _get(result, "gt", path, (dict,))
-    _get(result, "gt.sha256", path, (str,))
-    methods = _get(result, "methods", path, (list,))
+    get_field(result, "gt", path, (dict,))
+    get_field(result, "gt.sha256", path, (str,))
+    methods = get_field(result, "methods", path, (list,))
     if not methods:
         raise FormatError("field 'methods' is empty: the result scores no method", path)
     names = set()
     for i, m in enumerate(methods):
         p = f"methods.{i}"
-        name = _get(result, f"{p}.name", path, (str,))
+        name = get_field(result, f"{p}.name", path, (str,))
         if name in names:
             raise FormatError(f"method name {name!r} appears twice", path)
         names.add(name)
-        one_line(_get(result, f"{p}.file", path, (str,)), f"field '{p}.file'", path)
+        one_line(get_field(result, f"{p}.file", path, (str,)), f"field '{p}.file'", path)
         one_line(name, f"field '{p}.name'", path)
-        notes = _get(result, f"{p}.notes", path, optional=True)
+        notes = get_field(result, f"{p}.notes", path, optional=True)
         if notes is not None and (not isinstance(notes, list) or not all(isinstance(n, str) for n in notes)):
             raise FormatError(f"field '{p}.notes' should be a list of strings", path)
-        _get(result, f"{p}.sha256", path, (str,))
-        frames = _get(result, f"{p}.frames", path, (int, list))
+        get_field(result, f"{p}.sha256", path, (str,))
+        frames = get_field(result, f"{p}.frames", path, (int, list))
         if isinstance(frames, int) and frames <= 0:
             raise FormatError(f"field '{p}.frames' must be positive, found {frames}", path)
         met = {}
@@ -158,13 +158,13 @@ def validate_result(result: Any, path: Path) -> None:
             k = entry.name
             if not entry.required and k not in (m.get("metrics") or {}):
                 continue                  # a metric added after this record was written
-            v = _get(result, f"{p}.metrics.{k}", path)
+            v = get_field(result, f"{p}.metrics.{k}", path)
             if v is not None:
                 if not isinstance(v, num) or isinstance(v, bool):
                     raise FormatError(f"field '{p}.metrics.{k}' should be a number, found {v!r:.40}", path)
                 v = _finite(v, f"{p}.metrics.{k}", path)
             met[k] = v
-        cnt = {k: _get(result, f"{p}.counts.{k}", path, (int,)) for k in COUNTS}
+        cnt = {k: get_field(result, f"{p}.counts.{k}", path, (int,)) for k in COUNTS}
         for k, v in cnt.items():
             if v < 0:
                 raise FormatError(f"field '{p}.counts.{k}' is negative ({v})", path)
@@ -172,7 +172,7 @@ def validate_result(result: Any, path: Path) -> None:
             raise FormatError(f"method {name!r}: counts do not add up (TP+FP must equal N_pred and "
                               f"TP+FN must equal N_gt; found {cnt})", path)
         check_metrics(name, met, cnt, compat, path)
-        ci = _get(result, f"{p}.ci", path, (dict,), optional=True)
+        ci = get_field(result, f"{p}.ci", path, (dict,), optional=True)
         for k, v in (ci or {}).items():
             if k not in METRICS or v == [None, None]:
                 continue
@@ -226,7 +226,7 @@ def load_run(path: Path) -> Run:
     for key, kinds in (("name", (str,)), ("board", (str,)), ("method", (dict,)),
                        ("method.result_name", (str,)), ("method.name", (str,)), ("result", (dict,)),
                        ("result_sha256", (str,)), ("sha256", (str,))):
-        _get(rec, key, path, kinds)
+        get_field(rec, key, path, kinds)
     _check_wrapper(rec, path)
     if rec["name"] != path.stem:
         raise FormatError(f"run name {rec['name']!r} does not match the file name", path,
@@ -252,14 +252,14 @@ def load_run(path: Path) -> Run:
 def _check_wrapper(rec: dict, path: Path) -> None:
     """The run file's own fields (besides the result) have the types the board and renderer use."""
     check_free_text(rec, path)
-    verified = _get(rec, "verified", path, (dict,), optional=True) or {}
+    verified = get_field(rec, "verified", path, (dict,), optional=True) or {}
     masks = verified.get("mask_sha256") or []
     if not isinstance(masks, list) or not all(isinstance(h, str) for h in masks):
         raise FormatError("field 'verified.mask_sha256' should be a list of sha256 strings", path)
     frames = verified.get("frames")
     if frames is not None:
         for k in ("first", "last", "count"):
-            _get(rec, f"verified.frames.{k}", path, (int,))
+            get_field(rec, f"verified.frames.{k}", path, (int,))
 
 
 def check_free_text(rec: dict, path: Path) -> None:
@@ -267,7 +267,7 @@ def check_free_text(rec: dict, path: Path) -> None:
     (:func:`mvbench.leaderboard.text.one_line`); detection and tracking runs alike."""
     from mvbench.leaderboard.text import one_line
     for key in ("method.name", "method.citation", "method.note", "method.inputs"):
-        v = _get(rec, key, path, optional=True)
+        v = get_field(rec, key, path, optional=True)
         if v is not None or key == "method.name":
             one_line(v, f"field '{key}'", path)
 

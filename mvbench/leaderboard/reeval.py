@@ -75,7 +75,7 @@ def _split_arg(result: dict) -> str | None:
 
 def _format_suffix(m: dict, fmt: str) -> str:
     """``@FORMAT`` when a method was read with its own layout (not the result's ``--format``)."""
-    from mvbench.evaluation.formats import ALIASES, PRESETS
+    from mvbench.evaluation.files.layouts import ALIASES, PRESETS
 
     own = str(m.get("format") or "").lower()
     return f"@{own}" if own and own != fmt and (own in PRESETS or own in ALIASES) else ""

@@ -46,7 +46,7 @@ def _val_frames(v) -> bool:
 
 def _format_name(v) -> bool:
     """A layout ``mvbench eval --format`` accepts (a preset, an alias or auto)."""
-    from mvbench.evaluation.formats import ALIASES, PRESETS
+    from mvbench.evaluation.files.layouts import ALIASES, PRESETS
     return isinstance(v, str) and (v.lower() == "auto" or v.lower() in PRESETS or v.lower() in ALIASES)
 
 

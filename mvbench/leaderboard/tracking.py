@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from mvbench.errors import FormatError, OutputExistsError, UsageError
 from mvbench.leaderboard.derived import check_track_metrics
-from mvbench.leaderboard.records import (NAME_RE, _get, check_free_text, read_json, record_sha256,
+from mvbench.leaderboard.records import (NAME_RE, get_field, check_free_text, read_json, record_sha256,
                                          sha256_json, slug)
 from mvbench.leaderboard.text import code, md, one_line
 from mvbench.leaderboard.rows import IMAGES, NOT_STATED, ORACLE_TEXT, oracle_title, split_sections
@@ -66,7 +66,7 @@ def load_track_boards(board_dir: Path) -> list[dict]:
         for key, kinds in (("id", (str,)), ("title", (str,)), ("dataset", (str,)), ("split", (str,)),
                            ("frames", (int,)), ("radius_m", (int, float)), ("gt_jumps", (str,)),
                            ("description", (str,)), ("gt_sha256", (dict,)), ("quoted", (list,))):
-            _get(b, key, p, kinds)
+            get_field(b, key, p, kinds)
     ids = [b["id"] for b in obj["boards"]]
     if len(set(ids)) != len(ids):
         raise FormatError("two tracking boards have the same id", p)
@@ -108,7 +108,7 @@ def validate_track_result(result: Any, path: Path) -> None:
     for key, kinds in (("mvbench_version", (str,)), ("command", (str,)), ("settings.dataset", (str,)),
                        ("settings.split", (str,)), ("settings.radius", (int, float)), ("settings.gt_jumps", (str,)),
                        ("gt.sha256", (str,)), ("gt.n_points", (int,)), ("methods", (list,))):
-        _get(result, key, path, kinds)
+        get_field(result, key, path, kinds)
     from mvbench.leaderboard.settings import check_track_settings
     check_track_settings(result["settings"], path)
     for i, m in enumerate(result["methods"]):
@@ -116,7 +116,7 @@ def validate_track_result(result: Any, path: Path) -> None:
             raise FormatError(f"field 'methods.{i}' should be an object", path)
         for key, kinds in (("name", (str,)), ("file", (str,)), ("sha256", (str,)), ("frames", (int,)),
                            ("metrics", (dict,)), ("counts", (dict,))):
-            _get(m, key, path, kinds)
+            get_field(m, key, path, kinds)
         for key in ("name", "file"):
             one_line(m[key], f"field 'methods.{i}.{key}'", path)
         check_track_metrics(m, path)
@@ -211,7 +211,7 @@ def load_track_run(path: Path) -> TrackRun:
         raise FormatError(f"expected a {RUN_FORMAT!r} run file", path)
     for key, kinds in (("name", (str,)), ("board", (str,)), ("method.result_name", (str,)), ("method.name", (str,)),
                        ("result", (dict,)), ("result_sha256", (str,)), ("sha256", (str,))):
-        _get(rec, key, path, kinds)
+        get_field(rec, key, path, kinds)
     check_free_text(rec, path)
     if rec["name"] != path.stem:
         raise FormatError(f"run name {rec['name']!r} does not match the file name", path)

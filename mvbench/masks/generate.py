@@ -157,7 +157,7 @@ def generate_mask(ds, methods, cell: float = DEFAULTS.cell, min_views: int = DEF
     With 'import' as the only method the output grid is the imported mask's own grid.
     """
     from mvbench.masks.maskfile import Mask
-    methods = _check_methods(methods)
+    methods = check_methods(methods)
     n = check_numbers(ds.grid, margin, radius, min_count, import_threshold)
     margin, radius, min_count, import_threshold = n["margin"], n["radius"], n["min_count"], n["import_threshold"]
     train_xy = ds.ground_truth("train")[["x", "y"]].to_numpy()
@@ -258,7 +258,7 @@ def _compare(compare, compare_grid, arr, grid, area, train_xy, test_xy):
     return entry, (carr, cgrid, Path(compare).name)
 
 
-def _check_methods(methods) -> list[str]:
+def check_methods(methods) -> list[str]:
     out: list[str] = []
     for m in methods:
         for part in str(m).split(","):

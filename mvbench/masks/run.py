@@ -23,8 +23,8 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     from mvbench.datasets.kinds import get_kind
     from mvbench.fileio import check_outputs, is_stdout, write_json
     from mvbench.masks.maskfile import mask_files
-    from mvbench.masks.generate import _check_methods, generate_mask, output_grid
-    methods = _check_methods((methods,) if isinstance(methods, str) else methods)
+    from mvbench.masks.generate import check_methods, generate_mask, output_grid
+    methods = check_methods((methods,) if isinstance(methods, str) else methods)
     ds = load_dataset(root, kind=kind, intrinsics=intrinsics)
     if calib_from is not None:
         from mvbench.datasets.layout import load_cameras_from

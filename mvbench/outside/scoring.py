@@ -10,7 +10,7 @@ def score_proposals(results: list[FrameResult], truth: dict, radius: float = 0.3
     """Outside proposals vs true outside positions ``truth[frame]`` ((n, 2) metres), matched as
     ``mvbench eval`` matches (within ``radius`` m, most matches, then least distance). Returns
     precision, recall, tp, proposed, true, median_error_m (of the matches), inside_unannotated."""
-    from mvbench.evaluation.matching import match_strict
+    from mvbench.evaluation.matching.strict import match_strict
     pf, pxy, tf, txy = [], [], [], []
     for r in results:
         pred = np.array([q.xy for q in r.outside]).reshape(-1, 2)

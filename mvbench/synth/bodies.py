@@ -138,7 +138,7 @@ def primitives(b: Bodies) -> dict:
 
 
 
-def _shade_people(X, k, surf, pidx, prim, b: Bodies) -> np.ndarray:
+def shade_people(X, k, surf, pidx, prim, b: Bodies) -> np.ndarray:
     """Colour (N, 3) of surface points X (N, 3) of part k of person pidx: part colour x texture
     x diffuse shading."""
     look = b.look

@@ -13,7 +13,7 @@ import numpy as np
 
 from mvbench.geometry import Camera
 from mvbench.synth.backdrop import NEAR, SUN, Environment, camera_rays, render_backdrop  # noqa: F401 (re-exported)
-from mvbench.synth.bodies import (ELLIPSOIDS, N_PRIM, Appearance, Bodies, _shade_people,  # noqa: F401
+from mvbench.synth.bodies import (ELLIPSOIDS, N_PRIM, Appearance, Bodies, shade_people,  # noqa: F401
                                   primitives, random_appearance)
 
 
@@ -273,7 +273,7 @@ def render_view(cam: Camera, b: Bodies, backdrop, shadows: bool = True) -> ViewR
     if shadows:
         _contact_shadows(rgb, bg_xy, cam, b)
     X = cam.center + hits.t[win, None].astype(np.float64) * hits.d[win]
-    col = _shade_people(X, hits.k[win], hits.surf[win], pidx[win], hits.prim, b)
+    col = shade_people(X, hits.k[win], hits.surf[win], pidx[win], hits.prim, b)
     flat = rows[win] * w + cols[win]
     rgb.reshape(-1, 3)[flat] = col
     ids.reshape(-1)[flat] = (b.ids[pidx[win]] + 1).astype(np.int32)

@@ -2,7 +2,7 @@
 
 A track file read with the wrong unit, swapped axes or another frame numbering scores a MOTA
 near 0 (or far below) without any error. :func:`check_tracks` hands the table, as read, to the
-checks of :mod:`mvbench.evaluation.checks` (one implementation for both), so the same mistakes
+checks of :mod:`mvbench.evaluation.files.checks` (one implementation for both), so the same mistakes
 give the same one-line errors; :func:`check_frames` refuses a file whose rows mostly lie in
 frames that are not scored, :func:`check_gt_rows` a GT file without rows. Track files have fixed layouts (no ``--axes``/``--unit``/
 ``--frames``), so the hints say to convert the file, or ``--no-check`` /
@@ -21,8 +21,8 @@ _METRES = ("csv", "json")
 def _as_read(t, path, fmt: str, grid):
     """(RawTable, Layout) of track table ``t`` as its format read it: the numbers in the file
     (metres, or grid cells for the BEV MOT text) and how they became metres."""
-    from mvbench.evaluation.layouts import Layout
-    from mvbench.evaluation.readers import RawTable
+    from mvbench.evaluation.files.layouts import Layout
+    from mvbench.evaluation.files.readers import RawTable
 
     xy = np.column_stack([np.asarray(t["x"], np.float64), np.asarray(t["y"], np.float64)])
     frame = np.asarray(t["frame"], np.int64)
@@ -46,7 +46,7 @@ def check_tracks(t, path, fmt: str, grid, gt=None, radius: float = 1.0, what: st
     or, given ``gt``, under half of the rows within ``radius`` of a GT point of their frame
     while another axis/unit reading puts most of them, and twice as many, there (a tracker
     follows people: a well-read file has most rows near one). A few rows outside: ``warn``."""
-    from mvbench.evaluation.checks import check_area, check_fit, check_spread, gt_hit_fraction
+    from mvbench.evaluation.files.checks import check_area, check_fit, check_spread, gt_hit_fraction
 
     if grid is None or len(t) == 0:
         return
@@ -72,7 +72,7 @@ def check_frames(t, frames, path, allow_extra: bool = False) -> int:
     """The number of rows of ``t`` in frames that are not among the scored ``frames``; a
     UsageError when that is most of them (the file would score as all missed), unless
     ``allow_extra``: the hint names the frame numbering the file seems to use."""
-    from mvbench.evaluation.checks import frame_convention
+    from mvbench.evaluation.files.checks import frame_convention
 
     f = np.asarray(t["frame"], np.int64)
     outside = ~np.isin(f, np.asarray(frames, np.int64))

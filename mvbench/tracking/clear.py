@@ -72,7 +72,7 @@ def assign_gated(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-cost assignment where NaN/inf forbid a pair, as motmetrics solves it with scipy:
     forbidden pairs get a constant larger than any feasible total, so the number of allowed
     matches is maximised first; forbidden pairs are dropped from the answer."""
-    from mvbench.evaluation.lsap import solve
+    from mvbench.evaluation.matching.lsap import solve
 
     valid = np.isfinite(cost)
     if valid.sum(0).max(initial=0) <= 1 and valid.sum(1).max(initial=0) <= 1:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mvbench.evaluation.matching import candidate_pairs
+from mvbench.evaluation.matching.strict import candidate_pairs
 from mvbench.grid import GroundGrid
 from mvbench.tracking.clear import clear_counts, clear_events
 from mvbench.tracking.metrics import identity, prepare

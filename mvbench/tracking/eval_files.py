@@ -119,7 +119,7 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
               f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
     mk = _mask(o.mask, o.mask_grid, G, o.mask_mode)
     methods = []
-    from mvbench.evaluation.predfiles import expand_preds
+    from mvbench.evaluation.files.predfiles import expand_preds
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else [], formats=FORMATS):
         methods.append(_score_file(name, path, own_fmt or o.format, G, o.compat, float(o.radius), mk, o.mask_mode,
                                    check=not o.no_check, allow_extra_frames=o.allow_extra_frames, warn=_warn))

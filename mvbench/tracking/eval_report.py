@@ -137,8 +137,8 @@ def per_frame_csv(report) -> str:
 
 def check_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
     """Every output writable, distinct and none an input (and --plot drawable), before anything is read."""
-    from mvbench.evaluation.run import _check_outputs
-    _check_outputs(outputs, force, inputs)
+    from mvbench.evaluation.run import check_eval_outputs
+    check_eval_outputs(outputs, force, inputs)
 
 
 def write_outputs(report, json_out=None, csv_out=None, per_frame=None, plot=None, force: bool = False) -> None:

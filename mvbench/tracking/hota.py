@@ -67,7 +67,7 @@ def _alignment(fd: FrameData, gi, pj, s, gw=None, pw=None) -> np.ndarray:
 
 def _matches(fd: FrameData, gi, pj, score, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-frame maximum-score matching: (GT rows, prediction rows, similarities) of the pairs."""
-    from mvbench.evaluation.lsap import solve
+    from mvbench.evaluation.matching.lsap import solve
 
     ng = np.bincount(gi, minlength=fd.g_id.size)
     npr = np.bincount(pj, minlength=fd.p_id.size)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.matching import candidate_pairs, max_matching_min_cost
+from mvbench.evaluation.matching.strict import candidate_pairs, max_matching_min_cost
 from mvbench.evaluation.metrics import TRACK_METRICS, tracking_metrics
 from mvbench.tracking.clear import FrameData, clear_counts, clear_events, per_frame_counts
 from mvbench.tracking.hota import hota
@@ -113,8 +113,8 @@ def _max_assignment(g: np.ndarray, p: np.ndarray, w: np.ndarray):
     compete), so memory follows the largest component, not GT ids x prediction ids; a component
     of one pair is taken as it is, the others go through one dense solve each.
     """
-    from mvbench.evaluation.lsap import solve
-    from mvbench.evaluation.matching import connected_components
+    from mvbench.evaluation.matching.lsap import solve
+    from mvbench.evaluation.matching.strict import connected_components
 
     rows, r = np.unique(g, return_inverse=True)
     cols, c = np.unique(p, return_inverse=True)

@@ -11,7 +11,7 @@ import shlex
 from dataclasses import dataclass, fields
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.options import (SPLITS, EvalOptions, Options, Outputs, _unknown, _whole, build,
+from mvbench.evaluation.options import (SPLITS, EvalOptions, Options, Outputs, unknown_option, whole_number, build,
                                         with_default)
 from mvbench.tracking.files import FORMATS
 from mvbench.tracking.metrics import DEFAULT_RADIUS
@@ -52,7 +52,7 @@ class TrackOptions(Options):
     auto, ``compat`` strict or motmetrics. Checked once, when built, with the command's messages."""
 
     radius: float = with_default(Options, "radius", DEFAULT_RADIUS)
-    block: int | None = with_default(Options, "block", None, show=_whole)     # the line writes it whole
+    block: int | None = with_default(Options, "block", None, show=whole_number)     # the line writes it whole
 
     def _extra(self, kw: dict) -> None:
         if "track" in kw and not kw["track"]:
@@ -61,7 +61,7 @@ class TrackOptions(Options):
         known = set(detection_only()) | {"track"}
         for name in kw:
             if name not in known:
-                raise _unknown(name, "mvbench eval --track")
+                raise unknown_option(name, "mvbench eval --track")
         refuse_detection_only(kw)
 
     def _validate(self) -> None:

@@ -4,7 +4,7 @@ comparisons of several methods on the same resampled frames.
 A resample is a weight per evaluated frame (how many times it was drawn). Blocks of ``block``
 consecutive frames are drawn (default :data:`DEFAULT_BLOCK`, see docs/tracking.md for how it
 was chosen) so that identities survive inside a block. ``circular=False`` draws them with the
-detection bootstrap's own helper (:func:`mvbench.evaluation.statistics._weights`, the same
+detection bootstrap's own helper (:func:`mvbench.evaluation.statistics.block_weights`, the same
 draws as ``mvbench eval`` for a seed); the default ``circular=True`` lets a block wrap from the
 last frame to the first, so that every frame has expected weight 1: a plain moving block draws
 the first and last frames ``block`` times less often, and a tracker's start-up errors sit in the
@@ -33,7 +33,7 @@ import numpy as np
 
 from mvbench.errors import UsageError
 from mvbench.evaluation.metrics import MetricNames, resampled_tracking_metrics
-from mvbench.evaluation.statistics import CHUNK, _weights, p_better, percentile_ci
+from mvbench.evaluation.statistics import CHUNK, block_weights, p_better, percentile_ci
 
 #: Annotated frames per block (5 s of Wildtrack): 96-97 % of Wildtrack's GT rows lie on tracks at
 #: least this long (``python tools/studies/track_block.py``), so most identities cross no block edge.
@@ -70,7 +70,7 @@ class Prepared:
 
 def prepare_method(gt, pred, radius: float, frames) -> Prepared:
     """Score ``pred`` on ``frames`` and keep what the resamples need."""
-    from mvbench.evaluation.matching import max_matching_min_cost
+    from mvbench.evaluation.matching.strict import max_matching_min_cost
     from mvbench.tracking.clear import clear_events, per_frame_counts
     from mvbench.tracking.hota import matches
     from mvbench.tracking.metrics import id_pairs, identity, prepare, score_tracks
@@ -143,7 +143,7 @@ def resample(preps: list[Prepared], n_boot: int, seed: int = 0, block: int = DEF
     rng = np.random.default_rng(seed)
     for lo in range(0, n_boot, CHUNK):
         k = min(CHUNK, n_boot - lo)
-        w = (circular_weights if circular else _weights)(rng, n_frames, k, block)
+        w = (circular_weights if circular else block_weights)(rng, n_frames, k, block)
         for q, o in zip(preps, out):
             s = summed_metrics(q, w)
             for key in SUMMED_KEYS:

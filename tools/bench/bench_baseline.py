@@ -164,7 +164,7 @@ def bench_recall_by_views(args):
     """Recall of a prediction file split by how many views have a box of the person."""
     from mvbench.datasets import load_dataset
     from mvbench.evaluation import evaluate
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     ds = load_dataset(args.root)
     frames = ds.split("test")
     gt = ds.ground_truth("test")

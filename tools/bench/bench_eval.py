@@ -144,7 +144,7 @@ def main(argv=None):
 
     import mvbench
     from mvbench.evaluation.statistics import paired_bootstrap
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     from mvbench.grid import WILDTRACK_GRID
 
     frames = list(range(a.frames))

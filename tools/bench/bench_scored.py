@@ -61,11 +61,11 @@ def main() -> None:
     ap.add_argument("--bootstrap", type=int, default=1000)
     a = ap.parse_args()
     t0 = time.perf_counter()
-    from mvbench.evaluation.scored import (ap_bootstrap_ci, average_precision, mean_ap,
+    from mvbench.evaluation.scored.ap import (ap_bootstrap_ci, average_precision, mean_ap,
                                            oracle_threshold, threshold_curve)
-    from mvbench.evaluation.nuscenes_ap import nuscenes_of
-    from mvbench.evaluation.scored import prepare
-    from mvbench.evaluation.threshold_protocol import scored_report
+    from mvbench.evaluation.scored.nuscenes_ap import nuscenes_of
+    from mvbench.evaluation.scored.ap import prepare
+    from mvbench.evaluation.scored.threshold_protocol import scored_report
     t_import = time.perf_counter() - t0
     arrays = make_arrays(a.frames, a.people)
     print(f"{a.frames} frames, {arrays[0].size} GT, {arrays[2].size} predictions, "

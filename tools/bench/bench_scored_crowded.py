@@ -35,7 +35,7 @@ def main() -> None:
     a = ap.parse_args()
     import pandas as pd
 
-    from mvbench.evaluation.scored import threshold_curve
+    from mvbench.evaluation.scored.ap import threshold_curve
     from mvbench.evaluation.scoring import evaluate
     for n in a.sizes:
         gf, gxy, pf, pxy, ps = crowded_frame(n)

@@ -23,7 +23,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_eval import time_cmd  # noqa: E402  (one subprocess timer for the benchmarks)
 
-from mvbench.evaluation.matching import RADIUS_TOL
+from mvbench.evaluation.matching.strict import RADIUS_TOL
 from mvbench.tracking.metrics import track_metrics
 from mvbench.tracking.tracker import track
 

@@ -71,7 +71,7 @@ def positions_of_folder(root: Path, split: str = "train"):
 def positions_of_gt(path: Path, dataset: str, frames: str, split: str = "train"):
     """Positions (N, 2) m of a field-format gt.txt (frame gx gy) in ``frames`` 'a:b' (inclusive),
     which must lie in ``split``."""
-    from mvbench.evaluation.formats import read_detections
+    from mvbench.evaluation.files.readers import read_detections
     from mvbench.fileio import sha256_file
     kind = get_kind(dataset)
     try:

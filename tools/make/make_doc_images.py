@@ -22,7 +22,7 @@ def main() -> int:
     from mvbench.datasets import load_dataset
     from mvbench.demo.pipeline import plot_bev, predict
     from mvbench.evaluation.run import evaluate_files
-    from mvbench.evaluation.formats import write_detections
+    from mvbench.evaluation.files.writers import write_detections
     from mvbench.synth.scene import synth
 
     out = REPO / "docs" / "images"

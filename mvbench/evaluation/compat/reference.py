@@ -20,8 +20,8 @@ file order, because their tie-breaking depends on that order.
   the same scan order and arithmetic as Hungarian.m.
 
 Speed: both first take, for all frames at once, the matchings that are certain (unique optimum:
-:mod:`mvbench.evaluation.compat_batch`); only the frames where ties or Hungarian.m's padding
-decide are solved one by one, with :mod:`mvbench.evaluation.lsap` (scipy's
+:mod:`mvbench.evaluation.compat.batch`); only the frames where ties or Hungarian.m's padding
+decide are solved one by one, with :mod:`mvbench.evaluation.matching.lsap` (scipy's
 ``linear_sum_assignment`` restated step for step, so scipy is never imported) or :func:`munkres`.
 The results are identical to solving every frame (``tests/test_eval_compat_fast.py``).
 """
@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mvbench.evaluation.compat_batch import certain_pairs, segment_sums
-from mvbench.evaluation.lsap import linear_sum_assignment
+from mvbench.evaluation.compat.batch import certain_pairs, segment_sums
+from mvbench.evaluation.matching.lsap import linear_sum_assignment
 
 #: The references' threshold in 2.5 cm cells: 50 cm / 2.5 cm.
 TD_CELLS = 50 / 2.5

@@ -16,8 +16,8 @@ from typing import Sequence
 import numpy as np
 
 from mvbench.errors import FormatError, UsageError
-from mvbench.evaluation.layouts import Layout, resolve_layout
-from mvbench.evaluation.textparse import _first_content_line, _line_of_row, read_text_table
+from mvbench.evaluation.files.layouts import Layout, resolve_layout
+from mvbench.evaluation.files.textparse import first_content_line, line_of_row, read_text_table
 from mvbench.grid import GroundGrid
 
 
@@ -58,7 +58,7 @@ def read_raw(path: str | Path, layout: Layout) -> RawTable:
     elif layout.kind == "json":
         raw = _read_json(p)
     elif layout.kind == "nuscenes":
-        from mvbench.evaluation.nuscenes_results import read_nuscenes
+        from mvbench.evaluation.files.nuscenes_results import read_nuscenes
         raw = read_nuscenes(p)
     else:  # pragma: no cover - layouts are built from PRESETS
         raise UsageError(f"unknown layout kind {layout.kind!r}")
@@ -70,7 +70,7 @@ _CSV_COLS = ("frame", "x", "y", "score", "id")
 
 
 def _read_text(p: Path, layout: Layout) -> RawTable:
-    from mvbench.evaluation.textparse import _column_hint
+    from mvbench.evaluation.files.textparse import column_hint
 
     arr = read_text_table(p, layout)
     if arr.shape[0] == 0:
@@ -79,7 +79,7 @@ def _read_text(p: Path, layout: Layout) -> RawTable:
     nc = arr.shape[1]
     if layout.ncols is not None and nc != layout.ncols:
         raise FormatError(f"{nc} columns per line, format {layout.name!r} expects {layout.ncols}",
-                          p, 1, hint=_column_hint(nc))
+                          p, 1, hint=column_hint(nc))
     if nc < 3:
         raise FormatError(f"{nc} columns per line, expected 'frame x y'", p, 1)
     sl = arr.shape[0] == 1
@@ -93,7 +93,7 @@ def _read_csv(p: Path) -> RawTable:
 
     import pandas as pd
 
-    from mvbench.evaluation.textparse import pandas_float_options
+    from mvbench.evaluation.files.textparse import pandas_float_options
     from mvbench.fileio import check_line_lengths, read_bytes
 
     data = read_bytes(p, "detection file")
@@ -118,11 +118,11 @@ def _read_csv(p: Path) -> RawTable:
     if missing or unknown:
         raise FormatError(f"CSV header {','.join(cols)!r}: "
                           + (f"missing {', '.join(missing)}" if missing else f"unknown {', '.join(unknown)}"),
-                          p, _first_content_line(p), hint="the header must be frame,x,y[,score][,id] (metres)")
+                          p, first_content_line(p), hint="the header must be frame,x,y[,score][,id] (metres)")
     out = {}
     for c in cols:
         if df[c].dtype == bool:
-            raise FormatError(f"column {c}: booleans, expected numbers", p, _line_of_row(p, 0, skip_header=True))
+            raise FormatError(f"column {c}: booleans, expected numbers", p, line_of_row(p, 0, skip_header=True))
         col = pd.to_numeric(df[c], errors="coerce").to_numpy(dtype=np.float64)
         bad = ~np.isfinite(col)
         if bad.any():
@@ -130,7 +130,7 @@ def _read_csv(p: Path) -> RawTable:
             raw = df[c].iloc[r]
             what = "missing value" if (isinstance(raw, float) and math.isnan(raw)) or raw is None or str(raw) == "nan" \
                 else f"not a finite number: {raw!r}"
-            raise FormatError(f"column {c}: {what}", p, _line_of_row(p, r, skip_header=True))
+            raise FormatError(f"column {c}: {what}", p, line_of_row(p, r, skip_header=True))
         out[c] = col
     return RawTable(str(p), out["frame"], out["x"], out["y"], out.get("score"), out.get("id"),
                     unit="m", single_line=len(df) == 1)
@@ -246,7 +246,7 @@ def _check_frames_column(raw: RawTable, p: Path, kind: str) -> None:
     bad = (f < 0) | (f != np.floor(f)) | (f >= MAX_FRAME)
     if bad.any():
         r = int(np.flatnonzero(bad)[0])
-        line = f"record {r}" if kind in ("json", "nuscenes") else _line_of_row(p, r, skip_header=kind == "csv")
+        line = f"record {r}" if kind in ("json", "nuscenes") else line_of_row(p, r, skip_header=kind == "csv")
         if f[r] >= MAX_FRAME:
             raise FormatError(f"frame number {int(f[r])} is too large (out of range)", p, line,
                               hint=f"frame numbers run from 0 to {MAX_FRAME - 1} (2^53 - 1)")
@@ -322,7 +322,7 @@ def _convert_frames(raw: RawTable, layout: Layout, split_frames) -> np.ndarray:
         if bad.any():
             r = int(np.flatnonzero(bad)[0])
             raise FormatError(f"frame index {f[r]} but the split has only {sf.size} frames (0..{sf.size - 1})",
-                              raw.path, _line_of_row(Path(raw.path), r) if Path(raw.path).suffix != ".json" else None,
+                              raw.path, line_of_row(Path(raw.path), r) if Path(raw.path).suffix != ".json" else None,
                               hint="use --frames as-is if the file holds real frame numbers")
         return sf[f]
     out = f + sf[0]

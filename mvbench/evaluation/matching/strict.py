@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mvbench.evaluation.buckets import OFFSETS, bucket_finder, bucket_keys
-from mvbench.evaluation.lsap import augment
+from mvbench.evaluation.matching.buckets import OFFSETS, bucket_finder, bucket_keys
+from mvbench.evaluation.matching.lsap import augment
 
 N_OFFSETS = len(OFFSETS)
 
@@ -49,7 +49,7 @@ def candidate_pairs(gt_fi: np.ndarray, gt_xy: np.ndarray, pr_fi: np.ndarray, pr_
                     radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All (gt, pred) pairs of the same frame index within ``radius`` (+ tolerance) metres.
 
-    Spatial hashing (:mod:`mvbench.evaluation.buckets`): GT points are bucketed by (frame, cell)
+    Spatial hashing (:mod:`mvbench.evaluation.matching.buckets`): GT points are bucketed by (frame, cell)
     with cells of 2 x radius; a prediction can only meet GT in the 2 x 2 buckets around the
     quadrant of its own cell it lies in. Linear in the input; one lookup per neighbour, on
     blocks of :data:`BLOCK` predictions (bounded temporaries; the pairs come in the same order).
@@ -139,7 +139,7 @@ def _distances(gt_xy, pr_xy, gi, pj) -> np.ndarray:
         return np.sqrt(dx, out=dx)
 
 
-def _dense_inverse(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def dense_inverse(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(distinct values, position of each element among them), in O(n) for small ints >= 0."""
     present = np.zeros(int(idx.max()) + 1, bool)
     present[idx] = True
@@ -209,8 +209,8 @@ def _solve_components(gi: np.ndarray, pj: np.ndarray, d: np.ndarray) -> Matches:
     e = np.flatnonzero(~simple)
     if e.size:
         ec = comp[e]
-        gloc, gsize = _local_index(ec, gl[e])
-        ploc, psize = _local_index(ec, pl[e])
+        gloc, gsize = local_index(ec, gl[e])
+        ploc, psize = local_index(ec, pl[e])
         order = np.argsort(ec, kind="stable")
         e, ec, gloc, ploc, gsize, psize = e[order], ec[order], gloc[order], ploc[order], gsize[order], psize[order]
         starts = np.flatnonzero(np.r_[True, ec[1:] != ec[:-1]])
@@ -318,7 +318,7 @@ def min_cost_assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rows, col4row
 
 
-def _local_index(comp: np.ndarray, node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def local_index(comp: np.ndarray, node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per edge: rank of its node among the distinct nodes of its component, and their count."""
     span = int(node.max()) + 1
     if (int(comp.max()) + 1) * span >= 2 ** 62:
@@ -333,7 +333,7 @@ def _local_index(comp: np.ndarray, node: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def _local_index_rows(comp: np.ndarray, node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_local_index` on (comp, node) rows, for ranges whose combined key overflows."""
+    """:func:`local_index` on (comp, node) rows, for ranges whose combined key overflows."""
     key = np.unique(np.column_stack([comp, node]), axis=0)          # sorted distinct (comp, node)
     first = np.r_[True, key[1:, 0] != key[:-1, 0]]
     start = np.maximum.accumulate(np.where(first, np.arange(len(key)), 0))

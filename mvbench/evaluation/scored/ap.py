@@ -20,11 +20,11 @@ from functools import cached_property
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.matching import RADIUS_TOL, candidate_pairs
+from mvbench.evaluation.matching.strict import RADIUS_TOL, candidate_pairs
 from mvbench.evaluation.metrics import METRICS, clear_mod
-from mvbench.evaluation.scored_matching import greedy_tp, position_in_group, score_order, threshold_deltas
-# _weights/CHUNK: the frame draws of paired_bootstrap, reused so that AP and MODA resamples agree
-from mvbench.evaluation.statistics import CHUNK, _weights, percentile_ci
+from mvbench.evaluation.scored.matching import greedy_tp, position_in_group, score_order, threshold_deltas
+# block_weights/CHUNK: the frame draws of paired_bootstrap, reused so that AP and MODA resamples agree
+from mvbench.evaluation.statistics import CHUNK, block_weights, percentile_ci
 
 #: Radii (metres) over which mAP averages AP.
 MAP_RADII = (0.25, 0.5, 1.0)
@@ -216,7 +216,7 @@ def _resampled_aps(ap: APResult, n_boot: int, seed: int, block: int):
     """AP resamples chunk by chunk, drawing frames exactly as ``paired_bootstrap`` does."""
     rng = np.random.default_rng(seed)
     for lo in range(0, n_boot, CHUNK):
-        yield ap_resamples(ap, _weights(rng, ap.n_gt_per_frame.size, min(CHUNK, n_boot - lo), block))
+        yield ap_resamples(ap, block_weights(rng, ap.n_gt_per_frame.size, min(CHUNK, n_boot - lo), block))
 
 
 def ap_resamples(ap: APResult, weights: np.ndarray) -> np.ndarray:

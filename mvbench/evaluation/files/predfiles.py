@@ -21,7 +21,7 @@ def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = (),
     (a dangling or looping link, a FIFO, no permission) is an error naming it: a method never
     silently disappears. ``formats``: the accepted @FORMAT names (default: the detection layouts).
     """
-    from mvbench.evaluation.layouts import ALIASES, PRESETS
+    from mvbench.evaluation.files.layouts import ALIASES, PRESETS
     from mvbench.fileio import check_readable, folder_entries
 
     excl = {p.resolve() for p in exclude}

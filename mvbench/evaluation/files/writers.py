@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.layouts import ALIASES
+from mvbench.evaluation.files.layouts import ALIASES
 from mvbench.grid import GroundGrid
 
 #: Coordinates within this many cells of an integer are snapped to it when converting to cells.

@@ -10,14 +10,14 @@ frames it does not contain (read in hou-yz/MVDet ``pyeval/evaluateDetection.py``
 - the devkit loops ``F = max(det frame number)`` times: every predicted frame counts, one
   without GT as false positives.
 
-The compat modes do the same (:mod:`mvbench.evaluation.compat`); this module only words the
+The compat modes do the same (:mod:`mvbench.evaluation.compat.reference`); this module only words the
 warning that names those frames and what the reference did with them.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from mvbench.evaluation.scoring import _list
+from mvbench.evaluation.scoring import shown_list
 
 
 def frames_without_gt_warning(pred_frames, gt_frames, compat: str, split_frames=None) -> str | None:
@@ -33,7 +33,7 @@ def frames_without_gt_warning(pred_frames, gt_frames, compat: str, split_frames=
     if bad.size == 0:
         return None
     n_rows = lambda fr: int(np.isin(pr, fr).sum())          # noqa: E731
-    msg = f"{bad.size} prediction frame(s) have no GT at all: {_list(bad)}"
+    msg = f"{bad.size} prediction frame(s) have no GT at all: {shown_list(bad)}"
     if compat == "pyeval":
         with_gt = pf[np.isin(pf, gf)]
         last = int(with_gt.max()) if with_gt.size else None
@@ -44,10 +44,10 @@ def frames_without_gt_warning(pred_frames, gt_frames, compat: str, split_frames=
         else:
             parts = []
             if counted.size:
-                parts.append(f"counts the {n_rows(counted)} prediction(s) of {_list(counted)} as false positives "
+                parts.append(f"counts the {n_rows(counted)} prediction(s) of {shown_list(counted)} as false positives "
                              f"(before {last}, the last predicted frame with GT)")
             if dropped.size:
-                parts.append(f"drops the {n_rows(dropped)} prediction(s) of {_list(dropped)} "
+                parts.append(f"drops the {n_rows(dropped)} prediction(s) of {shown_list(dropped)} "
                              f"(after {last}, the last predicted frame with GT)")
             msg += "; MVDet's pyeval " + " and ".join(parts) + ", and so does --compat pyeval"
     else:

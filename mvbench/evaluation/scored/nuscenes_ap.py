@@ -26,9 +26,9 @@ import functools
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.matching import candidate_pairs
-from mvbench.evaluation.scored import ScoredInput, prepare
-from mvbench.evaluation.scored_matching import greedy_groups, greedy_tp, position_in_group
+from mvbench.evaluation.matching.strict import candidate_pairs
+from mvbench.evaluation.scored.ap import ScoredInput, prepare
+from mvbench.evaluation.scored.matching import greedy_groups, greedy_tp, position_in_group
 
 #: The devkit's centre-distance thresholds, in the unit the coordinates are given in (metres here).
 THRESHOLDS = (0.5, 1.0, 2.0, 4.0)

@@ -25,7 +25,7 @@ def _number(v, p: Path, where: str, what: str) -> float:
 
 def read_nuscenes(p: Path):
     """Columns frame, x, y and score (when every box has ``detection_score``) of a result file."""
-    from mvbench.evaluation.readers import RawTable
+    from mvbench.evaluation.files.readers import RawTable
     from mvbench.fileio import read_json
 
     doc = read_json(p, "nuScenes result file", label="invalid JSON")

@@ -12,7 +12,7 @@ import numpy as np
 from mvbench.errors import FormatError
 
 
-def _line_of_row(path: Path, row: int, skip_header: bool = False) -> int:
+def line_of_row(path: Path, row: int, skip_header: bool = False) -> int:
     """1-based file line of data row ``row`` (blank and '#' lines are not rows)."""
     n = -2 if skip_header else -1
     lineno = 1
@@ -27,7 +27,7 @@ def _line_of_row(path: Path, row: int, skip_header: bool = False) -> int:
     return lineno
 
 
-def _first_content_line(path: Path) -> int:
+def first_content_line(path: Path) -> int:
     with open(path, "rb") as f:
         for lineno, line in enumerate(f, 1):
             s = line.strip()
@@ -165,7 +165,7 @@ def read_text_table(p: Path, layout) -> np.ndarray:
     return arr
 
 
-def _column_hint(nc: int) -> str:
+def column_hint(nc: int) -> str:
     if nc == 4:
         return ("for 'frame gx gy score' pass --score-column 4; for mvRPN's 'idx pid gx gy' use "
                 "--format mvrpn-gt; for ids write a CSV with header frame,x,y,score,id")
@@ -195,7 +195,7 @@ def _read_text_slow(p: Path, layout) -> np.ndarray:
                 ncols = len(vals)
                 if layout.ncols is not None and ncols != layout.ncols:
                     raise FormatError(f"{ncols} columns, format {layout.name!r} expects {layout.ncols}",
-                                      p, lineno, hint=_column_hint(ncols))
+                                      p, lineno, hint=column_hint(ncols))
             elif len(vals) != ncols:
                 raise FormatError(f"{len(vals)} columns where earlier lines have {ncols}", p, lineno)
             rows.append(vals)

@@ -122,7 +122,7 @@ def _solve(c: np.ndarray, nr: int, nc: int) -> np.ndarray:
 def augment(u, v, shortest, path, col4row, row4col, cur, sink, min_val, sr, sc) -> None:
     """After a shortest augmenting path from row ``cur`` to column ``sink``: update the dual
     variables and flip the path into the assignment (in place; Crouse's step, shared with
-    :func:`mvbench.evaluation.matching.min_cost_assignment`)."""
+    :func:`mvbench.evaluation.matching.strict.min_cost_assignment`)."""
     u[cur] += min_val
     others = sr.copy()
     others[cur] = False

@@ -46,9 +46,9 @@ def _from_dataset(dataset, root, split: str, compat: str) -> GroundTruth:
 
 def _from_file(dataset, root, gt, split, gt_format, warn) -> GroundTruth:
     from mvbench.datasets import load_dataset, standard_split
-    from mvbench.evaluation.checks import check_area, check_spread
-    from mvbench.evaluation.layouts import resolve_layout
-    from mvbench.evaluation.readers import read_raw, to_table
+    from mvbench.evaluation.files.checks import check_area, check_spread
+    from mvbench.evaluation.files.layouts import resolve_layout
+    from mvbench.evaluation.files.readers import read_raw, to_table
     from mvbench.fileio import sha256_file
     from mvbench.datasets.kinds import grid_for
 

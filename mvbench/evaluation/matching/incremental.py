@@ -1,6 +1,6 @@
 """Strict matching of one large component, predictions added one by one (metres).
 
-The same questions and answers as ``scored_matching._solve_block`` (adding prediction v to an
+The same questions and answers as ``mvbench.evaluation.scored.matching._solve_block`` (adding prediction v to an
 optimal matching M, the new optimum is M xor P for one alternating path P from v: the cheapest
 augmenting path if a free GT is reachable, else the alternating path ending at a matched
 prediction that lowers the total distance most, else no change), found with Dijkstra's search

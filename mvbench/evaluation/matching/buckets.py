@@ -1,4 +1,4 @@
-"""Spatial hashing for :func:`mvbench.evaluation.matching.candidate_pairs`: (frame, cell) bucket
+"""Spatial hashing for :func:`mvbench.evaluation.matching.strict.candidate_pairs`: (frame, cell) bucket
 keys of GT points, the neighbour-bucket keys of predictions, and a lookup key -> bucket number.
 
 Every lookup gives the same bucket numbers (the rank of the key among the distinct GT keys);

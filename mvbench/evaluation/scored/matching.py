@@ -17,17 +17,17 @@ Two questions; an edge whose GT and prediction have no other edge is a match in 
   padded into dense blocks of similar size and searched all at once, one round per prediction
   rank within the component; a block wider than ``DENSE_MAX_GT`` GTs (a crowded frame, where
   the dense search costs GT^3 per prediction) is solved component by component with
-  Dijkstra's search instead (``incremental_matching``), with the same result.
+  Dijkstra's search instead (``mvbench.evaluation.matching.incremental``), with the same result.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from mvbench.evaluation.incremental_matching import EPS, solve_component
-from mvbench.evaluation.matching import connected_components
+from mvbench.evaluation.matching.incremental import EPS, solve_component
+from mvbench.evaluation.matching.strict import connected_components
 
 #: Components whose dense block would be wider than this many GTs are solved one by one with
-#: Dijkstra's search (``incremental_matching``) instead of the dense Bellman-Ford.
+#: Dijkstra's search (``mvbench.evaluation.matching.incremental``) instead of the dense Bellman-Ford.
 DENSE_MAX_GT = 64
 
 

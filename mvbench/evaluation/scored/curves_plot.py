@@ -16,7 +16,7 @@ def _per_method(value, name: str):
 def plot_curves(curves: dict, protocol_t, oracle_t, path: str | Path, force: bool = False) -> Path:
     """Write a PNG: left, strict MODA against the score threshold; right, precision against recall.
 
-    ``curves`` maps a method name to its :class:`~mvbench.evaluation.scored.ThresholdCurve`.
+    ``curves`` maps a method name to its :class:`~mvbench.evaluation.scored.ap.ThresholdCurve`.
     ``protocol_t`` and ``oracle_t`` (a number, None, or a dict name -> number) are marked on
     each method's curves: a filled circle at the protocol's threshold, an open diamond at the
     oracle's (the best MODA on the scored frames, not a result).

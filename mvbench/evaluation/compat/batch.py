@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mvbench.evaluation.matching import _dense_inverse, _local_index, candidate_pairs, connected_components
+from mvbench.evaluation.matching.strict import dense_inverse, local_index, candidate_pairs, connected_components
 
 #: the 24 assignments of a 4 x 4 matrix: row i -> column _PERMS[k, i]
 _PERMS = np.array(list(itertools.permutations(range(4))), np.int64)
@@ -66,8 +66,8 @@ def certain_pairs(gt_fi, gc, pr_fi, pc, td: float, hard: np.ndarray, matlab: boo
 
 def _components(gi, pj, d, fe, eid, td, hard, matlab) -> list[np.ndarray]:
     """Chosen edges (as ``eid``) of the components that are not lone edges; marks ``hard`` frames."""
-    _, gl = _dense_inverse(gi)
-    _, pl = _dense_inverse(pj)
+    _, gl = dense_inverse(gi)
+    _, pl = dense_inverse(pj)
     ng = int(gl.max()) + 1
     lab = connected_components(gl, pl + ng, ng + int(pl.max()) + 1)
     comp = lab[gl]
@@ -97,8 +97,8 @@ def _enumerated(e, gl, pl, comp, d, fe, eid, eps, hard, matlab) -> np.ndarray:
     ec = comp[e]
     _, k = np.unique(ec, return_inverse=True)
     k = k.reshape(-1)
-    gloc, _ = _local_index(ec, gl[e])
-    ploc, _ = _local_index(ec, pl[e])
+    gloc, _ = local_index(ec, gl[e])
+    ploc, _ = local_index(ec, pl[e])
     K = int(k.max()) + 1
     edge = np.full((K, _SMALL, _SMALL), -1, np.int64)
     edge[k, gloc, ploc] = np.arange(e.size)

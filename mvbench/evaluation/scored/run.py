@@ -1,4 +1,4 @@
-"""Scored prediction files in ``mvbench eval`` (issue 13): the threshold protocol, AP and the curve.
+"""Scored prediction files in ``mvbench eval``: the threshold protocol, AP and the curve.
 
 A prediction file with a ``score`` column (CSV / JSON ``score``, or ``--score-column N`` of a
 whitespace text file) is scored at the protocol's threshold: ``--threshold T`` (fixed),
@@ -6,7 +6,7 @@ whitespace text file) is scored at the protocol's threshold: ``--threshold T`` (
 the train split), or neither (unknown: every prediction kept). The MODA, MODP, precision and
 recall reported are strict ``evaluate`` on the predictions with score >= t (so the per-frame
 counts and the paired bootstrap work unchanged); AP, mAP, the curve and the labelled oracle come
-from :func:`mvbench.evaluation.threshold_protocol.scored_report_and_curve`. Files without a
+from :func:`mvbench.evaluation.scored.threshold_protocol.scored_report_and_curve`. Files without a
 score column are scored exactly as before, and their JSON does not change.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.scored import MAP_RADII
+from mvbench.evaluation.scored.ap import MAP_RADII
 
 #: At most this many curve points go into the JSON (evenly spaced, the oracle's and the last kept).
 CURVE_POINTS = 1000
@@ -33,7 +33,6 @@ class ScoredOptions:
     threshold: float | None = None
     validation: dict = field(default_factory=dict)
     val_frames: list | None = None
-    val_frames_given: bool = False
     plot_curves: str | None = None
     records: dict = field(default_factory=dict)      # validation file -> (record, curve), computed once
     boot: tuple = (0, 0, 95.0, 1)                    # AP's bootstrap: resamples, seed, level, block
@@ -99,9 +98,9 @@ def _val_ground_truth(G):
 def _validation_record(opts: ScoredOptions, name: str, G, sc, fmt: str, layout_opts: dict):
     """(record, validation curve) of the method ``name`` (computed once per file)."""
     from mvbench.datasets.layout import split_train_val
-    from mvbench.evaluation.layouts import resolve_layout
-    from mvbench.evaluation.readers import read_raw, to_table
-    from mvbench.evaluation.threshold_protocol import threshold_from_validation
+    from mvbench.evaluation.files.layouts import resolve_layout
+    from mvbench.evaluation.files.readers import read_raw, to_table
+    from mvbench.evaluation.scored.threshold_protocol import threshold_from_validation
     from mvbench.fileio import sha256_file
 
     path = opts.validation.get(name, opts.validation.get(None))
@@ -155,7 +154,7 @@ def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout
         notes.append("scores not used: AP and the threshold curve need --compat strict without --mask-mode ignore; "
                      "every prediction is kept")
         return sc.evaluate(pdf), None, None
-    from mvbench.evaluation.threshold_protocol import scored_report_and_curve
+    from mvbench.evaluation.scored.threshold_protocol import scored_report_and_curve
 
     validation = _validation_record(opts, name, sc.G, sc, fmt, layout_opts)[0] if opts.validation else None
     G = sc.G
@@ -234,7 +233,7 @@ def _pct(v) -> str:
 
 def plot(report, opts: ScoredOptions, force: bool) -> None:
     """``--plot-curves PNG``: every scored method's curves, its protocol and oracle thresholds marked."""
-    from mvbench.evaluation.curves_plot import plot_curves
+    from mvbench.evaluation.scored.curves_plot import plot_curves
 
     ms = [m for m in report.methods if getattr(m, "curve", None) is not None]
     plot_curves({m.name: m.curve for m in ms}, {m.name: m.scored["threshold"]["value"] for m in ms},

@@ -10,8 +10,8 @@ from dataclasses import replace
 import numpy as np
 
 from mvbench.errors import FormatError
-from mvbench.evaluation.layouts import PRESETS, Layout, parse_unit
-from mvbench.evaluation.readers import RawTable, to_table
+from mvbench.evaluation.files.layouts import PRESETS, Layout, parse_unit
+from mvbench.evaluation.files.readers import RawTable, to_table
 from mvbench.grid import GroundGrid
 
 

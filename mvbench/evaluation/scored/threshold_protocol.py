@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.nuscenes_ap import nuscenes_of, unit_scale
-from mvbench.evaluation.scored import (MAP_RADII, ScoredInput, ThresholdCurve, ap_bootstrap_ci, ap_of,
+from mvbench.evaluation.scored.nuscenes_ap import nuscenes_of, unit_scale
+from mvbench.evaluation.scored.ap import (MAP_RADII, ScoredInput, ThresholdCurve, ap_bootstrap_ci, ap_of,
                                        check_radius, choose_threshold, curve_of, oracle_threshold,
                                        pairs_by_radius, prepare, threshold_curve)
 
@@ -86,7 +86,7 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     unknown and every prediction is kept. Keys: ``AP``, ``AP_CI`` (with ``n_boot`` > 0),
     ``AP@<r>`` and ``mAP``, ``threshold`` (the protocol record), ``at_threshold`` (strict
     counts and metrics there), ``oracle``, ``curve`` and ``nuscenes`` (the nuScenes devkit's AP
-    at 0.5, 1, 2, 4 ``nuscenes_unit`` and their mean: :mod:`mvbench.evaluation.nuscenes_ap`).
+    at 0.5, 1, 2, 4 ``nuscenes_unit`` and their mean: :mod:`mvbench.evaluation.scored.nuscenes_ap`).
     """
     radius = check_radius(radius)
     unit = unit_scale(nuscenes_unit)

@@ -1,0 +1,1 @@
+"""Exact re-implementations of the field's reference evaluators (MVDet's pyeval and MATLAB devkit)."""
