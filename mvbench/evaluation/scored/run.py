@@ -63,8 +63,8 @@ def parse_options(options, plot_curves=None) -> ScoredOptions:
         validation[name] = check_readable(Path(path), "validation prediction file")
     if None in validation and len(validation) > 1:
         raise UsageError("--threshold-from: name every validation file (NAME=PATH) when there are several")
-    opts = ScoredOptions(options.threshold_value, validation, options.val_frame_items, options.val_frames is not None,
-                         plot_curves or None, nuscenes_unit=options.nuscenes_unit)
+    opts = ScoredOptions(options.threshold_value, validation, options.val_frame_items, plot_curves or None,
+                         nuscenes_unit=options.nuscenes_unit)
     if opts.declared and not options.scores_usable:
         raise UsageError(SCORES_NEED_STRICT, hint=SCORES_NEED_STRICT_HINT)
     return opts
