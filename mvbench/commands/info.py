@@ -21,6 +21,15 @@ def _text(s: dict) -> str:
              f"train {s['frames']['train']}, test {s['frames']['test']}"
              + (f" ({s['frames']['test_range'][0]}..{s['frames']['test_range'][1]})" if s['frames']['test_range'] else ""),
              f"people    {s['people']['total']} (per frame mean {s['people']['per_frame_mean']}, max {s['people']['per_frame_max']})"]
+    c = s.get("config")
+    if c:
+        lines.append(f"config    {c['path']}: grid_shape {c['grid_shape']} read as {g['shape'][0]} x {g['shape'][1]} "
+                     f"({c['position_id']})"
+                     + "".join(f"; {k} {c[k]}" for k in ("num_cam", "num_frames") if c[k] is not None)
+                     + (f"; images {c['image_size'][0]}x{c['image_size'][1]}" if c["image_size"] else "")
+                     + (f"; Dataset {c['dataset']!r}" if c["dataset"] else ""))
+        lines.append(f"          unit {c['unit']}: {c['unit_rule']}; cameras at "
+                     f"{c['camera_distance_diagonals']:g} area diagonals from the area's centre")
     lines.append(f"outside   {o['person_frames']} people summed over the {o['frames']} frames with an outside file"
                  + ("" if o["complete"] else f"; the other {o['of_frames'] - o['frames']} frames are not annotated outside")
                  if o else "outside   none")

@@ -12,6 +12,7 @@ from mvbench.errors import DataError, UsageError
 from mvbench.geometry import Camera
 from mvbench.grid import GroundGrid
 from mvbench.datasets.annotations import FrameAnnotations, load_json, read_frame, read_outside
+from mvbench.datasets import config as rig_config
 from mvbench.datasets.kinds import ANNOTATIONS_DIR, KINDS, OUTSIDE_DIR, OUTSIDE_SUFFIXES, get_kind, outside_suffix_of
 from mvbench.datasets.layout import (PARTIAL_MARKER, SYNTH_MARKER, detect_kind, image_size_of, load_cameras,
                                      camera_names, outside_files, standard_split)
@@ -21,11 +22,12 @@ _IMAGE_EXT = (".png", ".jpg", ".jpeg")
 
 
 class Dataset:
-    """A Wildtrack / MultiviewX (+) folder read in place. Frames keep the dataset's own numbers."""
+    """A Wildtrack / MultiviewX (+) layout folder read in place (its grid from config.json when it has one).
+    Frames keep the dataset's own numbers."""
 
     def __init__(self, root: Path, kind: str, cameras: list[Camera], grid: GroundGrid,
                  annotations: dict[int, FrameAnnotations], outside_files: dict[int, Path],
-                 image_offset: int, synthetic: dict | None):
+                 image_offset: int, synthetic: dict | None, config: rig_config.RigConfig | None = None):
         self.root = root
         self.kind = kind
         self.cameras = cameras
@@ -34,6 +36,8 @@ class Dataset:
         self._outside_files = outside_files
         self.image_offset = image_offset
         self.synthetic = synthetic
+        #: the folder's config.json, checked (None without one): grid, unit and the rule that decided it
+        self.config = config
 
     def __repr__(self) -> str:
         return f"Dataset({str(self.root)!r}, kind={self.kind!r}, views={self.n_views}, frames={len(self.frames)})"
@@ -172,6 +176,7 @@ class Dataset:
             "images": {"present": self.has_images,
                        "per_view": [len(self._images[v]) for v in range(self.n_views)],
                        "frame_offset": self.image_offset},
+            "config": self.config.summary() if self.config else None,
         }
 
 
@@ -187,22 +192,31 @@ def load_dataset(root, kind: str | None = None, intrinsics: str | None = None,
     ``intrinsics`` picks the calibration folder (default: the kind's, Wildtrack 'intrinsic_zero',
     MultiviewX 'intrinsic'); ``distortion=False`` ignores distortion. ``image_offset``: image
     number = frame + offset (detected when None: MultiviewX's first demo release pairs image N
-    with annotation N+1)."""
+    with annotation N+1). A ``config.json`` in the folder (GMVD's rig file) gives the grid, camera
+    count, image size and frame count, checked against the folder (mvbench.datasets.config)."""
     root = _check_root(Path(root))
     synthetic = _synth_marker(root)
     kind = _resolve_kind(root, kind, synthetic)
-    grid = _grid_of(root, kind, synthetic)
+    cfg = rig_config.read_config(root, kind)
+    grid = _grid_of(root, kind, synthetic, cfg)
     ann_files = sorted((root / ANNOTATIONS_DIR).glob("*.json"))
     if not ann_files:
         raise DataError("no annotation files (*.json)", root / ANNOTATIONS_DIR)
-    cameras = load_cameras(root, kind, grid, intrinsics, distortion, _image_sizes(root, synthetic))
-    annotations = {}
+    if cfg:
+        rig_config.check_cameras(cfg, camera_names(root))
+    cameras = load_cameras(root, kind, grid, intrinsics, distortion, _image_sizes(root, synthetic, cfg))
+    if cfg:
+        cfg = rig_config.check_scale(cfg, [c.center for c in cameras])
+    annotations, files = {}, {}
     for p in ann_files:
         f = _frame_number(p)
         if f is None:
             raise DataError("annotation file name is not a frame number", p)
-        annotations[f] = read_frame(p, len(cameras), grid.size)
-    ds = Dataset(root, kind, cameras, grid, annotations, _outside_files(root, kind, annotations), 0, synthetic)
+        # with a config.json, a positionID beyond its grid is the config's error (checked below)
+        annotations[f], files[f] = read_frame(p, len(cameras), None if cfg else grid.size), p
+    if cfg:
+        rig_config.check_annotations(cfg, annotations, files)
+    ds = Dataset(root, kind, cameras, grid, annotations, _outside_files(root, kind, annotations), 0, synthetic, cfg)
     ds.image_offset = int(_detect_image_offset(ds) if image_offset is None else image_offset)
     return ds
 
@@ -257,7 +271,17 @@ def _resolve_kind(root: Path, kind: str | None, synthetic: dict | None) -> str:
     return asked.name
 
 
-def _grid_of(root: Path, kind: str, synthetic: dict | None) -> GroundGrid:
+def _grid_of(root: Path, kind: str, synthetic: dict | None, cfg=None) -> GroundGrid:
+    """The folder's grid: its config.json's, its synth marker's (they must agree), else the kind's."""
+    marker = _marker_grid(root, synthetic)
+    if cfg is not None:
+        if marker is not None and marker.to_dict() | {"name": ""} != cfg.grid.to_dict() | {"name": ""}:
+            raise DataError(f"grid {cfg.grid.to_dict()} differs from {SYNTH_MARKER}'s {marker.to_dict()}", cfg.path)
+        return cfg.grid
+    return marker if marker is not None else get_kind(kind).grid
+
+
+def _marker_grid(root: Path, synthetic: dict | None) -> GroundGrid | None:
     if synthetic and synthetic.get("grid"):
         try:
             grid = GroundGrid.from_dict(synthetic["grid"])
@@ -267,7 +291,7 @@ def _grid_of(root: Path, kind: str, synthetic: dict | None) -> GroundGrid:
                 and np.isfinite(grid.origin).all()):
             raise DataError("grid needs a positive cell and shape and a finite origin", root / SYNTH_MARKER)
         return grid
-    return get_kind(kind).grid
+    return None
 
 
 def _outside_files(root: Path, kind: str, frames) -> dict[int, Path]:
@@ -280,12 +304,24 @@ def _outside_files(root: Path, kind: str, frames) -> dict[int, Path]:
     return found
 
 
-def _image_sizes(root: Path, synthetic: dict | None) -> dict:
-    """camera name -> (width, height) from the first image of each view (else the synth record)."""
+def _image_sizes(root: Path, synthetic: dict | None, cfg=None) -> dict:
+    """camera name -> (width, height) from the first image of each view (else config.json's
+    img_shape, else the synth record); config.json's img_shape must match the images."""
     names = camera_names(root)
     sizes = {}
     if synthetic and synthetic.get("image_size"):
         sizes = {n: tuple(synthetic["image_size"]) for n in names}
+    if cfg is not None and cfg.image_size is not None:
+        sizes = {n: cfg.image_size for n in names}
+    headers = _header_sizes(root, names)
+    if cfg is not None:
+        rig_config.check_image_sizes(cfg, headers)
+    return sizes | headers
+
+
+def _header_sizes(root: Path, names: list[str]) -> dict:
+    """camera name -> (width, height) from the first image of each view that has one."""
+    sizes = {}
     for v, n in enumerate(names):
         d = root / "Image_subsets" / f"C{v + 1}"
         if d.is_dir():

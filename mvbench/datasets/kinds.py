@@ -7,8 +7,10 @@ registry instead of testing kind strings::
     k = get_kind("wildtrack+")      # UsageError listing the valid names when unknown
     k.base                          # 'wildtrack' (the kind without '+')
     k.plus                          # True: outside-the-area annotations expected
-    k.grid                          # the standard GroundGrid
+    k.grid                          # the real release's GroundGrid (a folder's config.json or
+                                    # synth marker gives its own: Dataset.grid)
     k.tvec_unit                     # metres per file unit of extrinsic tvec (Wildtrack cm: 0.01)
+    k.config_x_axis                 # config.json's grid_shape [R, C]: 0 = R counts X cells (Wildtrack), 1 = C
     k.annotation_name(5)            # '00000005.json'
     k.image_name(5, ".png")         # '00000005.png'
     k.outside_name(5)               # '00000005_all.json' (Wildtrack+, cm) / '00005_outside.json'
@@ -65,6 +67,7 @@ class DatasetKind:
     #: the intrinsics folder the field reads by default, and the folders a writer fills
     default_intrinsics: str
     intrinsic_dirs: tuple[str, ...]
+    #: the grid of the real release (a folder with a config.json or a synth marker has its own)
     grid: GroundGrid
     #: the annotated frames of the real dataset (for --gt files without data on disk)
     canonical_frames: tuple[int, ...]
@@ -87,6 +90,12 @@ class DatasetKind:
     #: frames per second of the annotated frames (Wildtrack 10, MultiviewX 2): the tracker's
     #: default rate and the speed limit of the GT jump split (mvbench.tracking.gt)
     frame_rate: float
+    #: config.json (GMVD's per-folder rig file): the entry of its grid_shape [R, C] that counts
+    #: cells along world X (positionID x = pos % that entry; GMVD's Wildtrack loader reads R, its
+    #: MultiviewX-type loader, used for every GMVD sequence, reads C), and the unit the numbers
+    #: decide nothing about settles on (GMVD writes Wildtrack in cm, every other layout in metres)
+    config_x_axis: int = 1
+    config_unit: str = "m"
 
     def annotation_name(self, frame: int) -> str:
         return f"{int(frame):0{self.annotation_digits}d}.json"
@@ -131,7 +140,8 @@ _WILDTRACK = DatasetKind(
     outside_point_keys=(("standing_point_2d", "standing_point_world"),),
     folder_names=("wildtrack", "Wildtrack", "Wildtrack_dataset", "WILDTRACK", "Wildtrack_dataset_full"),
     name_aliases=("wild-track", "wildtrack-dataset"),
-    sort_annotation_keys=True, image_format="png", frame_rate=10.0)
+    sort_annotation_keys=True, image_format="png", frame_rate=10.0,
+    config_x_axis=0, config_unit="cm")
 
 _MULTIVIEWX = DatasetKind(
     name="multiviewx", base="multiviewx", plus=False, camera_pattern=r"Camera\d+$",
@@ -143,7 +153,8 @@ _MULTIVIEWX = DatasetKind(
     outside_point_keys=(("2d", "3d"), ("standing_point_2d", "standing_point_world")),
     folder_names=("multiviewx", "MultiviewX", "MultiviewX_dataset", "MULTIVIEWX"),
     name_aliases=("multiview-x",),
-    sort_annotation_keys=False, image_format="jpg", frame_rate=2.0)
+    sort_annotation_keys=False, image_format="jpg", frame_rate=2.0,
+    config_x_axis=1, config_unit="m")
 
 #: name -> DatasetKind, in the order help texts list them
 KINDS: dict[str, DatasetKind] = {k.name: k for k in (*_pair(_WILDTRACK), *_pair(_MULTIVIEWX))}
