@@ -3,8 +3,6 @@ Wildtrack and MultiviewX change no number, a GMVD-like 800 x 1200 sequence reads
 and every contradiction with the folder is a one-line error naming config.json."""
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import shutil
 import subprocess
@@ -15,40 +13,10 @@ import pandas as pd
 import pytest
 
 from conftest import need_data
-from mvbench.cli import main
+from gmvdsets import MULTIVIEWX_CONFIG, WILDTRACK_CONFIG, cli, copy_set
 from mvbench.datasets import load_dataset
 from mvbench.datasets.config import read_config
 from mvbench.errors import DataError
-
-#: the numbers of GMVD's configurations/{wildtrack,multiviewx}/config.json (cm and metres)
-WILDTRACK_CONFIG = {"Dataset": "Wildtrack", "num_cam": 7, "num_frames": 2000, "img_shape": [1080, 1920],
-                    "grid_shape": [480, 1440], "grid_cell": 2.5, "origin": [-300, -900], "region_size": [12, 36]}
-MULTIVIEWX_CONFIG = {"Dataset": "MultiviewX", "num_cam": 6, "num_frames": 400, "img_shape": [1080, 1920],
-                     "grid_shape": [640, 1000], "grid_cell": 0.025, "origin": [0, 0], "region_size": [16, 25]}
-
-
-def copy_set(tmp_path, name, config=None, dst_name=None):
-    """calibrations/ and annotations_positions/ of a test set, copied; ``config`` written as config.json
-    (a dict as JSON, a str as is)."""
-    src = need_data(name)
-    dst = tmp_path / (dst_name or name)
-    for sub in ("calibrations", "annotations_positions"):
-        shutil.copytree(src / sub, dst / sub)
-    if config is not None:
-        (dst / "config.json").write_text(config if isinstance(config, str) else json.dumps(config))
-    return dst
-
-
-def cli(*args):
-    """(exit status, stdout, stderr) of ``mvbench ARGS`` in process."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main([str(a) for a in args])
-            code = 0
-        except SystemExit as e:
-            code = e.code
-    return code, out.getvalue(), err.getvalue()
 
 
 def eval_moda(pred, root, *extra):

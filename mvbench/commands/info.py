@@ -44,16 +44,40 @@ def _text(s: dict) -> str:
     return "\n".join(lines)
 
 
+def _collection_text(s: dict) -> str:
+    seqs = {q["name"]: q for q in s["sequences"]}
+    n_cfg = sum(cf["name"] is not None for sc in s["scenes"] for cf in sc["configs"])
+    lines = [f"collection  {s['root']}", "split files " + ", ".join(s["split_files"]),
+             f"scenes      {len(s['scenes'])}; configs {n_cfg}; sequences {len(seqs)}",
+             f"frames      train {s['frames']['train']}, test {s['frames']['test']}"]
+    for sc in s["scenes"]:
+        lines.append(f"scene {sc['name']}")
+        for cf in sc["configs"]:
+            indent = "  "
+            if cf["name"] is not None:
+                lines.append(f"  {cf['name']}")
+                indent = "    "
+            for name in cf["sequences"]:
+                q = seqs[name]
+                lines.append(f"{indent}{name:<32} cameras {q['cameras']}  num_frames {q['num_frames']}  "
+                             f"train {q['frames']['train']}  test {q['frames']['test']}")
+    return "\n".join(lines)
+
+
 @calls("mvbench.datasets.info:info", cli_only=("as_json",))
 @click.command("info")
 @click.argument("root", type=click.Path())
 @click.option("--kind", type=click.Choice(kind_names()), default=None,
               help="Dataset kind (default: detected from the layout).")
+@click.option("--split-file", "split_files", multiple=True, type=click.Path(),
+              help="A GMVD split file (rows split, path, train_ratio, sample_require; paths relative to ROOT); "
+                   "repeatable. Default for a collection: ROOT/train_datapath.csv and ROOT/test_datapath.csv.")
 @click.option("--json", "as_json", is_flag=True, default=False, help="Print JSON instead of text.")
-def info_cmd(root, kind, as_json):
-    """Describe a dataset folder: kind, cameras, grid and area in metres, frames, splits, people."""
-    s = info(root=root, kind=kind)
-    click.echo(json.dumps(s, indent=2) if as_json else _text(s))
+def info_cmd(root, kind, split_files, as_json):
+    """Describe a dataset folder (kind, cameras, grid and area in metres, frames, splits, people) or a
+    GMVD collection (scenes, configs, sequences, cameras, frames per split)."""
+    s = info(root=root, kind=kind, split_files=list(split_files) or None)
+    click.echo(json.dumps(s, indent=2) if as_json else (_collection_text(s) if s.get("collection") else _text(s)))
 
 
 info_cmd.name = "info"

@@ -1,0 +1,292 @@
+"""A GMVD collection: a folder of sequences (each a dataset folder with a config.json) and the split
+files ``train_datapath.csv`` / ``test_datapath.csv`` that say which frames each sequence gives.
+
+Split-file rows (no header): ``split, path, train_ratio, sample_require``. A row's path is resolved
+against the collection root (see :func:`resolve_path`); its frames follow GMVD's rule
+(:func:`gmvd_frames`). Sequences are read lazily: listing frames reads a config.json and one folder
+listing per sequence; a sequence's annotations are read when its Dataset is first asked for.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path, PurePosixPath
+
+from mvbench.errors import DataError, UsageError
+from mvbench.datasets.annotations import load_json
+from mvbench.datasets.kinds import ANNOTATIONS_DIR
+from mvbench.datasets.layout import camera_names
+
+#: GMVD's split files, looked for at the collection root
+SPLIT_FILES = ("train_datapath.csv", "test_datapath.csv")
+#: the split values a row may name
+SPLITS = ("train", "test")
+#: the folder GMVD's own split files name first (``./GMVD_DATA/DATASETS/...``)
+DATA_DIR = "GMVD_DATA"
+_HOW = "rows: split, path, train_ratio, sample_require, e.g. test,./GMVD_DATA/DATASETS/scene5/config1/seq1,0,100"
+
+
+def gmvd_frames(num_frames: int, train_ratio: float, sample_require: int, split: str) -> range:
+    """GMVD's frame numbers of a sequence for ``split`` ('train' / 'test'), before keeping only the
+    annotated ones: skip = num_frames // sample_require (1 when sample_require is 0, or when the
+    division gives 0); train range(0, int(ratio·N), skip), test range(int(ratio·N), N, skip)."""
+    skip = max(1, num_frames // sample_require) if sample_require else 1
+    cut = int(train_ratio * num_frames)
+    return range(0, cut, skip) if split == "train" else range(cut, num_frames, skip)
+
+
+@dataclass(frozen=True)
+class SplitRow:
+    """One row of a split file: the sequence's ``name`` (normalised path), its folder and numbers."""
+
+    split: str
+    name: str
+    folder: Path
+    train_ratio: float
+    sample_require: int
+    file: Path
+    line: int
+
+
+def normalise_path(text: str) -> tuple[str, ...]:
+    """A split file's path as components, leading ``./`` removed (``GMVD_DATA`` kept)."""
+    parts = [p for p in PurePosixPath(text.strip().replace("\\", "/")).parts if p != "."]
+    return tuple(parts)
+
+
+def resolve_path(root: Path, text: str, file: Path, line: int) -> tuple[str, Path]:
+    """(name, folder) of a row's path. The path is relative to the collection root, with or without
+    a leading ``./``; a leading ``GMVD_DATA/`` is used when the root holds GMVD_DATA/ and dropped
+    when it does not (the root is the GMVD_DATA folder itself). The name never has either."""
+    parts = normalise_path(text)
+    if not parts or PurePosixPath(text.strip()).is_absolute() or ".." in parts:
+        raise DataError(f"path {text.strip()!r} must be relative to the collection root, without '..'", file, line)
+    rest = parts[1:] if parts[0] == DATA_DIR and len(parts) > 1 else parts
+    candidates = [root.joinpath(*parts)] + ([root.joinpath(*rest)] if rest != parts else [])
+    folder = next((c for c in candidates if c.is_dir()), None)
+    if folder is None:
+        raise DataError(f"sequence {text.strip()!r} not found: no folder {candidates[-1]}", file, line,
+                        hint="paths are relative to the collection root; a leading GMVD_DATA/ may be left out")
+    return "/".join(rest), folder
+
+
+def _row(root: Path, fields: list[str], file: Path, line: int) -> SplitRow:
+    if len(fields) != 4:
+        raise DataError(f"expected 4 columns (split, path, train_ratio, sample_require), got {len(fields)}", file, line)
+    split, path, ratio_s, sample_s = (f.strip() for f in fields)
+    if split not in SPLITS:
+        raise DataError(f"unknown split {split!r} (expected train or test)", file, line)
+    try:
+        ratio = float(ratio_s)
+    except ValueError:
+        ratio = math.nan
+    if not 0.0 <= ratio <= 1.0:
+        raise DataError(f"train_ratio must be a number in 0..1, got {ratio_s!r}", file, line)
+    if not re.fullmatch(r"\d+", sample_s):
+        raise DataError(f"sample_require must be a whole number >= 0, got {sample_s!r}", file, line)
+    name, folder = resolve_path(root, path, file, line)
+    return SplitRow(split, name, folder, ratio, int(sample_s), file, line)
+
+
+def read_split_file(root: Path, path: Path) -> list[SplitRow]:
+    """The rows of one split file (blank lines skipped); one row per sequence."""
+    if not path.is_file():
+        raise DataError("split file not found", path, hint=_HOW)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as e:
+        raise DataError(f"unreadable split file: {e}", path) from None
+    rows, seen = [], {}
+    for i, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        r = _row(root, next(csv.reader([line])), path, i)
+        if r.name in seen:
+            raise DataError(f"sequence {r.name} is named twice (lines {seen[r.name]} and {i})", path, i)
+        seen[r.name] = i
+        rows.append(r)
+    return rows
+
+
+class Sequence:
+    """One sequence of a collection: ``name`` (e.g. 'DATASETS/scene5/config1/seq1'), its folder,
+    the split rows that name it, its frames per split, and its Dataset (read on first use)."""
+
+    def __init__(self, name: str, folder: Path):
+        self.name = name
+        self.root = folder
+        self.rows: dict[str, SplitRow] = {}
+
+    def __repr__(self) -> str:
+        return f"Sequence({self.name!r}, train={len(self.train_frames)}, test={len(self.test_frames)})"
+
+    @property
+    def scene(self) -> str:
+        """'DATASETS/scene5' for 'DATASETS/scene5/config1/seq1'; the whole name when shorter (detect/*)."""
+        parts = self.name.split("/")
+        return "/".join(parts[:-2]) if len(parts) >= 4 else self.name
+
+    @property
+    def config(self) -> str | None:
+        """'config1' for 'DATASETS/scene5/config1/seq1'; None for a sequence without a config level."""
+        parts = self.name.split("/")
+        return parts[-2] if len(parts) >= 4 else None
+
+    @cached_property
+    def num_frames(self) -> int:
+        """config.json's num_frames (GMVD's frame rule needs it)."""
+        path = self.root / "config.json"
+        if not path.is_file():
+            raise DataError("no config.json: GMVD's frame rule needs its num_frames", self.root)
+        doc = load_json(path)
+        n = doc.get("num_frames") if isinstance(doc, dict) else None
+        if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
+            raise DataError(f"num_frames must be a positive integer, got {n!r}", path,
+                            hint="GMVD's frame rule needs it")
+        return n
+
+    @cached_property
+    def annotated(self) -> frozenset[int]:
+        """Frame numbers with an annotation file (the name's leading digits, as the Dataset reads them)."""
+        d = self.root / ANNOTATIONS_DIR
+        if not d.is_dir():
+            raise DataError("no annotations_positions/ folder", self.root)
+        out = set()
+        for e in os.scandir(d):
+            m = re.match(r"(\d+)", e.name)
+            if m and e.name.endswith(".json"):
+                out.add(int(m.group(1)))
+        return frozenset(out)
+
+    def frames(self, split: str) -> list[int]:
+        """The sequence's frames of 'train' / 'test' by GMVD's rule (its row for that split), kept
+        where an annotation file exists; [] when no row names it for that split."""
+        r = self.rows.get(split)
+        if r is None:
+            return []
+        return [f for f in gmvd_frames(self.num_frames, r.train_ratio, r.sample_require, split) if f in self.annotated]
+
+    @property
+    def train_frames(self) -> list[int]:
+        return self.frames("train")
+
+    @property
+    def test_frames(self) -> list[int]:
+        return self.frames("test")
+
+    @property
+    def cameras(self) -> list[str]:
+        """Camera names (calibrations/extrinsic), without reading the calibrations."""
+        return camera_names(self.root)
+
+    @cached_property
+    def dataset(self):
+        """The sequence's Dataset (its grid and cameras from its config.json), read once."""
+        from mvbench.datasets.dataset import load_dataset
+        return load_dataset(self.root)
+
+
+class Collection:
+    """A benchmark of sequences: ``sequences`` in split-file order, each once."""
+
+    def __init__(self, root: Path, split_files: list[Path], sequences: list[Sequence]):
+        self.root = root
+        self.split_files = split_files
+        self.sequences = sequences
+
+    def __repr__(self) -> str:
+        return f"Collection({str(self.root)!r}, sequences={len(self.sequences)})"
+
+    def sequence(self, name: str) -> Sequence:
+        for s in self.sequences:
+            if s.name == name:
+                return s
+        raise UsageError(f"no sequence {name!r} in this collection", self.root)
+
+    def split_frames(self, split: str) -> dict[str, list[int]]:
+        """sequence name -> its frames of 'train' / 'test' / 'all' (sequences with none left out)."""
+        splits = _splits(split)
+        out = {}
+        for s in self.sequences:
+            fr = sorted(set().union(*(s.frames(p) for p in splits)))
+            if fr:
+                out[s.name] = fr
+        return out
+
+    def ground_truth(self, split: str = "test") -> "pd.DataFrame":
+        """DataFrame[sequence, frame, x, y, id]: each sequence's ground truth (metres, in its own
+        world frame) on its frames of ``split``, sequences in collection order."""
+        import pandas as pd
+        parts = []
+        for name, frames in self.split_frames(split).items():
+            gt = self.sequence(name).dataset.ground_truth(frames)
+            gt.insert(0, "sequence", name)
+            parts.append(gt)
+        if not parts:
+            return pd.DataFrame({"sequence": pd.Series(dtype=object), "frame": pd.Series(dtype="int64"),
+                                 "x": pd.Series(dtype=float), "y": pd.Series(dtype=float), "id": pd.Series(dtype="int64")})
+        return pd.concat(parts, ignore_index=True)
+
+
+def _splits(split: str) -> tuple[str, ...]:
+    if split == "all":
+        return SPLITS
+    if split not in SPLITS:
+        raise UsageError(f"unknown split {split!r}: a collection has 'train', 'test' or 'all'")
+    return (split,)
+
+
+def looks_like_collection(root) -> bool:
+    """A folder with a split file at its root, or a DATASETS/ (or GMVD_DATA/) folder and no
+    annotations_positions/ of its own."""
+    root = Path(root)
+    if any((root / f).is_file() for f in SPLIT_FILES):
+        return True
+    return not (root / ANNOTATIONS_DIR).is_dir() and any((root / d).is_dir() for d in ("DATASETS", DATA_DIR))
+
+
+def load_collection(root, split_files=None) -> Collection:
+    """The collection at ``root``: its split files (default: train_datapath.csv and/or
+    test_datapath.csv at the root; paths in them are relative to the root) and their sequences."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError("collection folder not found", root)
+    if split_files:
+        files = [Path(f) for f in split_files]
+    else:
+        files = [root / f for f in SPLIT_FILES if (root / f).is_file()]
+        if not files:
+            raise DataError("no split files: add train_datapath.csv and/or test_datapath.csv at the collection root "
+                            "(or name them with --split-file)", root, hint=_HOW)
+    by_name: dict[str, Sequence] = {}
+    for f in files:
+        for r in read_split_file(root, f):
+            s = by_name.setdefault(r.name, Sequence(r.name, r.folder))
+            if r.split in s.rows:
+                o = s.rows[r.split]
+                raise DataError(f"sequence {r.name} is named for {r.split} twice (also {o.file}:{o.line})", f, r.line)
+            s.rows[r.split] = r
+    return Collection(root, files, list(by_name.values()))
+
+
+def collection_summary(c: Collection) -> dict:
+    """What `mvbench info` prints for a collection: split files, scenes > configs > sequences with
+    cameras and frames per split (reads config.json files and folder listings, no annotations)."""
+    seqs = [{"name": s.name, "scene": s.scene, "config": s.config, "cameras": len(s.cameras),
+             "num_frames": s.num_frames,
+             "frames": {p: len(s.frames(p)) for p in SPLITS},
+             "rows": {p: {"train_ratio": r.train_ratio, "sample_require": r.sample_require, "file": str(r.file),
+                          "line": r.line} for p, r in s.rows.items()}} for s in c.sequences]
+    scenes: dict[str, dict] = {}
+    for q in seqs:
+        sc = scenes.setdefault(q["scene"], {"name": q["scene"], "configs": {}})
+        sc["configs"].setdefault(q["config"], []).append(q["name"])
+    return {"root": str(c.root), "collection": True, "split_files": [str(f) for f in c.split_files],
+            "scenes": [{"name": sc["name"], "configs": [{"name": k, "sequences": v} for k, v in sc["configs"].items()]}
+                       for sc in scenes.values()],
+            "sequences": seqs,
+            "frames": {p: sum(q["frames"][p] for q in seqs) for p in SPLITS}}
