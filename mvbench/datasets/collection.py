@@ -17,9 +17,9 @@ from functools import cached_property
 from pathlib import Path, PurePosixPath
 
 from mvbench.errors import DataError, UsageError
-from mvbench.datasets.annotations import load_json
+from mvbench.datasets.config import CONFIG_FILE, read_config
 from mvbench.datasets.kinds import ANNOTATIONS_DIR
-from mvbench.datasets.layout import camera_names
+from mvbench.datasets.layout import camera_names, detect_kind
 
 #: GMVD's split files, looked for at the collection root
 SPLIT_FILES = ("train_datapath.csv", "test_datapath.csv")
@@ -138,16 +138,15 @@ class Sequence:
 
     @cached_property
     def num_frames(self) -> int:
-        """config.json's num_frames (GMVD's frame rule needs it)."""
-        path = self.root / "config.json"
-        if not path.is_file():
+        """config.json's num_frames (GMVD's frame rule needs it), read by the dataset's own
+        config.json reader (:func:`mvbench.datasets.config.read_config`)."""
+        cfg = read_config(self.root, detect_kind(self.root))
+        if cfg is None:
             raise DataError("no config.json: GMVD's frame rule needs its num_frames", self.root)
-        doc = load_json(path)
-        n = doc.get("num_frames") if isinstance(doc, dict) else None
-        if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
-            raise DataError(f"num_frames must be a positive integer, got {n!r}", path,
+        if cfg.num_frames is None:
+            raise DataError("num_frames must be a positive integer, got None", self.root / CONFIG_FILE,
                             hint="GMVD's frame rule needs it")
-        return n
+        return cfg.num_frames
 
     @cached_property
     def annotated(self) -> frozenset[int]:

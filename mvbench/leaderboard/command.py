@@ -13,6 +13,7 @@ import shlex
 
 from mvbench.errors import FormatError
 
+
 def eval_command(result: dict) -> str:
     """``mvbench eval ...`` of a detection result's methods and settings (paths as recorded)."""
     from mvbench.datasets.datapaths import shell_join

@@ -172,24 +172,17 @@ def reevaluate_track(result: dict, path: Path, bases: Sequence[Path]) -> dict:
     :func:`mvbench.leaderboard.reeval.reevaluate` calls ``evaluate_files``)."""
     from dataclasses import replace
 
-    from mvbench.datasets.datapaths import expand_data_path
     from mvbench.errors import MvbenchError
     from mvbench.leaderboard.reeval import need_file
     from mvbench.tracking.eval_files import evaluate_tracks
 
     _, opts = track_options(result)
     preds = [f"{m['name']}={need_file(m['file'], 'track file', bases, path)}" for m in result["methods"]]
-    here = {}
+    here = {}                            # every recorded path located here ($MVBENCH_DATA expanded)
     if opts.root is not None:
-        root = opts.root
-        if expand_data_path(root) == root:
-            here["root"] = str(need_file(root, "dataset folder", bases, path))
-        elif not Path(expand_data_path(root)).exists():
-            raise UsageError(f"cannot re-evaluate: dataset folder {root} ({expand_data_path(root)}) is not found", path)
-        else:
-            here["root"] = expand_data_path(root)
+        here["root"] = need_file(opts.root, "dataset folder", bases, path)
     if opts.gt is not None:
-        here["gt"] = str(need_file(opts.gt, "GT track file", bases, path))
+        here["gt"] = need_file(opts.gt, "GT track file", bases, path)
     try:
         return evaluate_tracks(preds, replace(opts, **here), command=result["command"]).document()
     except MvbenchError as e:

@@ -22,7 +22,7 @@ from mvbench.errors import UsageError
 from mvbench.evaluation.options import Outputs
 from mvbench.tracking.files import FORMATS
 from mvbench.tracking.metrics import DEFAULT_RADIUS, METRIC_KEYS
-from mvbench.tracking.options import TrackOptions
+from mvbench.tracking.options import DEFAULT_SPLIT, TrackOptions, gt_track_format
 
 
 @dataclass
@@ -151,7 +151,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     keep = compat == "motmetrics"
     kind, grid = kind_and_grid(dataset, root)
     if gt is not None:
-        fmt = "auto" if gt_format in (None, "mvdet") else gt_format
+        fmt = gt_track_format(gt_format)
         if split is not None and kind is None:
             raise UsageError(f"--split {split} with --gt needs the dataset that numbers the split",
                              hint="pass --dataset or --root, or leave --split out (every frame of the GT file)")
@@ -170,9 +170,10 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
         every = None
         r = find_dataset_root(dataset, root) if dataset else Path(root)
         ds = load_dataset(r, kind=kind if dataset else None)
-        g, frames = ds.ground_truth(split or "test"), ds.split(split or "test")
+        split = split or DEFAULT_SPLIT
+        g, frames = ds.ground_truth(split), ds.split(split)
         kind, grid = ds.kind, ds.grid
-        info = {"dataset": ds.kind, "root": str(r), "split": split or "test"}
+        info = {"dataset": ds.kind, "root": str(r), "split": split}
     changes = []
     if not keep and kind is not None:
         g, rep = split_jumps(g, get_kind(kind).frame_rate)

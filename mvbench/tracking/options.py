@@ -18,6 +18,13 @@ from mvbench.tracking.metrics import DEFAULT_RADIUS
 
 #: ``--compat`` with ``--track``: mvbench's definition, or EarlyBird's / TrackTacular's mot_bev.py
 COMPAT_MODES = ("strict", "motmetrics")
+#: the split a dataset's GT tracks are scored on when none is given
+DEFAULT_SPLIT = "test"
+
+
+def gt_track_format(gt_format) -> str:
+    """The layout a GT track file is read with: the detection default 'mvdet' (and None) is 'auto'."""
+    return "auto" if gt_format in (None, "mvdet") else gt_format
 
 
 def detection_only() -> list[str]:
@@ -88,12 +95,12 @@ class TrackOptions(Options):
         None is the tracking statistics' own, ``split`` None (without a GT file) the test split."""
         v = getattr(self, name)
         if name == "gt_format":
-            return "auto" if v in (None, "mvdet") else v
+            return gt_track_format(v)
         if name == "block" and v is None:
             from mvbench.tracking.statistics import DEFAULT_BLOCK
             return DEFAULT_BLOCK
         if name == "split" and v is None and self.gt is None:
-            return "test"
+            return DEFAULT_SPLIT
         return v
 
     def command_line(self, preds) -> str:
