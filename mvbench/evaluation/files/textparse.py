@@ -111,7 +111,8 @@ def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.
 def pandas_float_options() -> dict:
     """``read_csv`` options that make pandas parse floats correctly rounded (as Python and numpy
     do): pandas < 2's default C converter is off by one unit in the last place on about one token
-    in ten (long decimals, integers from 2^53 on); its round-trip converter is exact. pandas >= 2
+    in ten (long decimals, integers from 2^53 on; ``python tools/studies/pandas_floats.py``); its
+    round-trip converter is exact. pandas >= 2
     is exact by default (and pandas 3 deprecates the option)."""
     import pandas as pd
 
