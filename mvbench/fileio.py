@@ -258,7 +258,13 @@ def check_readable(path: str | os.PathLike, what: str = "file") -> Path:
 
 
 def read_bytes(path, what: str = "file") -> bytes:
-    """The bytes of a regular file (see ``check_readable``)."""
+    """The bytes of a regular file (see ``check_readable``, whose message any other entry gets)."""
+    try:                                   # the common case in one stat and one open (thousands of
+        if stat.S_ISREG(os.stat(path).st_mode):        # annotation files per collection)
+            with open(path, "rb") as f:
+                return f.read()
+    except OSError:
+        pass
     p = check_readable(path, what)
     try:
         return p.read_bytes()

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import click
 
+from mvbench.errors import UsageError
+
 from mvbench.commands import calls
 from mvbench.evaluation.files.layouts import presets_help
 
@@ -60,6 +62,8 @@ OPTIONS = [
     click.option("--no-check", "no_check", is_flag=True, default=False, help="Skip the swapped-axes / wrong-unit / outside-area checks."),
     click.option("--force", is_flag=True, default=False, help="Overwrite existing output files."),
     click.option("--quiet", "-q", is_flag=True, default=False, help="No table on stdout."),
+    click.option("--per-sequence", "per_sequence", is_flag=True, default=False,
+                  help="With --root COLLECTION: one table row per method and sequence (docs/collections.md)."),
     click.option("--track", is_flag=True, default=False, help="PRED are track files (frame,id,x,y; EarlyBird / "
                   "TrackTacular text): MOTA, IDF1, HOTA ... ranked by IDF1 (docs/tracking.md)."),
     click.option("--score-column", "score_column", type=int, default=None, metavar="N",
@@ -85,12 +89,12 @@ def _options(f):
     return f
 
 
-@calls("mvbench.evaluation.run:evaluate_files", cli_only=("quiet", "track"),
+@calls("mvbench.evaluation.run:evaluate_files", cli_only=("quiet", "track", "per_sequence"),
        options=("mvbench.evaluation.options:EvalOptions", "mvbench.evaluation.options:Outputs",
                 "mvbench.tracking.options:TrackOptions"))
 @click.command("eval", context_settings={"help_option_names": ["-h", "--help"]})
 @_options
-def eval_cmd(preds, quiet, track, **parsed):
+def eval_cmd(preds, quiet, track, per_sequence, **parsed):
     """Score prediction files (or folders with one file per method) against ground truth.
 
     PRED is a file, a folder (one file per method) or NAME=PATH; PATH@FORMAT reads that file
@@ -107,6 +111,8 @@ def eval_cmd(preds, quiet, track, **parsed):
     """
     from mvbench.fileio import is_stdout
 
+    if track and per_sequence:
+        raise UsageError("--per-sequence is for detection files on a collection, not with --track")
     if track:                                 # the tracking layer sits above evaluation: dispatch here
         from mvbench.tracking import eval_files as api, eval_report as rep
         from mvbench.tracking.options import track_arguments as arguments
@@ -118,4 +124,5 @@ def eval_cmd(preds, quiet, track, **parsed):
     options, outputs = arguments(None, None, parsed)
     result = evaluate(preds, options, outputs, warn=lambda msg: click.echo(f"mvbench: warning: {msg}", err=True))
     if not quiet and not any(is_stdout(p) for p in (outputs.json_out, outputs.csv_out, outputs.per_frame)):
-        click.echo(rep.table(result))             # an output on stdout is not mixed with the table
+        click.echo(rep.table(result, **({"per_sequence": True} if per_sequence else {})))
+        # (an output on stdout is not mixed with the table)

@@ -1,6 +1,7 @@
 """Readers for annotations_positions/*.json and annotations_positions_outside/*.json."""
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +18,7 @@ class FrameAnnotations:
     ids: np.ndarray
     pids: np.ndarray
     boxes: np.ndarray
+    sha256: str = ""            # of the file's bytes (read_frame), for the dataset's one annotations hash
 
     @property
     def visible(self) -> np.ndarray:
@@ -45,45 +47,58 @@ def _integer(value, what: str, path: Path, where: str) -> int:
 def read_frame(path: Path, n_views: int, n_positions: int | None = None) -> FrameAnnotations:
     """Parse one annotations_positions/<frame>.json; validates every record against ``n_views``
     and, when given, the grid's ``n_positions`` (positionID in 0..n_positions-1)."""
-    data = load_json(path)
+    from mvbench.fileio import parse_json
+
+    try:
+        text = read_bytes(path, "dataset file")
+    except UsageError as e:
+        raise DataError(e.detail, path) from None
+    data = parse_json(text, path, DataError)
+    digest = hashlib.sha256(text).hexdigest()
     if not isinstance(data, list):
         raise DataError("expected a JSON list of person records", path)
     n = len(data)
-    ids = np.empty(n, dtype=np.int64)
-    pids = np.empty(n, dtype=np.int64)
-    boxes = np.full((n, n_views, 4), np.nan)
-    for i, rec in enumerate(data):
-        where = f"record {i}"
+    ids, pids = [0] * n, [0] * n
+    shown: dict[tuple[int, int], tuple] = {}          # (person, view) -> box; a view given twice: the last
+    none = (-1.0, -1.0, -1.0, -1.0)
+    for i, rec in enumerate(data):                     # one pass, the messages built only on an error
         if not isinstance(rec, dict):
-            raise DataError("record is not an object", path, where)
+            raise DataError("record is not an object", path, f"record {i}")
         try:
-            pid_value, id_value, views = rec["positionID"], rec["personID"], rec["views"]
+            pid, person, views = rec["positionID"], rec["personID"], rec["views"]
         except KeyError as e:
-            raise DataError(f"record has no {e.args[0]!r} key", path, where) from None
-        pid = _integer(pid_value, "positionID", path, where)
-        person = _integer(id_value, "personID", path, where)
+            raise DataError(f"record has no {e.args[0]!r} key", path, f"record {i}") from None
+        if type(pid) is not int or type(person) is not int:       # JSON: int or bool
+            _integer(pid, "positionID", path, f"record {i}")
+            _integer(person, "personID", path, f"record {i}")
         if not -2 ** 63 <= person < 2 ** 63:
-            raise DataError(f"personID {person} is out of range", path, where)
+            raise DataError(f"personID {person} is out of range", path, f"record {i}")
         if pid < 0 or (n_positions is not None and pid >= n_positions):
             top = f"0..{n_positions - 1}" if n_positions is not None else "0 or more"
-            raise DataError(f"positionID {pid} is outside the grid ({top})", path, where)
+            raise DataError(f"positionID {pid} is outside the grid ({top})", path, f"record {i}")
         if pid >= 2 ** 63:
-            raise DataError(f"positionID {pid} is out of range", path, where)
+            raise DataError(f"positionID {pid} is out of range", path, f"record {i}")
         ids[i], pids[i] = person, pid
-        if not isinstance(views, list) or len(views) != n_views:
+        if type(views) is not list or len(views) != n_views:
             got = len(views) if isinstance(views, list) else type(views).__name__
-            raise DataError(f"has {got} views but the calibration has {n_views} cameras", path, where)
+            raise DataError(f"has {got} views but the calibration has {n_views} cameras", path, f"record {i}")
         for j, v in enumerate(views):
             try:
-                vn = _integer(v.get("viewNum", j), "viewNum", path, where)
+                vn = v.get("viewNum", j)
                 b = (float(v["xmin"]), float(v["ymin"]), float(v["xmax"]), float(v["ymax"]))
             except (KeyError, TypeError, ValueError, AttributeError, OverflowError):
-                raise DataError(f"view {j} needs numeric xmin, ymin, xmax, ymax", path, where) from None
+                raise DataError(f"view {j} needs numeric xmin, ymin, xmax, ymax", path, f"record {i}") from None
+            if type(vn) is not int:
+                _integer(vn, "viewNum", path, f"record {i}")
             if not 0 <= vn < n_views:
-                raise DataError(f"viewNum {vn} outside 0..{n_views - 1}", path, where)
-            if b != (-1.0, -1.0, -1.0, -1.0):
-                boxes[i, vn] = b
-    return FrameAnnotations(ids, pids, boxes)
+                raise DataError(f"viewNum {vn} outside 0..{n_views - 1}", path, f"record {i}")
+            if b != none:
+                shown[(i, vn)] = b
+    boxes = np.full((n, n_views, 4), np.nan)
+    if shown:
+        at = np.array(list(shown), dtype=np.int64)
+        boxes[at[:, 0], at[:, 1]] = np.array(list(shown.values()), dtype=np.float64)
+    return FrameAnnotations(np.array(ids, dtype=np.int64), np.array(pids, dtype=np.int64), boxes, digest)
 
 
 def read_outside(path: Path, n_views: int, unit: float, merge_radius: float = 0.05) -> list[dict]:

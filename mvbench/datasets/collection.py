@@ -231,6 +231,61 @@ class Collection:
         return pd.concat(parts, ignore_index=True)
 
 
+@dataclass(frozen=True)
+class SequenceTruth:
+    """What scoring needs of one sequence: its kind, grid, ground-truth columns (frame, x, y, id;
+    metres) on the frames asked for, and the sha256 of its annotation files."""
+
+    kind: str
+    grid: object
+    columns: dict
+    sha256: str
+
+
+def _truth_of(root: Path, frames) -> SequenceTruth:
+    from mvbench.datasets.dataset import load_dataset
+
+    ds = load_dataset(root)
+    gt = ds.ground_truth(frames)
+    return SequenceTruth(ds.kind, ds.grid, {k: gt[k].to_numpy() for k in ("frame", "x", "y", "id")},
+                         ds.annotations_sha256)
+
+
+def _truth_or_error(args):
+    """A worker's result: the truth, or the error's class and fields (re-raised as it was)."""
+    from mvbench.errors import MvbenchError
+    try:
+        return _truth_of(*args)
+    except MvbenchError as e:
+        return (type(e), e.detail, e.path, e.line, e.hint)
+
+
+#: Collections of at least this many sequences are read by a process per core
+PARALLEL_FROM = 8
+
+
+def read_truths(c: "Collection", frames: dict[str, object]) -> dict[str, SequenceTruth]:
+    """Each named sequence's :class:`SequenceTruth` on ``frames[name]`` (a list, or 'all'), in
+    the collection's order. Sequences are independent, so a large collection is read by one
+    forked process per core (what a 53-sequence, 6 000-file collection spends its time on:
+    parsing JSON); errors come back as they were raised."""
+    import multiprocessing
+    import os
+
+    jobs = [(c.sequence(n).root, f) for n, f in frames.items()]
+    workers = min(os.cpu_count() or 1, len(jobs))
+    if workers < 2 or len(jobs) < PARALLEL_FROM or "fork" not in multiprocessing.get_all_start_methods():
+        return {n: _truth_of(*j) for n, j in zip(frames, jobs)}
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        out = list(pool.map(_truth_or_error, jobs, chunksize=max(1, len(jobs) // (4 * workers))))
+    for r in out:
+        if isinstance(r, tuple):
+            cls, detail, path, line, hint = r
+            raise cls(detail, path, line, hint)
+    return dict(zip(frames, out))
+
+
 def _splits(split: str) -> tuple[str, ...]:
     if split == "all":
         return SPLITS

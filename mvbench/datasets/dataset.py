@@ -38,6 +38,8 @@ class Dataset:
         self.synthetic = synthetic
         #: the folder's config.json, checked (None without one): grid, unit and the rule that decided it
         self.config = config
+        #: frame -> its annotation file
+        self.annotation_files: dict[int, Path] = {}
 
     def __repr__(self) -> str:
         return f"Dataset({str(self.root)!r}, kind={self.kind!r}, views={self.n_views}, frames={len(self.frames)})"
@@ -98,6 +100,17 @@ class Dataset:
                                      tuple(None if b is None else Box(*b) for b in p["boxes"]),
                                      tuple(p["standing_points"]), tuple(p["world_points"])))
         return out
+
+    @cached_property
+    def annotations_sha256(self) -> str:
+        """One sha256 of annotations_positions/*.json: each file's name and hash, by name (the
+        hashes of the bytes read when loading, so no file is read twice)."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for f, p in sorted(self.annotation_files.items(), key=lambda kv: kv[1].name):
+            h.update(f"{p.name} {self._ann[f].sha256}\n".encode())
+        return h.hexdigest()
 
     @property
     def has_outside(self) -> bool:
@@ -217,6 +230,7 @@ def load_dataset(root, kind: str | None = None, intrinsics: str | None = None,
     if cfg:
         rig_config.check_annotations(cfg, annotations, files)
     ds = Dataset(root, kind, cameras, grid, annotations, _outside_files(root, kind, annotations), 0, synthetic, cfg)
+    ds.annotation_files = files
     ds.image_offset = int(_detect_image_offset(ds) if image_offset is None else image_offset)
     return ds
 

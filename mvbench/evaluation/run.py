@@ -46,6 +46,10 @@ class MethodResult:
     warnings: list = field(default_factory=list)
     scored: dict | None = None      # AP, threshold protocol, oracle, curve (a file with scores)
     curve: object = None            # its ThresholdCurve
+    sequences: list | None = None   # a collection: one {sequence, frames, metrics, counts} per sequence
+    macro: dict | None = None       # a collection: the mean over sequences of each metric
+    macro_ci: dict = field(default_factory=dict)
+    seq_results: list = field(default_factory=list)   # a collection: (sequence, EvalResult) pairs
 
     @property
     def pred(self):
@@ -93,6 +97,13 @@ class EvalReport:
             if m.scored:
                 from mvbench.evaluation.scored.run import method_document
                 method_document(d, m.scored)
+            if m.sequences is not None:
+                d["macro"] = {k: _num(m.macro[k]) for k in METRICS}
+                if m.macro_ci:
+                    d["macro_ci"] = {k: [_num(v[0]), _num(v[1])] for k, v in m.macro_ci.items()}
+                d["sequences"] = [{"sequence": q["sequence"], "frames": q["frames"],
+                                   "metrics": {k: _num(q["metrics"][k]) for k in METRICS},
+                                   "counts": {k: int(v) for k, v in q["counts"].items()}} for q in m.sequences]
             if m.sweep:
                 d["sweep"] = [{k: (_num(v) if isinstance(v, float) else v) for k, v in row.items()} for row in m.sweep]
             methods.append(d)
@@ -163,6 +174,11 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
         if warn is not None:
             warn(msg)
 
+    if o.root is not None and o.gt is None and _is_collection(o.root):
+        from mvbench.evaluation.collection_run import evaluate_collection
+        report = evaluate_collection(preds, o, out, sopts, _warn, command)
+        report.warnings = warnings
+        return report
     G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn)
     _note_gt(G, o.compat, o.split, _warn)
     mk = resolve_mask(o.mask, G.kind or o.dataset, o.mask_grid)
@@ -188,6 +204,11 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     if out.plot_curves:
         scored_run.plot(report, sopts, out.force)
     return report
+
+
+def _is_collection(root) -> bool:
+    from mvbench.datasets.collection import looks_like_collection
+    return Path(root).is_dir() and looks_like_collection(root)
 
 
 def check_eval_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:
@@ -241,24 +262,46 @@ def _note_gt(G: GroundTruth, compat: str, split, warn) -> None:
 
 def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring, sopts=None) -> MethodResult:
     """Read, check and score one prediction file."""
-    from mvbench.evaluation.files.checks import check_area, check_spread, duplicate_rows
     from mvbench.evaluation.files.layouts import resolve_layout
-    from mvbench.evaluation.files.readers import read_raw, to_table
+    from mvbench.evaluation.files.readers import read_raw
     from mvbench.fileio import sha256_file
 
-    G = sc.G
     lay = resolve_layout(fmt, path, **layout_opts)
     raw = read_raw(path, lay)
+    if raw.sequence is not None:
+        raise UsageError("the file has a 'sequence' column: it is scored against a collection", path,
+                         hint="pass --root COLLECTION (a folder with train_datapath.csv / test_datapath.csv)")
+    pdf, mw = prepare_table(raw, lay, sc.G, sc.check)
+    del raw                         # the file's own numbers: re-read only if the check below needs them
+    res, scored, curve = score_table(name, path, pdf, lay, sc, sopts, fmt, layout_opts, mw,
+                                     lambda: read_raw(path, lay))
+    return MethodResult(name, str(path), sha256_file(path), lay.describe(), res, lay.name, pdf, warnings=mw,
+                        scored=scored, curve=curve)
+
+
+def prepare_table(raw, lay, G: GroundTruth, check: bool) -> tuple[dict, list[str]]:
+    """(the predictions in metres, warnings): ``raw`` converted with ``lay`` on G's grid and split,
+    its spread and area checked (``check``), duplicate rows counted."""
+    from mvbench.evaluation.files.checks import check_area, check_spread, duplicate_rows
+    from mvbench.evaluation.files.readers import to_table
+
     pdf = to_table(raw, lay, G.grid, G.split_frames)
-    n = len(pdf["frame"])
     mw: list[str] = []
-    if G.grid is not None and sc.check:
+    if G.grid is not None and check:
         check_spread(pdf, raw, lay, G.grid, "predictions", G.split_frames)
         check_area(pdf, raw, lay, G.grid, "predictions", G.split_frames, mw.append)
     nd = duplicate_rows(pdf)
     if nd:
-        mw.append(f"{path}: {nd} duplicate row(s) (same frame and position); each counts, so at most one can match")
-    del raw                         # the file's own numbers: re-read only if the check below needs them
+        mw.append(f"{raw.path}: {nd} duplicate row(s) (same frame and position); each counts, so at most one can match")
+    return pdf, mw
+
+
+def score_table(name: str, path, pdf: dict, lay, sc: _Scoring, sopts, fmt: str, layout_opts: dict, mw: list,
+                reread: Callable) -> tuple:
+    """(EvalResult, scored report or None, curve or None) of one prediction table ``pdf`` read
+    from ``path`` with ``lay``; ``reread()`` gives its raw numbers again for the layout check."""
+    G = sc.G
+    n = len(pdf["frame"])
     try:
         if sc.compat != "strict":
             _check_compat_frames(pdf, G, sc.compat, path, mw)
@@ -275,9 +318,8 @@ def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring
                       "GT in the others counts as missed (the references score only predicted frames: --compat pyeval)")
     nk = n if scored is None else res.counts["N_pred"]        # scored: the predictions kept at the threshold
     if sc.check and G.grid is not None and nk >= 20 and res.counts["TP"] < 0.2 * nk:
-        _refuse_if_another_layout_fits(read_raw(path, lay), lay, pdf, res, sc, path)
-    return MethodResult(name, str(path), sha256_file(path), lay.describe(), res, lay.name, pdf, warnings=mw,
-                        scored=scored, curve=curve)
+        _refuse_if_another_layout_fits(reread(), lay, pdf, res, sc, path)
+    return res, scored, curve
 
 
 def _refuse_if_another_layout_fits(raw, lay, pdf, res: EvalResult, sc: _Scoring, path) -> None:

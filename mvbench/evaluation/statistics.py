@@ -112,3 +112,40 @@ def p_better(moda_a: np.ndarray, moda_b: np.ndarray) -> float | None:
         return None
     a, b = a[ok], b[ok]
     return float(((a > b).sum() + 0.5 * (a == b).sum()) / a.size)
+
+
+def two_level_bootstrap(counts: list[list[np.ndarray]], n_boot: int, seed: int = 0, block: int = 1,
+                        compat: str = "strict") -> tuple[list[dict], list[dict]]:
+    """(pooled, macro) per-resample metrics of several methods on a collection of sequences.
+
+    ``counts[i][s]`` is method i's (n_frames_s, 5) count matrix on sequence s's common frame list.
+    A resample draws as many sequences as there are, with replacement, then within each drawn
+    sequence its frames with replacement (moving blocks with ``block > 1``): the two levels of
+    variation of a benchmark of sequences. Pooled metrics come from the resample's total counts,
+    macro metrics are the mean over the drawn sequences of each one's metrics (GMVD's figure).
+    Every method gets the same draws (same seed), so comparisons are paired.
+    """
+    n_seq = len(counts[0]) if counts else 0
+    if not counts or n_boot <= 0 or n_seq == 0:
+        return [], []
+    n_m = len(counts)
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, n_seq, size=(n_boot, n_seq))
+    tot = np.zeros((n_boot, n_seq, 5 * n_m))
+    for s in range(n_seq):
+        stacked = np.hstack([np.asarray(c[s], np.float64) for c in counts])        # (F_s, 5 M)
+        where = np.nonzero(draws == s)
+        k_all = where[0].size
+        chunk = max(1, CHUNK_CELLS // max(stacked.shape[0], 1))
+        for lo in range(0, k_all, chunk):
+            k = min(chunk, k_all - lo)
+            w = block_weights(rng, stacked.shape[0], k, block)
+            tot[where[0][lo:lo + k], where[1][lo:lo + k]] = w @ stacked
+    pooled, macro = [], []
+    for i in range(n_m):
+        t = tot[:, :, 5 * i:5 * i + 5]
+        s = t.sum(axis=1)
+        pooled.append(clear_mod(s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], compat))
+        per = clear_mod(t[..., 0], t[..., 1], t[..., 2], t[..., 3], t[..., 4], compat)
+        macro.append({k: v.mean(axis=1) for k, v in per.items()})
+    return pooled, macro

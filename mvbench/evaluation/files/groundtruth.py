@@ -39,7 +39,7 @@ def _from_dataset(dataset, root, split: str, compat: str) -> GroundTruth:
     ds = load_dataset(r, kind=_kind_arg(dataset))
     sf = ds.split(split)
     df = ds.ground_truth("all" if compat != "strict" else split)
-    info = {"dataset": ds.kind, "root": str(r), "sha256": _annotations_sha(Path(r)),
+    info = {"dataset": ds.kind, "root": str(r), "sha256": ds.annotations_sha256,
             "split": split, "n_points": int(len(df))}
     return GroundTruth(df, ds.grid, ds.kind, sf, info)
 
@@ -97,14 +97,3 @@ def _kind_arg(dataset):
         return None
     d = dataset.lower()
     return d if d in KINDS else None
-
-
-def _annotations_sha(root: Path) -> str:
-    import hashlib
-
-    from mvbench.fileio import sha256_file
-
-    h = hashlib.sha256()
-    for p in sorted((root / "annotations_positions").glob("*.json")):
-        h.update(f"{p.name} {sha256_file(p)}\n".encode())
-    return h.hexdigest()

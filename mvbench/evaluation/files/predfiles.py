@@ -12,7 +12,7 @@ PRED_SUFFIXES = (".txt", ".csv", ".json")
 
 
 def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = (),
-                 formats: Sequence[str] | None = None) -> list[tuple[str, Path, str | None]]:
+                 formats: Sequence[str] | None = None, tree=None) -> list[tuple[str, Path, str | None]]:
     """PRED arguments -> [(method name, file, format or None)]: a folder holds one file per method.
 
     ``[NAME=]PATH[@FORMAT]``: ``NAME=`` names a method (default: the file stem, prefixed by its
@@ -20,6 +20,7 @@ def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = (),
     every file of this folder, with its own layout. In a folder, an entry that cannot be read
     (a dangling or looping link, a FIFO, no permission) is an error naming it: a method never
     silently disappears. ``formats``: the accepted @FORMAT names (default: the detection layouts).
+    ``tree(folder)`` true: the folder is one method (a collection's tree of per-sequence files).
     """
     from mvbench.evaluation.files.layouts import ALIASES, PRESETS
     from mvbench.fileio import check_readable, folder_entries
@@ -40,7 +41,9 @@ def expand_preds(preds: Sequence[str], exclude: Sequence[Path] = (),
                 raise UsageError(f"unknown format {tail!r} after '@' in {s!r}", head,
                                  hint="known formats: " + ", ".join(known))
         p = Path(s)
-        if p.is_dir():
+        if p.is_dir() and tree is not None and tree(p):
+            items.append((name or p.name, p, fmt))
+        elif p.is_dir():
             files, problems = folder_entries(p, PRED_SUFFIXES)
             if problems:
                 raise UsageError(f"in a folder of methods: {problems[0]}"

@@ -41,9 +41,16 @@ class RawTable:
     unit: str | float | None = None     # unit declared by the file itself (json)
     notes: list[str] = field(default_factory=list)
     single_line: bool = False
+    sequence: np.ndarray | None = None  # a collection's sequence of each row (str), CSV / JSON 'sequence'
 
     def __len__(self) -> int:
         return int(self.frame.shape[0])
+
+    def subset(self, rows: np.ndarray, path: str | None = None) -> "RawTable":
+        """The rows ``rows`` (indices, file order kept) as a table of their own, named ``path``."""
+        pick = lambda a: None if a is None else a[rows]        # noqa: E731
+        return RawTable(path or self.path, self.frame[rows], self.a[rows], self.b[rows], pick(self.score),
+                        pick(self.id), self.unit, list(self.notes), len(rows) == 1, pick(self.sequence))
 
 
 def read_raw(path: str | Path, layout: Layout) -> RawTable:
@@ -67,6 +74,8 @@ def read_raw(path: str | Path, layout: Layout) -> RawTable:
 
 
 _CSV_COLS = ("frame", "x", "y", "score", "id")
+#: the text column of a collection's prediction file: the sequence of each row
+SEQUENCE = "sequence"
 
 
 def _read_text(p: Path, layout: Layout) -> RawTable:
@@ -113,14 +122,18 @@ def _read_csv(p: Path) -> RawTable:
         raise FormatError(f"cannot parse CSV: {e}", p) from None
     cols = [str(c).strip().lower() for c in df.columns]
     df.columns = cols
-    unknown = [c for c in cols if c not in _CSV_COLS]
+    unknown = [c for c in cols if c not in (*_CSV_COLS, SEQUENCE)]
     missing = [c for c in ("frame", "x", "y") if c not in cols]
     if missing or unknown:
         raise FormatError(f"CSV header {','.join(cols)!r}: "
                           + (f"missing {', '.join(missing)}" if missing else f"unknown {', '.join(unknown)}"),
                           p, first_content_line(p), hint="the header must be frame,x,y[,score][,id] (metres)")
     out = {}
+    if SEQUENCE in cols:
+        out[SEQUENCE] = _sequence_column(df[SEQUENCE].tolist(), p, csv_file=True)
     for c in cols:
+        if c == SEQUENCE:
+            continue
         if df[c].dtype == bool:
             raise FormatError(f"column {c}: booleans, expected numbers", p, line_of_row(p, 0, skip_header=True))
         col = pd.to_numeric(df[c], errors="coerce").to_numpy(dtype=np.float64)
@@ -133,7 +146,26 @@ def _read_csv(p: Path) -> RawTable:
             raise FormatError(f"column {c}: {what}", p, line_of_row(p, r, skip_header=True))
         out[c] = col
     return RawTable(str(p), out["frame"], out["x"], out["y"], out.get("score"), out.get("id"),
-                    unit="m", single_line=len(df) == 1)
+                    unit="m", single_line=len(df) == 1, sequence=out.get(SEQUENCE))
+
+
+def _sequence_column(values, p: Path, csv_file: bool) -> np.ndarray:
+    """A ``sequence`` column as an array of non-empty strings (a collection's sequence paths),
+    checked on its distinct values (one pass over the rows: pandas' factorize)."""
+    import pandas as pd
+
+    codes, uniques = pd.factorize(pd.Series(values, dtype=object), use_na_sentinel=True)
+    bad = [k for k, v in enumerate(uniques) if not isinstance(v, str) or not v.strip()]
+    if (codes < 0).any() or bad:
+        rows = np.flatnonzero((codes < 0) | np.isin(codes, bad))
+        i = int(rows[0])
+        v = values[i]
+        line = line_of_row(p, i, skip_header=True) if csv_file else f"record {i}"
+        what = "missing" if v is None or (isinstance(v, float) and math.isnan(v)) or not str(v).strip() \
+            else f"not a path: {v!r}"
+        raise FormatError(f"column sequence: {what}", p, line,
+                          hint="each row names its sequence as the split files do, e.g. DATASETS/scene5/config1/seq1")
+    return np.asarray([u.strip() for u in uniques], dtype=object)[codes]
 
 
 def _row_wider_than_header(data: bytes) -> tuple[int | None, int, int]:
@@ -170,8 +202,15 @@ def _read_json(p: Path) -> RawTable:
             raise FormatError(f"column {c!r} has {col.shape[0]} values, 'frame' has {n}", p, f"columns.{c}")
         n = col.shape[0]
         out[c] = col
+    seq = None
+    if SEQUENCE in cols:
+        if not isinstance(cols[SEQUENCE], list):
+            raise FormatError("column 'sequence' must be a flat list", p, "columns.sequence")
+        seq = _sequence_column(cols[SEQUENCE], p, csv_file=False)
+        if seq.shape[0] != n:
+            raise FormatError(f"column 'sequence' has {seq.shape[0]} values, 'frame' has {n}", p, "columns.sequence")
     return RawTable(str(p), out["frame"], out["x"], out["y"], out.get("score"), out.get("id"), unit=unit,
-                    single_line=n == 1)
+                    single_line=n == 1, sequence=seq)
 
 
 def _load_json(p: Path) -> dict:
@@ -200,7 +239,7 @@ def _json_columns(doc: dict, p: Path) -> dict:
         recs = doc["detections"]
         if not isinstance(recs, list):
             raise FormatError("'detections' must be a list of records", p)
-        keys = [k for k in _CSV_COLS if recs and isinstance(recs[0], dict) and k in recs[0]]
+        keys = [k for k in (*_CSV_COLS, SEQUENCE) if recs and isinstance(recs[0], dict) and k in recs[0]]
         try:
             cols = {k: [r[k] for r in recs] for k in keys} if recs else {"frame": [], "x": [], "y": []}
         except (KeyError, TypeError) as e:

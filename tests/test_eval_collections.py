@@ -1,0 +1,246 @@
+"""`mvbench eval PRED --root COLLECTION`: per sequence, pooled over every frame of every sequence,
+and the mean over sequences (GMVD's figure); pyeval per sequence as GMVD scores; the two-level
+bootstrap; prediction files with a sequence column or a folder mirroring the tree; bad input."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gmvdsets import cli
+from test_collections import DETECT, SEQ2, TEST_SEQ, build
+from mvbench.datasets.collection import load_collection
+from mvbench.evaluation.metrics import METRICS
+from mvbench.evaluation.scoring import evaluate
+from mvbench.evaluation.statistics import two_level_bootstrap
+
+
+@pytest.fixture(scope="module")
+def coll(tmp_path_factory):
+    return build(tmp_path_factory.mktemp("coll"))
+
+
+def noisy(gt: pd.DataFrame, seed: int, keep: float = 0.9, sigma: float = 0.12, fp: int = 40) -> pd.DataFrame:
+    """GT with position noise, some people missed and ``fp`` false positives, with scores."""
+    rng = np.random.default_rng(seed)
+    p = gt.sample(frac=keep, random_state=seed).copy()
+    p["x"] += rng.normal(0, sigma, len(p))
+    p["y"] += rng.normal(0, sigma, len(p))
+    p["score"] = rng.uniform(0.5, 1.0, len(p))
+    extra = p.sample(n=fp, random_state=seed + 1).copy()
+    extra["x"] += 3.0
+    extra["score"] = rng.uniform(0.0, 0.6, fp)
+    out = pd.concat([p, extra]).sort_values(["sequence", "frame"], kind="stable")
+    return out[["sequence", "frame", "x", "y", "score"]].reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def preds(coll, tmp_path_factory):
+    d = tmp_path_factory.mktemp("preds")
+    gt = load_collection(coll).ground_truth("test")
+    a, b = noisy(gt, 1), noisy(gt, 2, keep=0.7, sigma=0.2)
+    a.to_csv(d / "A.csv", index=False)
+    b.to_csv(d / "B.csv", index=False)
+    a.drop(columns="score").to_csv(d / "A_noscore.csv", index=False)
+    return d, a, b
+
+
+def run_json(tmp_path, *args):
+    out = tmp_path / "r.json"
+    code, so, se = cli("eval", *args, "--json", out, "--force")
+    assert code == 0, se
+    return json.loads(out.read_text()), so, se
+
+
+def alone(coll, rows: pd.DataFrame, name: str, compat: str = "strict"):
+    """The sequence scored by itself: ``evaluate`` on its ground truth (its collection frames;
+    pyeval: its whole gt.txt, as GMVD) and its rows of the prediction file."""
+    s = load_collection(coll).sequence(name)
+    frames = s.test_frames
+    gt = s.dataset.ground_truth(frames if compat == "strict" else "all")
+    pr = rows[rows["sequence"] == name].drop(columns="sequence").reset_index(drop=True)
+    kw = {"frames": frames} if compat == "strict" else {"grid": s.dataset.grid}
+    return evaluate(gt, pr, 0.5, compat=compat, **kw)
+
+
+# ---- the three figures ---------------------------------------------------------------------
+def test_each_sequence_scores_as_its_own_dataset_and_pooled_is_the_sum(coll, preds, tmp_path):
+    d, a, _ = preds
+    doc, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0)
+    m = doc["methods"][0]
+    assert [q["sequence"] for q in m["sequences"]] == [SEQ2, TEST_SEQ]
+    for q in m["sequences"]:
+        r = alone(coll, a.drop(columns="score"), q["sequence"])
+        assert q["metrics"] == pytest.approx(r.metrics) and q["counts"] == r.counts
+    pooled = {k: sum(q["counts"][k] for q in m["sequences"]) for k in m["counts"]}
+    assert m["counts"] == pooled
+    assert m["metrics"]["MODA"] == pytest.approx(100 * (1 - (pooled["FN"] + pooled["FP"]) / pooled["N_gt"]))
+    for k in METRICS:
+        assert m["macro"][k] == pytest.approx(np.mean([q["metrics"][k] for q in m["sequences"]]))
+    assert m["macro"]["MODA"] != pytest.approx(m["metrics"]["MODA"])      # different figures on unequal sequences
+    assert doc["gt"]["sequences"] == 2 and doc["settings"]["collection"] is True
+
+
+def test_pyeval_scores_each_sequence_as_mvdets_evaluator_and_averages_them(coll, preds, tmp_path):
+    d, a, _ = preds
+    doc, so, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--compat", "pyeval", "--bootstrap", 0)
+    m = doc["methods"][0]
+    for q in m["sequences"]:
+        r = alone(coll, a.drop(columns="score"), q["sequence"], "pyeval")
+        assert q["metrics"] == pytest.approx(r.metrics) and q["counts"] == r.counts
+    assert m["macro"]["MODA"] == pytest.approx(np.mean([q["metrics"]["MODA"] for q in m["sequences"]]))
+
+
+def test_the_terminal_shows_pooled_mean_and_per_sequence_rows(coll, preds):
+    d, _, _ = preds
+    code, so, se = cli("eval", d / "A_noscore.csv", "--root", coll, "--bootstrap", 0)
+    assert code == 0, se
+    assert "A_noscore (pooled)" in so and "A_noscore (mean of 2 sequences)" in so and TEST_SEQ not in so
+    code, so, _ = cli("eval", d / "A_noscore.csv", "--root", coll, "--bootstrap", 0, "--per-sequence")
+    assert f"A_noscore {TEST_SEQ}" in so and f"A_noscore {SEQ2}" in so
+
+
+def test_a_folder_mirroring_the_tree_scores_like_the_sequence_column(coll, preds, tmp_path):
+    d, a, _ = preds
+    tree = tmp_path / "A_tree"
+    c = load_collection(coll)
+    for name in (SEQ2, TEST_SEQ):       # the field's text: frame, grid x, grid y on each sequence's own grid
+        rows = a[a["sequence"] == name]
+        cells = c.sequence(name).dataset.grid.xy_to_cell(rows[["x", "y"]].to_numpy(), rounding=False)
+        (tree / name).parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(tree / f"{name}.txt", np.column_stack([rows["frame"], cells]), fmt="%d %.6f %.6f")
+    doc_t, _, _ = run_json(tmp_path, tree, "--root", coll, "--bootstrap", 0, "--no-check")
+    doc_c, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0, "--no-check")
+    mt, mc = doc_t["methods"][0], doc_c["methods"][0]
+    assert mt["name"] == "A_tree" and mt["counts"] == mc["counts"]
+    assert [q["counts"] for q in mt["sequences"]] == [q["counts"] for q in mc["sequences"]]
+
+
+def test_sequence_names_may_carry_gmvds_prefix(coll, preds, tmp_path):
+    d, a, _ = preds
+    b = a.drop(columns="score").copy()
+    b["sequence"] = "./GMVD_DATA/" + b["sequence"]
+    b.to_csv(tmp_path / "pref.csv", index=False)
+    doc, _, _ = run_json(tmp_path, tmp_path / "pref.csv", "--root", coll, "--bootstrap", 0)
+    ref, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0)
+    assert doc["methods"][0]["counts"] == ref["methods"][0]["counts"]
+
+
+def test_json_columns_with_a_sequence_list(coll, preds, tmp_path):
+    d, a, _ = preds
+    cols = {k: a[k].tolist() for k in ("sequence", "frame", "x", "y")}
+    (tmp_path / "a.json").write_text(json.dumps({"mvbench_detections": 1, "unit": "m", "columns": cols}))
+    doc, _, _ = run_json(tmp_path, tmp_path / "a.json", "--root", coll, "--bootstrap", 0)
+    ref, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0)
+    assert doc["methods"][0]["counts"] == ref["methods"][0]["counts"]
+
+
+# ---- bootstrap ------------------------------------------------------------------------------
+def test_two_level_bootstrap_resamples_sequences_as_well_as_frames():
+    # sequence 0: every frame perfect (MODA 100); sequence 1: every frame all missed (MODA 0)
+    good = np.tile([10, 0, 0, 10, 5.0], (50, 1))
+    bad = np.tile([0, 0, 10, 10, 0.0], (50, 1))
+    pooled, macro = two_level_bootstrap([[good, bad]], 2000, seed=3)
+    lo, hi = np.percentile(macro[0]["MODA"], [2.5, 97.5])
+    assert lo == 0 and hi == 100           # a frame bootstrap would stay at 50 exactly
+    assert set(np.unique(macro[0]["MODA"])) == {0.0, 50.0, 100.0}
+    np.testing.assert_allclose(pooled[0]["MODA"], macro[0]["MODA"])   # equal-sized sequences
+    again = two_level_bootstrap([[good, bad]], 2000, seed=3)[1][0]["MODA"]
+    np.testing.assert_array_equal(again, macro[0]["MODA"])
+
+
+def test_cis_and_paired_comparisons_on_a_collection(coll, preds, tmp_path):
+    d, _, _ = preds
+    doc, so, _ = run_json(tmp_path, d / "A.csv", d / "B.csv", "--root", coll, "--bootstrap", 300,
+                          "--threshold", "0.5")
+    a, b = doc["methods"]
+    assert a["name"] == "A"
+    for m in (a, b):
+        assert m["ci"]["MODA"][0] <= m["metrics"]["MODA"] <= m["ci"]["MODA"][1]
+        assert m["macro_ci"]["MODA"][0] <= m["macro"]["MODA"] <= m["macro_ci"]["MODA"][1]
+    (c,) = doc["comparisons"]
+    assert c["a"] == "A" and c["p_a_better"] > 0.95 and c["p_a_better_macro"] > 0.9
+    assert "two-level bootstrap" in so
+
+
+# ---- scored files ---------------------------------------------------------------------------
+def test_scored_file_gets_pooled_ap_and_every_sequence_is_cut_at_one_threshold(coll, preds, tmp_path):
+    d, a, _ = preds
+    doc, _, _ = run_json(tmp_path, d / "A.csv", "--root", coll, "--bootstrap", 0, "--threshold", "0.55")
+    m = doc["methods"][0]
+    assert m["threshold"]["value"] == 0.55 and 0 < m["metrics"]["AP"] <= 100 and "mAP" in m["nuscenes"]
+    kept = a[a["score"] >= 0.55]
+    q = next(q for q in m["sequences"] if q["sequence"] == TEST_SEQ)
+    assert q["counts"]["N_pred"] == int((kept["sequence"] == TEST_SEQ).sum())
+    assert m["counts"]["N_pred"] == len(kept)
+    r = alone(coll, kept.drop(columns="score"), TEST_SEQ)
+    assert q["metrics"] == pytest.approx(r.metrics) and q["counts"] == r.counts
+
+
+def test_threshold_from_validation_uses_the_train_sequences_held_out_frames(coll, tmp_path):
+    c = load_collection(coll)
+    val_gt = c.ground_truth("train")
+    val = noisy(val_gt, 5, keep=1.0, sigma=0.05, fp=5)
+    val.to_csv(tmp_path / "val.csv", index=False)
+    test = noisy(c.ground_truth("test"), 6)
+    test.to_csv(tmp_path / "test.csv", index=False)
+    doc, _, _ = run_json(tmp_path, tmp_path / "test.csv", "--root", coll, "--bootstrap", 0,
+                         "--threshold-from", tmp_path / "val.csv")
+    th = doc["methods"][0]["threshold"]
+    assert th["protocol"] == "validation" and th["value"] is not None, th
+    # DETECT is the one train sequence with 10 train frames: its last frame (10 %) validates; a
+    # validation file without rows there is refused
+    assert c.sequence(DETECT).train_frames[-1] == 10
+    val[val["sequence"] != DETECT].to_csv(tmp_path / "val2.csv", index=False)
+    code, _, se = cli("eval", tmp_path / "test.csv", "--root", coll, "--bootstrap", 0,
+                      "--threshold-from", tmp_path / "val2.csv")
+    assert code == 2 and "no rows on the train sequences' validation frames" in se
+
+
+# ---- bad input ------------------------------------------------------------------------------
+@pytest.mark.parametrize("case", ["unknown", "no_column", "train_only", "empty_name"])
+def test_bad_prediction_files_are_one_line_errors(coll, preds, tmp_path, case):
+    d, a, _ = preds
+    b = a.drop(columns="score").copy()
+    if case == "unknown":
+        b.loc[5, "sequence"] = "DATASETS/scene9/config1/seq1"
+        want = "unknown.csv:7:"          # header + 5 rows before it
+    elif case == "no_column":
+        b = b.drop(columns="sequence")
+        want = "no 'sequence' column"
+    elif case == "train_only":
+        b.loc[5, "sequence"] = DETECT
+        want = "no test frames"
+    else:
+        b["sequence"] = b["sequence"].astype(object)
+        b.loc[3, "sequence"] = ""
+        want = "column sequence: missing"
+    p = tmp_path / f"{case}.csv"
+    b.to_csv(p, index=False)
+    code, so, se = cli("eval", p, "--root", coll, "--bootstrap", 0)
+    assert code == 2 and str(p) in se and want in se, se
+    assert len(se.strip().splitlines()) <= 2
+
+
+def test_a_mirrored_folder_with_a_file_of_no_sequence_is_refused(coll, tmp_path):
+    tree = tmp_path / "tree" / "DATASETS" / "scene7"
+    tree.mkdir(parents=True)
+    (tree / "seq1.txt").write_text("0 1 1\n")
+    code, _, se = cli("eval", tmp_path / "tree", "--root", coll, "--bootstrap", 0)
+    assert code == 2 and "unknown sequence" in se and "seq1.txt" in se
+
+
+def test_one_dataset_options_are_refused_on_a_collection(coll, preds, tmp_path):
+    d, _, _ = preds
+    for opt in (["--plot", tmp_path / "p.png"], ["--sweep", "0.25:1:0.25"]):
+        code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll, *opt)
+        assert code == 2 and "not available with a collection" in se
+    assert not (tmp_path / "p.png").exists()
+
+
+def test_a_sequence_column_without_a_collection_is_refused(coll, preds):
+    d, _, _ = preds
+    code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll / TEST_SEQ)
+    assert code == 2 and "'sequence' column" in se and "--root COLLECTION" in se

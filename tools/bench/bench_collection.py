@@ -1,0 +1,156 @@
+"""Benchmark of a GMVD-sized collection: loading its annotations and scoring a prediction file
+with a ``sequence`` column (`mvbench eval PRED --root COLLECTION`), against the speed targets.
+
+Builds (not timed) a collection like GMVD's: 53 sequences under DATASETS/scene<k>/config<c>/seq<s>/
+(7 scenes), each a MultiviewX-layout folder (the test data's MultiviewX calibration, a config.json
+with its own grid) with ``--frames`` annotation files of ``--people`` people (53 x 113 = 5 989
+frame files, as GMVD's 4 983 + 1 012), and the two split files (scene 5 held out for test). The
+prediction file is the ground truth of every frame (``--split all``: ~150 000 points) with 10 cm
+noise, 5 % missed and 5 % false positives, as CSV ``sequence,frame,x,y``. Measures, best of
+``--repeat``:
+
+- in process: reading every sequence's annotations into the ground-truth table
+  (``load_collection(root).ground_truth('all')``), and ``mvbench info ROOT`` as a command;
+- the whole ``mvbench eval PRED --root ROOT --split all`` command, without and with the
+  two-level bootstrap (1 000 resamples)  [target < 2 s whole command].
+
+Usage: python tools/bench/bench_collection.py [--sequences 53] [--frames 113] [--people 25] [--repeat 3]
+       [--keep DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = Path(os.environ.get("MVBENCH_TEST_DATA", REPO / "tests" / "data"))
+GRID = (640, 1000)            # MultiviewX's [R, C] as GMVD's config.json writes it (cells of 2.5 cm)
+
+
+def names(n_seq: int) -> list[tuple[int, str]]:
+    """(scene, sequence name) of ``n_seq`` sequences spread over 7 scenes, 2 configs each."""
+    out = []
+    for i in range(n_seq):
+        scene = i % 7 + 1
+        config = (i // 7) % 2 + 1
+        seq = i // 14 + 1
+        out.append((scene, f"DATASETS/scene{scene}/config{config}/seq{seq}"))
+    return out
+
+
+def build(root: Path, n_seq: int, n_frames: int, n_people: int, seed: int = 0) -> None:
+    rng = np.random.default_rng(seed)
+    src = DATA / "multiviewx" / "calibrations"
+    if not src.is_dir():
+        raise SystemExit(f"no MultiviewX calibrations at {src} (set MVBENCH_TEST_DATA)")
+    cfg = {"Dataset": "MultiviewX", "num_cam": 6, "num_frames": n_frames, "img_shape": [1080, 1920],
+           "grid_shape": list(GRID), "grid_cell": 0.025, "origin": [0, 0], "region_size": [16, 25]}
+    train, test = [], []
+    for scene, name in names(n_seq):
+        d = root / name
+        shutil.copytree(src, d / "calibrations")
+        (d / "config.json").write_text(json.dumps(cfg))
+        ann = d / "annotations_positions"
+        ann.mkdir()
+        for f in range(n_frames):
+            pos = rng.choice(GRID[0] * GRID[1], n_people, replace=False)
+            seen = rng.random((n_people, 6)) < 0.5          # each person in about half of the views
+            seen[:, 0] = True
+            box = rng.integers(0, 1000, (n_people, 6, 2)).tolist()
+            recs = [{"personID": int(i), "positionID": int(p),
+                     "views": [{"viewNum": v, "xmin": box[i][v][0], "ymin": box[i][v][1], "xmax": box[i][v][0] + 60,
+                                "ymax": box[i][v][1] + 170} if seen[i, v] else
+                               {"viewNum": v, "xmin": -1, "ymin": -1, "xmax": -1, "ymax": -1} for v in range(6)]}
+                    for i, p in enumerate(pos)]
+            (ann / f"{f:05d}.json").write_text(json.dumps(recs))
+        (test if scene == 5 else train).append(name)
+    (root / "train_datapath.csv").write_text("".join(f"train,./GMVD_DATA/{n},1,0\n" for n in train))
+    (root / "test_datapath.csv").write_text("".join(f"test,./GMVD_DATA/{n},0,0\n" for n in test))
+
+
+def predictions(root: Path, out: Path, seed: int = 0) -> int:
+    from mvbench.datasets.collection import load_collection
+
+    import pandas as pd
+    rng = np.random.default_rng(seed)
+    gt = load_collection(root).ground_truth("all")
+    keep = rng.random(len(gt)) > 0.05
+    p = gt[keep].copy()
+    p["x"] += rng.normal(0, 0.1, len(p))
+    p["y"] += rng.normal(0, 0.1, len(p))
+    fp = gt.sample(n=int(0.05 * len(gt)), random_state=seed).copy()
+    fp["x"] = rng.uniform(0, 25, len(fp))
+    fp["y"] = rng.uniform(0, 16, len(fp))
+    p = pd.concat([p, fp]).sort_values(["sequence", "frame"], kind="stable")
+    p[["sequence", "frame", "x", "y"]].to_csv(out, index=False, float_format="%.4f")
+    return len(p)
+
+
+def best(fn, repeat: int) -> float:
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts)
+
+
+def command(args: list[str]):
+    def run():
+        r = subprocess.run([sys.executable, "-m", "mvbench", *args], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"mvbench {' '.join(args)} failed:\n{r.stderr}")
+        run.out = r.stdout
+    return run
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sequences", type=int, default=53)
+    ap.add_argument("--frames", type=int, default=113)
+    ap.add_argument("--people", type=int, default=25)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--keep", type=Path, default=None, help="build here and keep it (reused if there)")
+    a = ap.parse_args(argv)
+    tmp = None if a.keep else tempfile.TemporaryDirectory()
+    top = a.keep or Path(tmp.name)
+    root, pred = top / "collection", top / "pred.csv"
+    if not root.is_dir():
+        t = time.perf_counter()
+        build(root, a.sequences, a.frames, a.people)
+        n = predictions(root, pred)
+        print(f"built {a.sequences} sequences x {a.frames} frames, {n} predictions in {time.perf_counter() - t:.1f} s")
+    n_files = sum(1 for _ in root.glob("DATASETS/*/*/*/annotations_positions/*.json"))
+    n_pred = sum(1 for _ in open(pred)) - 1
+    print(f"collection: {a.sequences} sequences, {n_files} annotation files; {n_pred} predictions ({top})")
+
+    from mvbench.datasets.collection import load_collection
+    load = best(lambda: load_collection(root).ground_truth("all"), a.repeat)
+    gt = load_collection(root).ground_truth("all")
+    print(f"in process, every annotation read into the GT table ({len(gt)} points): best {load:.3f} s")
+    info = best(command(["info", str(root)]), a.repeat)
+    print(f"whole command, mvbench info ROOT: best {info:.3f} s")
+    ev = command(["eval", str(pred), "--root", str(root), "--split", "all", "--bootstrap", "0"])
+    t0 = best(ev, a.repeat)
+    line = next(ln for ln in ev.out.splitlines() if "(pooled)" in ln)
+    print(f"whole command, mvbench eval PRED --root ROOT --split all, no bootstrap: best {t0:.3f} s   "
+          "[target < 2 s]")
+    print(f"  {' '.join(line.split())}")
+    t1 = best(command(["eval", str(pred), "--root", str(root), "--split", "all"]), a.repeat)
+    print(f"whole command, the same with the two-level bootstrap (1000 resamples): best {t1:.3f} s")
+    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    if tmp is not None:
+        tmp.cleanup()
+
+
+if __name__ == "__main__":
+    main()
