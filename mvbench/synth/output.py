@@ -7,9 +7,12 @@ made (it holds ``mvbench_synth.json``) and nothing else: the old folder is renam
 one into place, then the old one removed. A non-empty folder without the marker, a set beside
 files of the user's, ``/``, the home folder and the current folder or any folder above it are
 refused even with ``--force``. A later run removes the work folders of runs that are no longer alive.
+A GMVD-like collection (``--layout gmvd``) is one such set: its marker says ``"layout": "gmvd"``
+and its own top-level entries (``COLLECTION_OUTPUTS``) are the ones it may hold.
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -17,11 +20,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mvbench.datasets.layout import PARTIAL_MARKER as PARTIAL, SYNTH_MARKER as MARKER
-from mvbench.errors import OutputExistsError, UsageError
+from mvbench.errors import MvbenchError, OutputExistsError, UsageError
+from mvbench.fileio import read_text
 
 #: what synth writes at the top of OUT (removed by --force before a rewrite of a synthetic set)
 OUTPUTS = ("Image_subsets", "annotations_positions", "annotations_positions_outside", "calibrations",
            "truth", MARKER)
+#: what `mvbench synth --layout gmvd` writes at the top of OUT (a collection: mvbench.synth.collection)
+COLLECTION_OUTPUTS = ("DATASETS", "train_datapath.csv", "test_datapath.csv", MARKER)
 
 
 @dataclass(frozen=True)
@@ -67,6 +73,16 @@ def check_replaceable(p: Path, out, marker: str, force: bool, made_by: str, ours
     return True
 
 
+def _written_names(p: Path) -> tuple[str, ...]:
+    """The top-level entries the synthetic set in ``p`` may hold: a collection's when its marker
+    says ``"layout": "gmvd"``, else a dataset folder's."""
+    try:
+        layout = json.loads(read_text(p / MARKER, "synth marker")).get("layout")
+    except (MvbenchError, ValueError, AttributeError):
+        layout = None
+    return (COLLECTION_OUTPUTS if layout == "gmvd" else OUTPUTS) + (PARTIAL,)
+
+
 def plan_target(out, force: bool) -> Target:
     """Check OUT before anything is computed or written; raises OutputExistsError / UsageError."""
     p = Path(out)
@@ -74,7 +90,7 @@ def plan_target(out, force: bool) -> Target:
         if not p.exists():
             raise UsageError("is a dangling symbolic link", p)
         p = Path(os.path.realpath(p))
-    return Target(p, check_replaceable(p, out, MARKER, force, "mvbench synth", lambda n: n in OUTPUTS + (PARTIAL,)))
+    return Target(p, check_replaceable(p, out, MARKER, force, "mvbench synth", lambda n: n in _written_names(p)))
 
 
 def _sibling(target: Path, what: str, pid: int | None = None, tag: str = "synth") -> Path:
@@ -143,3 +159,22 @@ def commit(work: Path, target: Target) -> None:
 def abort(work: Path) -> None:
     """Remove the work folder of a run that failed."""
     shutil.rmtree(work, ignore_errors=True)
+
+
+def write_whole(target: Target, out, fill) -> None:
+    """``fill(work)`` writes the set into a new work folder, which then replaces the target; on any
+    failure the work folder is removed and OUT is as it was (an OSError becomes one UsageError)."""
+    try:
+        work = start(target)
+    except OSError as e:
+        raise UsageError(f"cannot create the set's folder: {e.strerror or e}", e.filename or out) from None
+    try:
+        fill(work)
+        commit(work, target)
+    except OSError as e:            # a full disk, a folder made read-only meanwhile...
+        abort(work)
+        raise UsageError(f"cannot write the set: {e.strerror or e}", e.filename or out,
+                         hint=f"{out} is as it was") from None
+    except BaseException:
+        abort(work)
+        raise

@@ -175,6 +175,15 @@ def _ring_specs(n: int) -> tuple[CameraSpec, ...]:
     return tuple(specs)
 
 
+def rig_from_specs(name: str, grid: GroundGrid, specs, walls_around=None, style: str = "slabs", salt: int = 0) -> Rig:
+    """A rig of given cameras around ``grid``, written in the MultiviewX layout (as ``ring:N``):
+    the courtyard's walls stand 7 m beyond the grid and every camera of ``walls_around`` (default
+    ``specs``; several rigs of one ground area pass all their cameras to share one courtyard)."""
+    specs = tuple(specs)
+    return Rig(name, "multiviewx", grid, specs,
+               Environment(grid.extent, _walls(grid, tuple(walls_around or specs)), style, salt))
+
+
 def make_rig(name: str = "wildtrack", salt: int = 0) -> Rig:
     """'wildtrack' (7 cameras around and above 12 x 36 m, Wildtrack layout), 'multiviewx' (6 low,
     wide cameras around 25 x 16 m, MultiviewX layout) or 'ring:N' (N cameras on a 15 m ring
@@ -193,7 +202,5 @@ def make_rig(name: str = "wildtrack", salt: int = 0) -> Rig:
         n = int(m.group(1))
         if not 1 <= n <= 64:
             raise UsageError(f"ring:{n}: the number of cameras must be 1..64")
-        specs = _ring_specs(n)
-        return Rig(f"ring:{n}", "multiviewx", RING_GRID, specs,
-                   Environment(RING_GRID.extent, _walls(RING_GRID, specs), "slabs", salt))
+        return rig_from_specs(f"ring:{n}", RING_GRID, _ring_specs(n), salt=salt)
     raise UsageError(f"unknown rig {name!r}", hint=f"use {', '.join(RIGS)} (e.g. ring:8)")

@@ -6,8 +6,9 @@ walking/standing trajectories with stable ids, inside and outside the detection 
 :mod:`mvbench.synth.density` says people walk),
 :mod:`mvbench.synth.render` (ray-cast images, z-buffered), :mod:`mvbench.synth.files` (calibrations,
 annotations, truth, marker), :mod:`mvbench.synth.output` (the folder appears whole or not at all),
-and :func:`synth`, which validates its arguments and runs them in order. Units: metres, radians
-inside; pixels of the written (scaled) images. docs/synth.md describes the files.
+and :func:`synth`, which validates its arguments and runs them in order (:func:`write_set` writes
+one set; :mod:`mvbench.synth.collection` a GMVD-like collection of them, ``layout='gmvd'``).
+Units: metres, radians inside; pixels of the written (scaled) images. docs/synth.md describes the files.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from mvbench.extras import require
 from mvbench.synth.files import (MARKER, TRUTH_README, Rendered, encode_ids, encode_rgb,  # noqa: F401 (re-exported)
                                  read_id_mask, read_truth_frame, write_calibrations, write_file, write_frames,
                                  write_marker, write_truth_tables)
-from mvbench.synth.output import OUTPUTS, PARTIAL, abort, commit, plan_target, start  # noqa: F401
+from mvbench.synth.output import OUTPUTS, PARTIAL, abort, commit, plan_target, start, write_whole  # noqa: F401
 from mvbench.synth.density import Density, resolve_density
 from mvbench.synth.people import Tracks, check_crowd, simulate_people  # noqa: F401
 from mvbench.synth.rig import FRAME_DT, RIGS, RING_GRID, CameraSpec, Rig, image_size_for, make_rig  # noqa: F401
@@ -47,6 +48,12 @@ class SynthResult:
     n_boxes: int
     n_outside_boxes: int
     seconds: dict = field(default_factory=dict)
+
+    def summary_line(self) -> str:
+        """What `mvbench synth` prints when done."""
+        return (f"wrote {self.root}: {self.rig.name} rig ({self.rig.kind} layout), {self.rig.n_views} views, "
+                f"{len(self.frames)} frames ({self.frames[0]}..{self.frames[-1]}), {self.n_images} images, "
+                f"{self.n_boxes} boxes inside the area, {self.n_outside_boxes} outside, in {self.seconds['total']:.1f} s")
 
 
 def _integer(option: str, v, lo: int, hi: int | None = None) -> int:
@@ -83,11 +90,15 @@ class SynthArgs:
 
 def check_args(rig, frames, people, outside, scale, seed, image_format, boxes, min_visible,
                tracks: Tracks | None = None, density=None) -> SynthArgs:
-    """Validate every argument of synth (the same UsageErrors for Python callers and the CLI)."""
+    """Validate every argument of synth (the same UsageErrors for Python callers and the CLI).
+    ``rig``: a name (None: wildtrack) or a :class:`Rig` of the caller's."""
     seed = _integer("--seed", seed, 0, MAX_SEED)
-    if not isinstance(rig, str):
+    if isinstance(rig, Rig):        # Python only: a rig built by the caller (mvbench.synth.collection)
+        R = rig
+    elif rig is None or isinstance(rig, str):
+        R = make_rig("wildtrack" if rig is None else rig, salt=seed % 997)
+    else:
         raise UsageError(f"--rig must be a name, got {rig!r}", hint="use wildtrack, multiviewx or ring:N")
-    R = make_rig(rig, salt=seed % 997)
     dens = resolve_density(density, R)
     dens = dens.within(R.grid.extent) if dens is not None else None
     if tracks is not None:
@@ -166,12 +177,45 @@ def render_images(root: Path, a: SynthArgs, cams, tracks: Tracks, fnums, progres
     return rnd, {"backdrop": t_bg, "render": t_render}
 
 
-def synth(out, rig: str = "wildtrack", frames: int = 40, people: int = 20, outside: int = 10,
+def simulate(a: SynthArgs, cams) -> Tracks:
+    """The people of a set, drawn from its seed (stream 4)."""
+    rng_people = np.random.default_rng(np.random.SeedSequence([a.seed, 4]).spawn(1)[0])
+    return simulate_people(a.rig, a.frames, a.people, a.outside, rng_people, cameras=cams, density=a.density)
+
+
+def marker_args(a: SynthArgs, custom: bool = False) -> dict:
+    """The ``args`` that mvbench_synth.json records for a set written with ``a``."""
+    return {"rig": a.rig.name, "frames": a.frames, "people": a.people, "outside": a.outside, "scale": a.scale,
+            "seed": a.seed, "image_format": a.image_format, "boxes": a.boxes, "min_visible": a.min_visible,
+            **({"density": a.density.name} if a.density is not None and not custom else {}),
+            **({"density_uses_test_labels": True} if a.density is not None and a.density.uses_test_labels
+               and not custom else {}),
+            **({"custom_tracks": True} if custom else {})}
+
+
+def write_set(root: Path, a: SynthArgs, cams, tracks: Tracks, args: dict, progress=None) -> dict:
+    """Write one whole set into the folder ``root``: calibrations, images and id masks, annotations,
+    truth and the marker recording ``args``. Returns its box counts and the seconds spent."""
+    R = a.rig
+    fnums = R.frame_numbers(a.frames)
+    write_calibrations(root, R, cams)
+    rnd, seconds = render_images(root, a, cams, tracks, fnums, progress)
+    t0 = time.perf_counter()
+    n_boxes, n_out_boxes, track_rows = write_frames(root, R, cams, fnums, tracks, rnd, a.boxes, a.min_visible,
+                                                    a.outside > 0, "." + a.image_format)
+    write_truth_tables(root, tracks, track_rows)
+    write_marker(root, R, fnums, cams[0].image_size, args, a.seed, a.boxes)
+    seconds["annotations"] = time.perf_counter() - t0
+    return {"frames": fnums, "n_boxes": n_boxes, "n_outside_boxes": n_out_boxes, "seconds": seconds}
+
+
+def synth(out, rig: str | None = None, frames: int = 40, people: int = 20, outside: int = 10,
           scale: float = 0.25, seed: int = 0, image_format: str | None = None, boxes: str = "full",
-          min_visible: int = 1, density: str | None = None, force: bool = False, progress=None,
-          tracks: Tracks | None = None) -> SynthResult:
+          min_visible: int = 1, density: str | None = None, layout: str = "dataset", scenes: int | None = None,
+          force: bool = False, progress=None, tracks: Tracks | None = None):
     """Write a synthetic dataset to ``out`` (see the module docstring and docs/synth.md).
 
+    ``rig``: 'wildtrack' (None), 'multiviewx' or 'ring:N'.
     ``boxes``: 'full' writes each annotated box as the person's whole silhouette inside the image
     (the real datasets' convention: occluders do not shrink a box); 'visible' writes the extent of
     the unoccluded pixels only. A view gets a box when at least ``min_visible`` of the person's
@@ -183,55 +227,41 @@ def synth(out, rig: str = "wildtrack", frames: int = 40, people: int = 20, outsi
     densities, annotations/<name>.density.json) or a .density.json file; None: the rig's own
     (wildtrack and multiviewx rigs: their dataset's; ring:N: uniform). 'uniform' writes the sets
     of mvbench before --density byte for byte.
+    ``layout``: 'dataset' (one dataset folder in the rig's layout) or 'gmvd' (a GMVD-like
+    collection of ``scenes`` scenes, each with its own rigs: :mod:`mvbench.synth.collection`,
+    which returns its own result; ``rig``, ``density`` and ``tracks`` do not apply to it).
     The set appears in ``out`` only when complete (mvbench.synth.output); missing parent folders
     of ``out`` are created.
     """
     t_start = time.perf_counter()
     require("mvbench synth", "cv2")
+    if layout == "gmvd":
+        from mvbench.synth.collection import synth_collection
+        return synth_collection(out, scenes, frames, people, outside, scale, seed, image_format, boxes, min_visible,
+                                force, progress, rig=rig, density=density, tracks=tracks)
+    if layout != "dataset":
+        raise UsageError(f"--layout must be dataset or gmvd, got {layout!r}")
+    if scenes is not None:
+        raise UsageError("--scenes applies only to --layout gmvd (a collection of scenes)",
+                         hint="add --layout gmvd, or leave --scenes out")
     a = check_args(rig, frames, people, outside, scale, seed, image_format, boxes, min_visible, tracks, density)
     try:
         target = plan_target(out, bool(force))
     except OSError as e:
         raise UsageError(f"cannot use this folder: {e.strerror or e}", e.filename or out) from None
-    R = a.rig
-    cams = R.cameras(a.scale)
+    cams = a.rig.cameras(a.scale)
     custom = tracks is not None
     if not custom and a.density is not None and a.density.uses_test_labels:
         print(f"mvbench: warning: --density {density}: made from a TEST split's labels (use_test_labels in its "
               "file, recorded in this set's marker); a set made with it must not train or tune a method that is "
               "scored on that test split", file=sys.stderr)
     if not custom:
-        rng_people = np.random.default_rng(np.random.SeedSequence([a.seed, 4]).spawn(1)[0])
-        tracks = simulate_people(R, a.frames, a.people, a.outside, rng_people, cameras=cams, density=a.density)
-    fnums = R.frame_numbers(a.frames)
+        tracks = simulate(a, cams)
     seconds = {"simulate": time.perf_counter() - t_start}
-    try:
-        work = start(target)
-    except OSError as e:
-        raise UsageError(f"cannot create the set's folder: {e.strerror or e}", e.filename or out) from None
-    try:
-        write_calibrations(work, R, cams)
-        rnd, spent = render_images(work, a, cams, tracks, fnums, progress)
-        seconds.update(spent)
-        t0 = time.perf_counter()
-        n_boxes, n_out_boxes, track_rows = write_frames(work, R, cams, fnums, tracks, rnd, a.boxes, a.min_visible,
-                                                        a.outside > 0, "." + a.image_format)
-        write_truth_tables(work, tracks, track_rows)
-        args = {"rig": R.name, "frames": a.frames, "people": a.people, "outside": a.outside, "scale": a.scale,
-                "seed": a.seed, "image_format": a.image_format, "boxes": a.boxes, "min_visible": a.min_visible,
-                **({"density": a.density.name} if a.density is not None and not custom else {}),
-                **({"density_uses_test_labels": True} if a.density is not None and a.density.uses_test_labels
-                   and not custom else {}),
-                **({"custom_tracks": True} if custom else {})}
-        write_marker(work, R, fnums, cams[0].image_size, args, a.seed, a.boxes)
-        commit(work, target)
-    except OSError as e:            # a full disk, a folder made read-only meanwhile...
-        abort(work)
-        raise UsageError(f"cannot write the set: {e.strerror or e}", e.filename or out,
-                         hint=f"{out} is as it was") from None
-    except BaseException:
-        abort(work)
-        raise
-    seconds["annotations"] = time.perf_counter() - t0
+    done = {}
+    write_whole(target, out, lambda work: done.update(write_set(work, a, cams, tracks, marker_args(a, custom),
+                                                                progress)))
+    seconds.update(done["seconds"])
     seconds["total"] = time.perf_counter() - t_start
-    return SynthResult(Path(out), R, fnums, len(cams) * a.frames, n_boxes, n_out_boxes, seconds)
+    return SynthResult(Path(out), a.rig, done["frames"], len(cams) * a.frames, done["n_boxes"],
+                       done["n_outside_boxes"], seconds)
