@@ -244,3 +244,48 @@ def test_a_sequence_column_without_a_collection_is_refused(coll, preds):
     d, _, _ = preds
     code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll / TEST_SEQ)
     assert code == 2 and "'sequence' column" in se and "--root COLLECTION" in se
+
+
+# ---- a synthetic GMVD-like collection: every sequence its own grid and origin -----------------
+@pytest.fixture(scope="module")
+def synth_coll(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gmvd") / "coll"
+    code, _, se = cli("synth", out, "--layout", "gmvd", "--scenes", 2, "--frames", 6, "--scale", 0.1, "-q")
+    assert code == 0, se
+    return out
+
+
+def test_the_fields_text_on_each_sequences_own_grid_scores_exactly(synth_coll, tmp_path):
+    c = load_collection(synth_coll)
+    gt = c.ground_truth("test")
+    origins = {n: c.sequence(n).dataset.grid.origin for n in gt["sequence"].unique()}
+    assert len(set(origins.values())) >= 1 and any(o != (0.0, 0.0) for o in
+                                                  (s.dataset.grid.origin for s in c.sequences))
+    tree = tmp_path / "tree"
+    for name, rows in gt.groupby("sequence"):
+        cells = c.sequence(name).dataset.grid.xy_to_cell(rows[["x", "y"]].to_numpy())
+        (tree / name).parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(tree / f"{name}.txt", np.column_stack([rows["frame"], cells]), fmt="%d")
+    for compat in ("strict", "pyeval"):
+        doc, _, _ = run_json(tmp_path, tree, "--root", synth_coll, "--bootstrap", 0, "--compat", compat)
+        m = doc["methods"][0]
+        assert m["metrics"]["MODA"] == 100.0 and m["macro"]["MODA"] == 100.0, compat
+        assert m["counts"]["TP"] == len(gt) and len(m["sequences"]) == gt["sequence"].nunique()
+
+
+def test_a_folder_of_masks_masks_each_sequence_with_its_own(coll, preds, tmp_path):
+    d, a, _ = preds
+    masks = tmp_path / "masks"
+    for name in (SEQ2, TEST_SEQ):
+        (masks / name).parent.mkdir(parents=True, exist_ok=True)
+        code, _, se = cli("mask", coll / name, "--method", "margin", "--margin", 2, "--out", masks / f"{name}.mask.json")
+        assert code == 0, se
+    doc, so, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--mask", masks, "--bootstrap", 0)
+    ref, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0)
+    m, r = doc["methods"][0], ref["methods"][0]
+    assert m["counts"]["N_gt"] < r["counts"]["N_gt"]          # GT within 2 m of the border dropped
+    for q, qr in zip(m["sequences"], r["sequences"]):
+        assert q["counts"]["N_gt"] < qr["counts"]["N_gt"], q["sequence"]
+    (masks / f"{SEQ2}.mask.json").unlink()
+    code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll, "--mask", masks, "--bootstrap", 0)
+    assert code == 2 and f"no mask for sequence {SEQ2}" in se
