@@ -27,6 +27,7 @@ def _text(s: dict) -> str:
                      f"({c['position_id']})"
                      + "".join(f"; {k} {c[k]}" for k in ("num_cam", "num_frames") if c[k] is not None)
                      + (f"; images {c['image_size'][0]}x{c['image_size'][1]}" if c["image_size"] else "")
+                     + (f"; frame_rate {c['frame_rate']:g} fps" if c.get("frame_rate") else "")
                      + (f"; Dataset {c['dataset']!r}" if c["dataset"] else ""))
         lines.append(f"          unit {c['unit']}: {c['unit_rule']}; cameras at "
                      f"{c['camera_distance_diagonals']:g} area diagonals from the area's centre")

@@ -11,7 +11,7 @@ from mvbench.commands import calls
 @click.argument("detections", type=click.Path())
 @click.option("--out", "out", required=True, default=None, type=click.Path(), help="Track file to write ('-' = stdout).")
 @click.option("--dataset", default=None, metavar="NAME", help="wildtrack, multiviewx (+ variants): grid and frame rate.")
-@click.option("--root", default=None, type=click.Path(), help="Dataset folder (its kind gives the grid and frame rate).")
+@click.option("--root", default=None, type=click.Path(), help="Dataset folder: its grid and frame rate (config.json's, else its kind's).")
 @click.option("--format", "format", default="auto", show_default=True, help="Detection layout (as mvbench eval).")
 @click.option("--out-format", type=click.Choice(["csv", "json", "earlybird", "tracktacular"]), default=None,
               help="Track file format (default: json for .json, else csv frame,id,x,y[,score] in metres).")

@@ -2,7 +2,8 @@
 
 The file gives ``grid_shape`` [R, C], ``grid_cell`` and ``origin`` in a unit it does not name,
 and optionally ``num_cam``, ``img_shape`` [H, W], ``num_frames`` and ``region_size`` (metres,
-in grid_shape's order). The unit is decided by :func:`_decide_unit` (docs/datasets.md, "config.json");
+in grid_shape's order); mvbench's own optional ``unit`` and ``frame_rate`` (frames per second of
+the frame numbers) serve a rig of your own. The unit is decided by :func:`_decide_unit` (docs/datasets.md, "config.json");
 which entry of grid_shape counts cells along world X is the layout family's
 (``DatasetKind.config_x_axis``). Every contradiction with the folder is a DataError naming the file.
 """
@@ -48,6 +49,8 @@ class RigConfig:
     image_size: tuple[int, int] | None
     dataset: str | None
     camera_distance: float | None = None
+    #: frames per second of the frame numbers (mvbench's own field; None: the layout family's)
+    frame_rate: float | None = None
 
     def summary(self) -> dict:
         """The resolved values, as `mvbench info` prints them (metres)."""
@@ -56,7 +59,7 @@ class RigConfig:
                 "position_id": f"x = pos % {r} = pos % {self.grid.nx}, y = pos // {self.grid.nx}",
                 "unit": self.unit, "unit_rule": self.unit_rule, "num_cam": self.num_cam,
                 "num_frames": self.num_frames,
-                "image_size": list(self.image_size) if self.image_size else None,
+                "image_size": list(self.image_size) if self.image_size else None, "frame_rate": self.frame_rate,
                 "camera_distance_diagonals": None if self.camera_distance is None else round(self.camera_distance, 3)}
 
 
@@ -83,7 +86,8 @@ def read_config(root: Path, kind: str) -> RigConfig | None:
     dataset = doc.get("Dataset")
     return RigConfig(path, grid, tuple(shape), k.config_x_axis, unit, rule,
                      _count(doc, "num_cam", path), _count(doc, "num_frames", path),
-                     None if img is None else (img[1], img[0]), None if dataset is None else str(dataset))
+                     None if img is None else (img[1], img[0]), None if dataset is None else str(dataset),
+                     frame_rate=_frame_rate(doc, path))
 
 
 def _is_number(v, integer: bool) -> bool:
@@ -126,6 +130,21 @@ def _count(doc: dict, key: str, path: Path) -> int | None:
     if not _is_number(v, integer=True):
         raise DataError(f"{key} must be a positive integer, got {v!r}", path)
     return int(v)
+
+
+#: the frame rates a config.json may give (frames per second): the range `mvbench track --fps` takes
+FRAME_RATES = (1e-3, 1e4)
+
+
+def _frame_rate(doc: dict, path: Path) -> float | None:
+    """``frame_rate`` (frames per second of the frame numbers) when present: a number in FRAME_RATES."""
+    v = doc.get("frame_rate")
+    if v is None:
+        return None
+    lo, hi = FRAME_RATES
+    if not _is_number(v, integer=False) or not lo <= v <= hi:
+        raise DataError(f"frame_rate must be a number of frames per second from {lo:g} to {hi:g}, got {v!r}", path)
+    return float(v)
 
 
 def _region_agrees(region, shape, cell: float, unit: str) -> bool:

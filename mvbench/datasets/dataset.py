@@ -51,6 +51,14 @@ class Dataset:
     def frames(self) -> list[int]:
         return sorted(self._ann)
 
+    @property
+    def frame_rate(self) -> float:
+        """Frames per second of the frame numbers: config.json's ``frame_rate`` when it gives one,
+        else the layout family's (Wildtrack 10, MultiviewX 2); the tracker's default rate."""
+        if self.config is not None and self.config.frame_rate is not None:
+            return self.config.frame_rate
+        return get_kind(self.kind).frame_rate
+
     def split(self, name: str = "test") -> list[int]:
         """Frame numbers of 'train', 'test' (the field's: last 10 % of frames) or 'all'."""
         return standard_split(self.kind, self.frames, name)
@@ -168,7 +176,8 @@ class Dataset:
             "frames": {"count": len(self.frames), "first": self.frames[0] if self.frames else None,
                        "last": self.frames[-1] if self.frames else None,
                        "train": len(self.split("train")), "test": len(self.split("test")),
-                       "test_range": [self.split("test")[0], self.split("test")[-1]] if self.split("test") else None},
+                       "test_range": [self.split("test")[0], self.split("test")[-1]] if self.split("test") else None,
+                       "frame_rate": self.frame_rate},
             "people": {"total": int(counts.sum()), "per_frame_mean": round(float(counts.mean()), 2),
                        "per_frame_max": int(counts.max())},
             "outside": {"frames": len(n_out), "person_frames": int(sum(n_out)), "of_frames": len(self.frames),
@@ -198,6 +207,10 @@ def load_dataset(root, kind: str | None = None, intrinsics: str | None = None,
     synthetic = _synth_marker(root)
     kind = _resolve_kind(root, kind, synthetic)
     cfg = rig_config.read_config(root, kind)
+    if cfg is None and get_kind(kind).needs_config and _marker_grid(root, synthetic) is None:
+        raise DataError(f"no config.json: a {get_kind(kind).base} folder's grid, cameras and frames come from its "
+                        "config.json", root, hint="write config.json with grid_shape, grid_cell and origin "
+                                                  "(docs/datasets.md, \"Your own rig\")")
     grid = _grid_of(root, kind, synthetic, cfg)
     ann_files = sorted((root / ANNOTATIONS_DIR).glob("*.json"))
     if not ann_files:

@@ -9,6 +9,7 @@ registry instead of testing kind strings::
     k.plus                          # True: outside-the-area annotations expected
     k.grid                          # the real release's GroundGrid (a folder's config.json or
                                     # synth marker gives its own: Dataset.grid)
+    k.needs_config                  # True: a layout family whose every folder has a config.json
     k.tvec_unit                     # metres per file unit of extrinsic tvec (Wildtrack cm: 0.01)
     k.config_x_axis                 # config.json's grid_shape [R, C]: 0 = R counts X cells (Wildtrack), 1 = C
     k.annotation_name(5)            # '00000005.json'
@@ -19,7 +20,10 @@ registry instead of testing kind strings::
     k.test_range                    # (1800, 1995): the field's test split of the real set
     click.Choice(kind_names())      # the --kind choices of every command
 
-Adding a kind (say a GMVD scene) is one entry here plus, if its files differ, its reader.
+A kind is a layout family, not a fixed grid: a folder's config.json gives its grid, camera count,
+image size and frames (:mod:`mvbench.datasets.config`); the kind gives the conventions of its files.
+Adding one (docs/architecture.md, "Add a layout family") is one entry here (or ``register_kind``)
+plus, if its files differ, its reader.
 Outside-the-area files are written in each dataset's own layout, as MvCHM's loaders read them:
 Wildtrack+ ``<frame>_all.json`` with ``standing_point_2d`` / ``standing_point_world`` in cm,
 MultiviewX+ ``<frame>_outside.json`` with both key spellings in metres. The reader accepts both
@@ -96,6 +100,10 @@ class DatasetKind:
     #: decide nothing about settles on (GMVD writes Wildtrack in cm, every other layout in metres)
     config_x_axis: int = 1
     config_unit: str = "m"
+    #: a layout family without a released set of its own: every folder carries a config.json (its
+    #: grid, cameras, frames); ``grid`` is then only what a command given the kind's name without a
+    #: folder uses (e.g. ``--dataset NAME`` for a detection file in cells)
+    needs_config: bool = False
 
     def annotation_name(self, frame: int) -> str:
         return f"{int(frame):0{self.annotation_digits}d}.json"
@@ -162,7 +170,7 @@ KINDS: dict[str, DatasetKind] = {k.name: k for k in (*_pair(_WILDTRACK), *_pair(
 
 def register_kind(base: DatasetKind) -> tuple[DatasetKind, DatasetKind]:
     """Add a base kind and its '+' variant to :data:`KINDS` (what an entry written in this file
-    does; docs/architecture.md, "Add a dataset kind"). Its ``camera_pattern`` must tell its
+    does; docs/architecture.md, "Add a layout family"). Its ``camera_pattern`` must tell its
     folders from the other kinds' (that is how a folder's kind is detected)."""
     if base.plus or base.name != base.base:
         raise ValueError("register the base kind (plus=False, base == name); its '+' variant comes with it")

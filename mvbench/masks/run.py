@@ -32,7 +32,7 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     dataset = get_kind(ds.kind).base
     if methods != ["import"]:
         output_grid(ds.grid, cell)             # a bad --cell is refused before any file is looked at
-    out, npy, png = _output_paths(out, name, dataset)
+    out, npy, png = _output_paths(out, name, _default_stem(ds, dataset))
     outputs = {} if dry_run else {"--out": out, "--out (its array)": npy, "--out (its preview)": png if preview else None}
     check_outputs({**outputs, "--json": json_out},
                   {"ROOT": root, "--calib-from": calib_from, "--roi": roi, "--import": mask_files(import_path),
@@ -57,6 +57,17 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     if json_out and not is_stdout(json_out):
         write_json(json_out, res.report, force)
     return res
+
+
+def _default_stem(ds, dataset: str) -> str:
+    """The default file stem: the kind ('multiviewx') on the kind's own grid; on a grid of its own
+    (config.json, synth marker) the kind and the folder ('multiviewx-seq1'), so that a rig's mask
+    never takes the name of the released set's default mask (``--mask default``)."""
+    from mvbench.datasets.kinds import get_kind
+    std = get_kind(ds.kind).grid.to_dict() | {"name": ""}
+    if ds.grid.to_dict() | {"name": ""} == std:
+        return dataset
+    return f"{dataset}-{Path(ds.root).resolve().name}"
 
 
 def _output_paths(out, name, dataset: str) -> tuple[Path, Path, Path]:

@@ -144,12 +144,11 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     """
     from mvbench.datasets import find_dataset_root, load_dataset
     from mvbench.fileio import sha256_file
-    from mvbench.datasets.kinds import get_kind
     from mvbench.tracking.gt import split_jumps
-    from mvbench.tracking.run import kind_and_grid
+    from mvbench.tracking.run import kind_grid_rate
 
     keep = compat == "motmetrics"
-    kind, grid = kind_and_grid(dataset, root)
+    kind, grid, rate = kind_grid_rate(dataset, root)
     if gt is not None:
         fmt = gt_track_format(gt_format)
         if split is not None and kind is None:
@@ -172,11 +171,11 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
         ds = load_dataset(r, kind=kind if dataset else None)
         split = split or DEFAULT_SPLIT
         g, frames = ds.ground_truth(split), ds.split(split)
-        kind, grid = ds.kind, ds.grid
+        kind, grid, rate = ds.kind, ds.grid, ds.frame_rate
         info = {"dataset": ds.kind, "root": str(r), "split": split}
     changes = []
     if not keep and kind is not None:
-        g, rep = split_jumps(g, get_kind(kind).frame_rate)
+        g, rep = split_jumps(g, rate)
         changes = rep.to_dict("records")
     if keep:                                     # mot_bev.py: the GT frames (of every sequence)
         frames = every if every is not None else np.unique(np.asarray(g["frame"], np.int64))

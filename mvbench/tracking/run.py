@@ -8,18 +8,19 @@ from mvbench.errors import UsageError
 OUT_FORMATS = ("csv", "json", "earlybird", "tracktacular")
 
 
-def kind_and_grid(dataset, root):
-    """(kind, grid) from --root (a dataset folder) or --dataset (a kind name; no folder needed)."""
-    from mvbench.datasets.kinds import KINDS, grid_for
+def kind_grid_rate(dataset, root):
+    """(kind, grid, frame rate) from --root (a dataset folder: its own grid and rate, from its
+    config.json where it has one) or --dataset (a kind name, no folder: the kind's); Nones without."""
+    from mvbench.datasets.kinds import KINDS, get_kind, grid_for
 
     if root is not None:
         from mvbench.datasets import load_dataset
         kind = dataset.lower() if dataset and dataset.lower() in KINDS else None
         ds = load_dataset(Path(root), kind=kind)
-        return ds.kind, ds.grid
+        return ds.kind, ds.grid, ds.frame_rate
     if dataset is not None:
-        return dataset.lower(), grid_for(dataset)
-    return None, None
+        return dataset.lower(), grid_for(dataset), get_kind(dataset).frame_rate
+    return None, None, None
 
 
 def _out_format(out, out_format):
@@ -49,24 +50,24 @@ def track_file(detections, out=None, dataset=None, root=None, format="auto", out
                gate=1.0, min_hits=2, max_missed=2, score_threshold=None, force=False) -> dict:
     """Track a detection file (any format ``mvbench eval`` reads) and write the tracks.
 
-    ``fps`` defaults to the dataset kind's frame rate (Wildtrack 10, MultiviewX 2). Returns a
+    ``fps`` defaults to the dataset's frame rate (``--root``: its config.json's ``frame_rate``, else
+    its kind's; Wildtrack 10, MultiviewX 2); a ``--root`` folder's grid converts cells. Returns a
     summary: rows, tracks, frames, the output path and format, and the tracker settings.
     """
     from mvbench import read_detections
     from mvbench.fileio import check_outputs
     from mvbench.tracking.files import write_tracks
-    from mvbench.datasets.kinds import get_kind
     from mvbench.tracking.tracker import track
 
     if out is None:
         raise UsageError("no output: pass out= (--out TRACKS)")
     fmt = _out_format(out, out_format)
     check_outputs({"--out": out}, {"DETECTIONS": detections, "--root": root}, force)
-    kind, grid = kind_and_grid(dataset, root)
+    kind, grid, rate = kind_grid_rate(dataset, root)
     if fps is None:
         if kind is None:
             raise UsageError("the tracker needs the frame rate: pass --fps, --dataset or --root")
-        fps = get_kind(kind).frame_rate
+        fps = rate
     if fmt in ("earlybird", "tracktacular") and grid is None:
         raise UsageError(f"--out-format {fmt} writes grid cells: pass --dataset or --root")
     if grid is None and not _in_metres(detections, format):
