@@ -6,6 +6,12 @@ the resolved ``config``, the pillar and ground grids, the network's ``model`` st
 containers only: a checkpoint cannot run code), and anything that is not such a dict — a
 truncated file, a JSON file, another program's checkpoint, weights that do not fit their
 config — is a DataError naming the file.
+
+A run on one dataset folder records that folder's ``grid``, ``pillar_grid`` and ``n_views`` and
+predicts only on that rig; a run on a collection records ``sequences`` (each with its folder, grid,
+cameras and frames) and None for the three: its model is rig-agnostic (a fully convolutional BEV
+head on each folder's own pillar grid; a standing-point regressor without view identity), so it
+predicts on any folder whose area its pillar size tiles.
 """
 from __future__ import annotations
 
@@ -61,10 +67,13 @@ def load_checkpoint(path, what: str = "checkpoint") -> dict:
         check_config(ckpt["config"])
         check_number("threshold", ckpt["threshold"], 0, 1)
         check_number("epoch", ckpt["epoch"], 0, integer=True)
-        check_number("n_views", ckpt["n_views"], 1, 1000, integer=True)
-        if ckpt["in_dim"] not in (6, 9) or not isinstance(ckpt["grid"], dict) or not isinstance(ckpt["model"], dict):
-            raise DataError("the network's input size, grid or weights are damaged", p)
-        _check_pillar_grid(ckpt["pillar_grid"])
+        if sequences_of(ckpt, p) is None:
+            check_number("n_views", ckpt["n_views"], 1, 1000, integer=True)
+            if not isinstance(ckpt["grid"], dict):
+                raise DataError("the network's grid is damaged", p)
+            _check_pillar_grid(ckpt["pillar_grid"])
+        if ckpt["in_dim"] not in (6, 9) or not isinstance(ckpt["model"], dict):
+            raise DataError("the network's input size or weights are damaged", p)
     except (KeyError, TypeError) as e:
         raise DataError(f"checkpoint config is incomplete ({type(e).__name__}: {e})", p) from None
     except DataError:
@@ -112,15 +121,38 @@ def load_regressor(ckpt: dict, path):
         raise DataError(f"the checkpoint's standing-point regressor is damaged ({type(e).__name__})", path) from None
 
 
-def check_rig(ckpt: dict, ds) -> None:
-    """UsageError unless ``ds`` has the ground grid and camera count the checkpoint was trained on."""
+#: check_rig's hint where a trained model meets another rig
+OTHER_RIG_HINT = "a model trained on one folder predicts on that rig; train on a collection for a model of any rig"
+
+
+def check_rig(ckpt: dict, ds, hint: str | None = None) -> None:
+    """UsageError unless ``ds`` has the ground grid and camera count the checkpoint was trained on
+    (a collection's checkpoint is rig-agnostic: any grid and camera count)."""
     from mvbench.errors import UsageError
+    if ckpt.get("sequences") is not None:
+        return
     if ds.grid.to_dict() != ckpt["grid"]:
         raise UsageError(f"dataset grid {ds.grid.to_dict()['shape']} differs from the checkpoint's "
-                         f"{ckpt['grid'].get('shape')}", ds.root)
+                         f"{ckpt['grid'].get('shape')}", ds.root, hint=hint)
     if int(ds.n_views) != int(ckpt["n_views"]):
         raise UsageError(f"dataset has {ds.n_views} cameras, the checkpoint was trained with "
-                         f"{ckpt['n_views']}", ds.root)
+                         f"{ckpt['n_views']}", ds.root, hint=hint)
+
+
+def sequences_of(ckpt: dict, path) -> list[dict] | None:
+    """A collection run's sequence records (name, root, fit, val frames, ...); None for a run on
+    one folder. A damaged list is a DataError naming the file."""
+    seqs = ckpt.get("sequences")
+    if seqs is None:
+        return None
+
+    def frames(v):
+        return isinstance(v, list) and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+    if not isinstance(seqs, list) or not seqs or not all(
+            isinstance(s, dict) and isinstance(s.get("name"), str) and isinstance(s.get("root"), str)
+            and frames(s.get("fit")) and frames(s.get("val")) for s in seqs):
+        raise DataError("checkpoint's sequences are damaged (each needs name, root, fit and val frames)", path)
+    return seqs
 
 
 def frames_of(ckpt: dict, key: str, path) -> list[int]:

@@ -75,3 +75,18 @@ def write_predictions(df, path, force: bool = False, grid=None, text_score: bool
         snapped = df.assign(**dict(zip(("x", "y"), grid.cell_to_xy(cells).T)))
         return write_detections(snapped, p, format="mvdet", grid=grid, force=force, text_score=text_score)
     return write_detections(df, p, format="json" if p.suffix.lower() == ".json" else "csv", force=force)
+
+
+def write_sequence_predictions(df, path, force: bool = False):
+    """Write a collection's detections as CSV ``sequence,frame,x,y,score`` (metres, each sequence in
+    its own world frame; ``-`` = standard output), atomically. Names are quoted as CSV needs."""
+    import csv
+
+    from mvbench.fileio import atomic_open
+    cols = ["sequence", "frame", "x", "y"] + (["score"] if "score" in df.columns else [])
+    with atomic_open(path, "w", force) as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(cols)
+        for row in zip(*[df[c].tolist() for c in cols]):
+            w.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    return path

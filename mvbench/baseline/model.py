@@ -5,7 +5,10 @@ BN + ReLU, max over each pillar's points, scattered to a BEV image; three backbo
 3, 5, 5 3x3 convs (the first of each with stride 2) with ``blocks`` channels; each block's
 output upsampled back to the pillar resolution (x2, x4, x8) to ``up`` channels and concatenated;
 head: 3x3 conv + ReLU, dilated 3x3 (d = 2) + BN + ReLU, dilated 3x3 (d = 4) -> one logit per
-pillar. The BEV is zero-padded to a multiple of 8 and cropped back, so any grid works.
+pillar. The BEV is zero-padded to a multiple of 8 and cropped back, so any grid works: the
+network is fully convolutional, and ``forward(..., shape=)`` runs it on a pillar grid other than
+the one it was built with (a collection's sequences each have their own); only the optional
+coverage channels are one grid's.
 """
 from __future__ import annotations
 
@@ -29,9 +32,10 @@ class PillarNet(nn.Module):
         self.channels = channels
         self.shape = (int(shape[0]), int(shape[1]))
 
-    def forward(self, features: torch.Tensor, index: torch.Tensor, batch_size: int) -> torch.Tensor:
-        """``features`` (M, D); ``index`` (M,) = b * nx * ny + gx * ny + gy -> (B, C, nx, ny)."""
-        nx, ny = self.shape
+    def forward(self, features: torch.Tensor, index: torch.Tensor, batch_size: int, shape=None) -> torch.Tensor:
+        """``features`` (M, D); ``index`` (M,) = b * nx * ny + gx * ny + gy -> (B, C, nx, ny);
+        ``shape`` (nx, ny): the batch's pillar grid (default: the one built with)."""
+        nx, ny = self.shape if shape is None else (int(shape[0]), int(shape[1]))
         x = self.linear(features)
         if x.shape[0] > 1 or not self.training:
             x = self.norm(x)
@@ -86,11 +90,14 @@ class MvCHMNet(nn.Module):
         nn.init.constant_(self.head[-1].bias, -math.log((1 - 0.1) / 0.1))
         self.stride = 2 ** len(blocks)
 
-    def forward(self, features, index, batch_size: int) -> torch.Tensor:
-        x = self.pfn(features, index, batch_size)
+    def forward(self, features, index, batch_size: int, shape=None) -> torch.Tensor:
+        """Logits (B, nx, ny) on the pillar grid ``shape`` (default: the one built with)."""
+        nx, ny = self.shape if shape is None else (int(shape[0]), int(shape[1]))
+        x = self.pfn(features, index, batch_size, (nx, ny))
         if self.coverage is not None:
+            if (nx, ny) != self.shape:
+                raise ValueError(f"coverage channels are on a {self.shape} grid, not {(nx, ny)}")
             x = torch.cat([x, self.coverage.expand(batch_size, -1, -1, -1)], dim=1)
-        nx, ny = self.shape
         px, py = (-nx) % self.stride, (-ny) % self.stride
         if px or py:
             x = nn.functional.pad(x, (0, py, 0, px))

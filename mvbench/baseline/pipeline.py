@@ -16,6 +16,17 @@ from mvbench.errors import UsageError
 from mvbench.views.standing import StandingRegressor, standing_points
 
 
+def pillar_grid_of(ds, cfg: dict) -> PillarGrid:
+    """The pillar grid over ``ds``'s area (its own grid) at the config's pillar size; a UsageError
+    naming the folder when the pillars do not tile it."""
+    try:
+        return PillarGrid.from_ground_grid(ds.grid, cfg["pillar"], tuple(cfg["z_range"]))
+    except UsageError as e:
+        raise UsageError(f"{e.detail} of this folder's grid", ds.root,
+                         hint="the area must be a whole number of pillars: 0.1 m in the 'paper' config, 0.2 m in "
+                              "'cpu' and 'tiny'; fix the grid in config.json or pick another config") from None
+
+
 class FramePipeline:
     """Boxes -> standing points -> cardboards -> pillar features (+ targets) for one frame."""
 
@@ -23,7 +34,7 @@ class FramePipeline:
         self.ds = ds
         self.cfg = cfg
         self.regressor = regressor
-        self.pgrid = PillarGrid.from_ground_grid(ds.grid, cfg["pillar"], tuple(cfg["z_range"]))
+        self.pgrid = pillar_grid_of(ds, cfg)
         # the config's pitch and jitter are in pixels of a REFERENCE_ROWS-row image; scale them to this dataset's
         res = ds.cameras[0].image_size[1] / REFERENCE_ROWS
         self.noise = OracleNoise(**{**cfg["noise"], "jitter": float(cfg["noise"]["jitter"]) * res})
@@ -110,4 +121,4 @@ def heatmap(model, pipe: FramePipeline, frame: int, box_seed_: int, rng_seed, de
     pil, _, _ = pipe.sample(frame, box_seed_, rng_seed, with_target=False)
     feats, index = collate([pil], pipe.pgrid.n_cells)
     with torch.no_grad():
-        return torch.sigmoid(model(feats.to(dev), index.to(dev), 1))[0].cpu().numpy()
+        return torch.sigmoid(model(feats.to(dev), index.to(dev), 1, pipe.pgrid.shape))[0].cpu().numpy()

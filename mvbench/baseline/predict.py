@@ -1,4 +1,10 @@
-"""Running a trained baseline: checkpoint -> detections in metres -> an mvbench detection file."""
+"""Running a trained baseline: checkpoint -> detections in metres -> an mvbench detection file.
+
+A checkpoint of a run on one folder predicts on that rig (its grid and camera count); one of a
+run on a collection is rig-agnostic and predicts on any folder on the folder's own pillar grid
+(:mod:`mvbench.baseline.checkpoint`). ``ROOT`` may be a collection: the sequences of ``--split``
+by its split files, written as one CSV with a ``sequence`` column.
+"""
 from __future__ import annotations
 
 import time
@@ -13,7 +19,9 @@ SPLITS = ("train", "test", "all")
 
 
 class Predictor:
-    """A loaded checkpoint: ``predict_frame(ds, frame)`` -> (xy (k, 2) metres, scores (k,))."""
+    """A loaded checkpoint: ``predict_frame(ds, frame)`` -> (xy (k, 2) metres, scores (k,)).
+    ``pgrid``: the training folder's pillar grid (None for a rig-agnostic checkpoint: each
+    folder's own, ``pipeline(ds).pgrid``)."""
 
     def __init__(self, ckpt: dict, device: str | None = None, path=None, **overrides):
         import torch
@@ -35,19 +43,25 @@ class Predictor:
         if bool(self.config["appearance"]) != bool(cfg["appearance"]):
             raise UsageError("appearance features must match training (the network's input differs)")
         self.regressor = load_regressor(ckpt, path) if ckpt.get("standing") else None
-        try:
-            self.pgrid = PillarGrid.from_dict(ckpt["pillar_grid"])
-        except (KeyError, TypeError, ValueError) as e:
-            raise DataError(f"the checkpoint's pillar grid is damaged ({type(e).__name__})", path) from None
+        self.pgrid = None
+        if ckpt.get("sequences") is None:
+            try:
+                self.pgrid = PillarGrid.from_dict(ckpt["pillar_grid"])
+            except (KeyError, TypeError, ValueError) as e:
+                raise DataError(f"the checkpoint's pillar grid is damaged ({type(e).__name__})", path) from None
+        elif self.config.get("coverage"):
+            raise DataError("a collection's checkpoint with coverage channels (one rig's) is inconsistent", path)
         self.device = torch.device(device or "cpu")
         cov = None
         if self.config.get("coverage"):  # the buffer's values come from the state dict
             cov = np.zeros((2, *self.pgrid.shape), np.float32)
-        self.model = build_model(self.config, ckpt["in_dim"], self.pgrid.shape, cov).to(self.device)
+        # a rig-agnostic network gets each folder's pillar grid at every call (its built shape is unused)
+        shape = self.pgrid.shape if self.pgrid is not None else (1, 1)
+        self.model = build_model(self.config, ckpt["in_dim"], shape, cov).to(self.device)
         load_weights(self.model, ckpt["model"], path)
         self.model.eval()
         self.threshold = float(ckpt["threshold"])
-        self._pipe = None
+        self._pipes: dict = {}
 
     @classmethod
     def from_checkpoint(cls, path, device: str | None = None, **overrides) -> "Predictor":
@@ -55,25 +69,36 @@ class Predictor:
         return cls(load_checkpoint(path), device, path=path, **overrides)
 
     def pipeline(self, ds):
-        from mvbench.baseline.checkpoint import check_rig
+        """The frame pipeline of ``ds`` (built once per dataset; its rig checked)."""
+        from mvbench.baseline.checkpoint import OTHER_RIG_HINT, check_rig
         from mvbench.baseline.pipeline import FramePipeline
-        if self._pipe is None or self._pipe.ds is not ds:
-            check_rig(self.ckpt, ds)
+        pipe = self._pipes.get(id(ds))
+        if pipe is None or pipe.ds is not ds:
+            check_rig(self.ckpt, ds, OTHER_RIG_HINT)
             # the classical detector's background model comes from the training frames, as in training
-            pipe = FramePipeline(ds, self.config, self.regressor, detector_frames=self.fit_frames() or None)
-            if pipe.pgrid != self.pgrid:
+            pipe = FramePipeline(ds, self.config, self.regressor, detector_frames=self.fit_frames(ds) or None)
+            if self.pgrid is not None and pipe.pgrid != self.pgrid:
                 raise DataError("the checkpoint's pillar grid does not match its config and ground grid",
                                 self.path)
-            self._pipe = pipe
-        return self._pipe
+            self._pipes = {id(ds): pipe}        # one dataset at a time: a collection's sequences in turn
+        return pipe
 
-    def fit_frames(self) -> list[int]:
-        """The training frames recorded in the checkpoint ([] when absent or damaged)."""
-        from mvbench.baseline.checkpoint import frames_of
+    def fit_frames(self, ds=None) -> list[int]:
+        """The training frames recorded in the checkpoint ([] when absent or damaged); a
+        collection's: those of the sequence whose folder is ``ds``'s ([] for any other)."""
+        from pathlib import Path
+
+        from mvbench.baseline.checkpoint import frames_of, sequences_of
         try:
-            return frames_of(self.ckpt, "fit_frames", self.path)
+            seqs = sequences_of(self.ckpt, self.path)
+            if seqs is None:
+                return frames_of(self.ckpt, "fit_frames", self.path)
         except DataError:
             return []
+        if ds is None:
+            return []
+        here = Path(ds.root).resolve()
+        return next((list(q["fit"]) for q in seqs if Path(q["root"]).resolve() == here), [])
 
     def heatmap(self, ds, frame: int, seed: int = 0) -> np.ndarray:
         from mvbench.baseline.pipeline import box_seed, heatmap, point_seed
@@ -83,7 +108,7 @@ class Predictor:
     def predict_frame(self, ds, frame: int, seed: int = 0, threshold: float | None = None):
         from mvbench.baseline.decode import decode
         prob = self.heatmap(ds, frame, seed)
-        return decode(prob, self.pgrid, self.threshold if threshold is None else threshold,
+        return decode(prob, self.pipeline(ds).pgrid, self.threshold if threshold is None else threshold,
                       self.config["nms"], self.config["refine"])
 
 
@@ -121,43 +146,84 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
                      frames=None, noise: dict | None = None, all_scores: bool = False):
     """Detections (DataFrame frame, x, y, score; metres) of ``split`` (or of ``frames``) by the
     checkpoint ``ckpt``; written to ``out`` when given ('.txt' = the field's grid text, '.json' =
-    mvbench JSON, '-' = CSV on standard output, else CSV in metres). ``jitter`` / ``miss`` /
-    ``false`` (or a ``noise`` dict) override the oracle's box noise; None keeps the checkpoint's.
-    ``all_scores``: every heatmap peak with probability >= ``decode.ALL_SCORES_FLOOR``, with its
-    score (a '.txt' file gets a 4th column, the score), for AP and the threshold protocol of
-    ``mvbench eval`` instead of the peaks above the chosen threshold."""
+    mvbench JSON, '-' = CSV on standard output, else CSV in metres). ``root`` is a dataset folder
+    or a GMVD collection: then the frames of ``split`` of each of its sequences (by its split
+    files), a first column ``sequence`` and CSV only (sequence,frame,x,y,score; each sequence in
+    its own world frame). ``jitter`` / ``miss`` / ``false`` (or a ``noise`` dict) override the
+    oracle's box noise; None keeps the checkpoint's. ``all_scores``: every heatmap peak with
+    probability >= ``decode.ALL_SCORES_FLOOR``, with its score (a '.txt' file gets a 4th column,
+    the score), for AP and the threshold protocol of ``mvbench eval`` instead of the peaks above
+    the chosen threshold."""
     _check_predict_args(ckpt, split, out, threshold, seed, threads, force, root)
     if all_scores and threshold is not None:
         raise UsageError("--all-scores and --threshold exclude each other",
                          hint="--all-scores keeps every peak; mvbench eval --threshold scores it at one")
     require("mvbench baseline predict", "torch")
     frames = None if frames is None else _frame_list(frames)
-    from mvbench.baseline.decode import ALL_SCORES_FLOOR, detections_table, write_predictions
+    from mvbench.baseline.decode import ALL_SCORES_FLOOR, write_predictions, write_sequence_predictions
     from mvbench.baseline.model import select_device
-    from mvbench.datasets import load_dataset
+    jobs = _jobs(root, split, frames, out)
     dev = select_device(device or "cpu", threads)
     noise = {**(noise or {}), **{k: v for k, v in (("jitter", jitter), ("miss", miss), ("false", false))
                                  if v is not None}}
-    ds = load_dataset(root)
     pred = Predictor.from_checkpoint(ckpt, dev, standing=standing, height=height, sample_rate=sample_rate,
                                      depth=depth, boxes=boxes, noise=noise or None)
-    frames = ds.split(split) if frames is None else frames
-    overlap = set(frames) & set(pred.fit_frames())
-    xys, scores = [], []
     if all_scores:
         threshold = ALL_SCORES_FLOOR
     t0 = time.perf_counter()
-    for f in frames:
-        xy, s = pred.predict_frame(ds, f, seed, threshold)
-        xys.append(xy); scores.append(s)
-    df = detections_table(frames, xys, scores)
+    df, overlap = _predict_jobs(pred, jobs, seed, threshold)
     _warn_if_blind(pred, ckpt)                   # once it ran: an error stays the only line
-    df.attrs.update({"seconds": time.perf_counter() - t0, "frames": len(frames),
+    df.attrs.update({"seconds": time.perf_counter() - t0, "frames": sum(len(j[2]) for j in jobs),
                      "threshold": pred.threshold if threshold is None else threshold, "all_scores": bool(all_scores),
-                     "trained_on_these_frames": len(overlap)})
+                     "trained_on_these_frames": overlap})
     if out is not None:
-        write_predictions(df, out, force=force, grid=ds.grid, text_score=bool(all_scores))
+        if jobs[0][0] is None:
+            write_predictions(df, out, force=force, grid=jobs[0][1].grid, text_score=bool(all_scores))
+        else:
+            write_sequence_predictions(df, out, force=force)
     return df
+
+
+def _jobs(root, split: str, frames, out) -> list[tuple]:
+    """[(sequence name or None, Dataset, frames)]: a dataset folder's ``split`` (or ``frames``), or
+    each sequence of a collection with frames of ``split`` (by its split files)."""
+    from pathlib import Path
+
+    from mvbench.datasets import load_dataset
+    from mvbench.datasets.collection import load_collection, looks_like_collection
+    if not looks_like_collection(root):
+        ds = load_dataset(root)
+        return [(None, ds, ds.split(split) if frames is None else frames)]
+    if frames is not None:
+        raise UsageError("frames= names frames of one dataset folder, not of a collection", root,
+                         hint="predict one sequence folder, or give split=")
+    if out is not None and Path(out).suffix.lower() in (".txt", ".json"):
+        raise UsageError("a collection's predictions are one CSV with a sequence column (sequence,frame,x,y,score)",
+                         out, hint="name a .csv file (or '-')")
+    c = load_collection(root)
+    jobs = [(name, c.sequence(name).dataset, fr) for name, fr in c.split_frames(split).items()]
+    if not jobs:
+        raise UsageError(f"the collection has no {split} frames (no {split} row of its split files gives any)", root)
+    return jobs
+
+
+def _predict_jobs(pred: Predictor, jobs, seed: int, threshold) -> tuple["pd.DataFrame", int]:
+    """(detections of every job, sequence column first for a collection; frames trained on)."""
+    import pandas as pd
+
+    from mvbench.baseline.decode import detections_table
+    tables, overlap = [], 0
+    for name, ds, frames in jobs:
+        overlap += len(set(frames) & set(pred.fit_frames(ds)))
+        xys, scores = [], []
+        for f in frames:
+            xy, s = pred.predict_frame(ds, f, seed, threshold)
+            xys.append(xy); scores.append(s)
+        df = detections_table(frames, xys, scores)
+        if name is not None:
+            df.insert(0, "sequence", name)
+        tables.append(df)
+    return (tables[0] if len(tables) == 1 and jobs[0][0] is None else pd.concat(tables, ignore_index=True)), overlap
 
 
 def _warn_if_blind(pred: Predictor, path) -> None:
@@ -167,7 +233,7 @@ def _warn_if_blind(pred: Predictor, path) -> None:
     from mvbench.baseline.checkpoint import blind_model_message, detected_nothing
     val = pred.ckpt.get("val")
     if detected_nothing(val):
-        fit = pred.fit_frames()
+        fit = pred.fit_frames() or [f for q in (pred.ckpt.get("sequences") or []) for f in q.get("fit", [])]
         print(f"mvbench: warning: {path}: " + blind_model_message(val, pred.config.get("epochs"), len(fit) or None),
               file=sys.stderr)
 

@@ -1,10 +1,13 @@
 """Training the MvCHM baseline: the run folder, the loop, validation (``baseline_train``).
 
-``baseline_train(root, out)`` writes into the folder ``out``: ``config.json`` (the resolved
-config), ``log.jsonl`` (one JSON line per epoch: loss, seconds, validation metrics at the best
+``baseline_train(root, out)`` trains on ``root``: a dataset folder (its train split) or a GMVD
+collection (its train sequences by its split files, each on its own grid and cameras:
+:mod:`mvbench.baseline.data`). It writes into the folder ``out``: ``config.json`` (the resolved
+config and the folders / sequences trained on), ``log.jsonl`` (one JSON line per epoch: loss, seconds, validation metrics at the best
 threshold), ``last.pt`` (everything needed to resume), ``model.pt`` (the epoch with the best
 validation MODA; what ``predict`` loads). Validation uses the last ``val_fraction`` of the
-train split (contiguous frames), never the test split; the decoding threshold is chosen there.
+train split (contiguous frames; on a collection, of each sequence's), never the test split; the
+decoding threshold is chosen there.
 Under ``torchrun`` (WORLD_SIZE > 1) each process trains on its share of every batch's frames
 with DistributedDataParallel; rank 0 validates and writes.
 
@@ -23,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mvbench.baseline.checkpoint import (CHECKPOINT_FORMAT, CHECKPOINT_VERSION, check_rig, frames_of, load_checkpoint,
-                                         load_regressor, load_weights, save_checkpoint)
+from mvbench.baseline.checkpoint import (CHECKPOINT_FORMAT, CHECKPOINT_VERSION, load_checkpoint, load_regressor,
+                                         load_weights, save_checkpoint)
+from mvbench.baseline.data import TrainData, check_source, load_train_data, open_source
 from mvbench.baseline.config import CONFIGS, DEFAULT_CONFIG, check_number, make_config  # noqa: F401  (CONFIGS: re-exported)
 from mvbench.baseline.pipeline import FramePipeline, box_seed, collate, heatmap, point_seed
 from mvbench.bounds import MAX_SEED  # noqa: F401  (re-exported: the largest seed numpy and torch take)
@@ -44,18 +48,23 @@ def score(gt, pred, frames) -> dict:
     return {**{k: float(v) for k, v in r.metrics.items()}, **{k: int(v) for k, v in r.counts.items()}}
 
 
-def train_standing(ds, cfg: dict, frames, seed: int, quiet: bool = False) -> StandingRegressor:
-    """Fit the standing-point regressor on the boxes of ``frames`` (the same box source and noise
-    as the detector network sees) against the projected annotated positions."""
-    # standing 'oracle': boxes from a file or the detector come matched to the annotated people
-    pipe = FramePipeline(ds, {**cfg, "standing": "oracle", "appearance": False}, detector_frames=frames)
-    bs, vs, feet = [], [], []
-    for f in frames:
-        fb = pipe.boxes(f, box_seed(seed, 0))
-        bs.append(fb.boxes); vs.append(fb.views)
-        feet.append(projected_truth(ds.cameras, fb.views, fb.truth_xy))
-    reg = StandingRegressor(ds.n_views)
-    rep = reg.fit(np.concatenate(bs), np.concatenate(vs), ds.cameras, np.concatenate(feet), seed=seed)
+def train_standing(data: TrainData, cfg: dict, seed: int, quiet: bool = False) -> StandingRegressor:
+    """Fit the standing-point regressor on the boxes of the fit frames (the same box source and
+    noise as the detector network sees) against the projected annotated positions; on a
+    collection one regressor without view identity for every rig."""
+    parts = []
+    for p in data.parts:
+        # standing 'oracle': boxes from a file or the detector come matched to the annotated people
+        pipe = FramePipeline(p.ds, {**cfg, "standing": "oracle", "appearance": False}, detector_frames=p.fit)
+        bs, vs, feet = [], [], []
+        for f in p.fit:
+            fb = pipe.boxes(f, box_seed(seed, 0))
+            bs.append(fb.boxes); vs.append(fb.views)
+            feet.append(projected_truth(p.ds.cameras, fb.views, fb.truth_xy))
+        if bs:
+            parts.append((np.concatenate(bs), np.concatenate(vs), p.ds.cameras, np.concatenate(feet)))
+    reg = StandingRegressor(data.parts[0].ds.n_views if data.collection is None else 0)
+    rep = reg.fit_many(parts, seed=seed)
     if not quiet:
         print(f"standing points: regressor on {rep['boxes']} boxes; held-out median error "
               f"{rep['median_px']:.1f} px (bottom centre {rep['median_px_bottom']:.1f} px)", file=sys.stderr)
@@ -153,31 +162,13 @@ def _resume_config(state: dict, config, epochs, given: dict) -> dict:
     return cfg
 
 
-def _pick_frames(ds, cfg: dict, max_frames, state, path=None):
-    """(fit frames, validation frames): the train split minus its validated tail, thinned; a
-    resumed run's own (``max_frames`` must then select the same frames, or be left out)."""
-    if state is not None:
-        check_rig(state, ds)
-        frames = frames_of(state, "fit_frames", path), frames_of(state, "val_frames", path)
-        if max_frames is not None and _pick_frames(ds, cfg, max_frames, None) != frames:
-            raise UsageError(f"--max-frames {max_frames} selects other frames than the run's",
-                             hint="a resumed run keeps its frames; drop --max-frames")
-        return frames
-    fit_frames, val_frames = split_train_val(ds.split("train"), cfg["val_fraction"])
-    if max_frames:
-        pick = np.linspace(0, len(fit_frames) - 1, min(int(max_frames), len(fit_frames))).round().astype(int)
-        fit_frames = [fit_frames[i] for i in sorted(set(pick.tolist()))]
-        val_frames = val_frames[: max(2, int(max_frames) // 4)]
-    return fit_frames, val_frames
-
-
 @dataclass
 class _Trainer:
     """What one training run holds once built (see :func:`_build`); the loop only reads it."""
 
-    ds: object
+    data: TrainData
     cfg: dict
-    pipe: FramePipeline
+    pipes: list            # one FramePipeline per part (its own grid and cameras)
     regressor: StandingRegressor | None
     model: object
     net: object            # the model, or its DistributedDataParallel wrapper
@@ -188,7 +179,7 @@ class _Trainer:
     best: dict
 
 
-def _build(ds, cfg: dict, state, fit_frames, seed: int, quiet: bool, dev, rank: int, world: int,
+def _build(data: TrainData, cfg: dict, state, seed: int, quiet: bool, dev, rank: int, world: int,
            path) -> _Trainer:
     """Standing-point regressor, pipeline, network and optimiser (restored from ``state``)."""
     import torch
@@ -201,11 +192,12 @@ def _build(ds, cfg: dict, state, fit_frames, seed: int, quiet: bool, dev, rank: 
         if state is not None and state.get("standing"):
             regressor = load_regressor(state, path)
         else:
-            regressor = train_standing(ds, cfg, fit_frames, seed, quiet or rank != 0)
-    pipe = FramePipeline(ds, cfg, regressor, detector_frames=fit_frames)
-    pg = pipe.pgrid
+            regressor = train_standing(data, cfg, seed, quiet or rank != 0)
+    pipes = [FramePipeline(p.ds, cfg, regressor, detector_frames=p.fit) for p in data.parts]
+    pg = pipes[0].pgrid
     in_dim = feature_dim(bool(cfg["appearance"]))
-    model = build_model(cfg, in_dim, pg.shape, coverage_map(ds.cameras, pg) if cfg.get("coverage") else None).to(dev)
+    cov = coverage_map(data.parts[0].ds.cameras, pg) if cfg.get("coverage") else None
+    model = build_model(cfg, in_dim, pg.shape, cov).to(dev)
     opt = torch.optim.Adam(model.parameters(), lr=float(cfg["lr"]), weight_decay=float(cfg["wd"]))
     start_epoch, best = 0, {"MODA": -math.inf}
     if state is not None:
@@ -216,67 +208,102 @@ def _build(ds, cfg: dict, state, fit_frames, seed: int, quiet: bool, dev, rank: 
     if world > 1:
         from torch.nn.parallel import DistributedDataParallel
         net = DistributedDataParallel(model, device_ids=[dev.index] if dev.type == "cuda" else None)
-    return _Trainer(ds, cfg, pipe, regressor, model, net, opt, dev, in_dim, start_epoch, best)
+    return _Trainer(data, cfg, pipes, regressor, model, net, opt, dev, in_dim, start_epoch, best)
 
 
-def _write_run_config(out: Path, tr: _Trainer, seed: int, fit_frames, val_frames) -> None:
+def _span(frames) -> list:
+    """[first, last, count] of a frame list ([None, None, 0] when empty)."""
+    return [frames[0], frames[-1], len(frames)] if frames else [None, None, 0]
+
+
+def _write_run_config(out: Path, tr: _Trainer, seed: int) -> None:
     from mvbench.fileio import write_json, write_text
-    write_json(out / "config.json", {"config": tr.cfg, "dataset": str(tr.ds.root), "kind": tr.ds.kind, "seed": seed,
-                                     "fit_frames": [fit_frames[0], fit_frames[-1], len(fit_frames)],
-                                     "val_frames": [val_frames[0], val_frames[-1], len(val_frames)],
-                                     "standing_report": tr.regressor.report if tr.regressor else None},
-               force=True)
+    d = tr.data
+    doc = {"config": tr.cfg, "dataset": str(d.root), "seed": seed,
+           "standing_report": tr.regressor.report if tr.regressor else None}
+    if d.collection is None:
+        p = d.parts[0]
+        doc.update(kind=p.ds.kind, fit_frames=_span(p.fit), val_frames=_span(p.val))
+    else:
+        doc.update(kind=None, collection=str(d.collection), sequences=[
+            {**{k: v for k, v in p.record().items() if k not in ("fit", "val")},
+             "fit_frames": _span(p.fit), "val_frames": _span(p.val)} for p in d.parts])
+    write_json(out / "config.json", doc, force=True)
     write_text(out / "log.jsonl", "", force=True)  # a new run starts a new log
 
 
-def _train_epoch(tr: _Trainer, epoch: int, fit_frames, seed: int, rank: int, world: int, quiet: bool) -> list[float]:
+def epoch_batches(data: TrainData, epoch: int, seed: int, size: int) -> list[tuple[int, list[int]]]:
+    """(part, frames) batches of ``size`` frames of one epoch: each batch from one part (its own
+    pillar grid); one folder's frames in one shuffled order, a collection's parts each shuffled,
+    cut, and the batches shuffled."""
+    rng = np.random.default_rng
+    if len(data.parts) == 1:
+        order = rng([seed, epoch]).permutation(data.parts[0].fit).tolist()
+        return [(0, order[b:b + size]) for b in range(0, len(order), size)]
+    batches = []
+    for i, p in enumerate(data.parts):
+        order = rng([seed, epoch, i]).permutation(p.fit).tolist()
+        batches += [(i, order[b:b + size]) for b in range(0, len(order), size)]
+    return [batches[k] for k in rng([seed, epoch, len(data.parts)]).permutation(len(batches))]
+
+
+def _train_epoch(tr: _Trainer, epoch: int, seed: int, rank: int, world: int, quiet: bool) -> list[float]:
     """One pass over the fit frames (this process's share of each batch); the batch losses."""
     import torch
 
     from mvbench.baseline.targets import focal_loss
-    cfg, pg, dev = tr.cfg, tr.pipe.pgrid, tr.dev
+    cfg, dev = tr.cfg, tr.dev
     batch = int(cfg["batch"])
     tr.model.train()
-    order = np.random.default_rng([seed, epoch]).permutation(fit_frames).tolist()
-    n_batches = math.ceil(len(order) / (batch * world))
-    prog = _Progress(len(order), f"epoch {epoch + 1}/{cfg['epochs']}", quiet or rank != 0)
-    losses = []
-    for b in range(n_batches):
-        chunk = order[b * batch * world:(b + 1) * batch * world][rank::world]
-        if not chunk:
-            continue
-        samples = [tr.pipe.sample(f, box_seed(seed, epoch), [seed, epoch, f]) for f in chunk]
+    batches = epoch_batches(tr.data, epoch, seed, batch * world)
+    total = tr.data.fit_count
+    prog = _Progress(total, f"epoch {epoch + 1}/{cfg['epochs']}", quiet or rank != 0)
+    losses, done = [], 0
+    for i, frames in batches:
+        done += len(frames)
+        # every process takes a share, so that none skips a step its peers take (a short last batch)
+        chunk = frames[rank::world] or frames[rank % len(frames):][:1]
+        pipe = tr.pipes[i]
+        pg = pipe.pgrid
+        samples = [pipe.sample(f, box_seed(seed, epoch), [seed, epoch, f]) for f in chunk]
         feats, index = collate([s[0] for s in samples], pg.n_cells)
         target = torch.from_numpy(np.stack([s[1] for s in samples])).to(dev)
-        logits = tr.net(feats.to(dev), index.to(dev), len(samples))
+        logits = tr.net(feats.to(dev), index.to(dev), len(samples), pg.shape)
         loss = focal_loss(logits, target, normalise=cfg["loss_norm"])
         tr.opt.zero_grad(set_to_none=True)
         loss.backward()
         tr.opt.step()
         losses.append(float(loss.detach()))
-        prog.update(min(len(order), (b + 1) * batch * world), float(np.mean(losses[-20:])))
+        prog.update(done, float(np.mean(losses[-20:])))
     return losses
 
 
-def _finish_epoch(tr: _Trainer, out: Path, epoch: int, losses, t0: float, seed: int, fit_frames, val_frames,
-                  gt_val, quiet: bool) -> None:
+def _rig_record(tr: _Trainer) -> dict:
+    """The checkpoint's rig and frames: one folder's grid, pillar grid, cameras and frames, or a
+    collection's sequences (the model is then rig-agnostic: no grid, pillar grid or camera count)."""
+    d = tr.data
+    if d.collection is None:
+        p = d.parts[0]
+        return {"pillar_grid": tr.pipes[0].pgrid.to_dict(), "grid": p.ds.grid.to_dict(), "kind": p.ds.kind,
+                "n_views": p.ds.n_views, "fit_frames": p.fit, "val_frames": p.val, "dataset": str(p.ds.root)}
+    return {"pillar_grid": None, "grid": None, "kind": None, "n_views": None,
+            "sequences": [p.record() for p in d.parts], "dataset": str(d.root)}
+
+
+def _finish_epoch(tr: _Trainer, out: Path, epoch: int, losses, t0: float, seed: int, gt_val, quiet: bool) -> None:
     """Rank 0: validate, write last.pt (and model.pt when validation MODA improved), log."""
     from mvbench.fileio import read_text, write_text
-    metrics = validate(tr.model, tr.pipe, val_frames, gt_val, tr.cfg, seed, tr.dev)
+    metrics = validate(tr.model, tr.pipes, tr.data, gt_val, tr.cfg, seed, tr.dev)
     rec = {"epoch": epoch + 1, "loss": float(np.mean(losses)) if losses else None,
            "seconds": round(time.perf_counter() - t0, 1), "val": metrics,
            "peak_rss_mib": _peak_rss_mib()}
     improved = metrics["MODA"] > tr.best["MODA"]
     if improved:
         tr.best = {**metrics, "epoch": epoch + 1}
-    ds = tr.ds
-    ckpt = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "config": tr.cfg,
-            "pillar_grid": tr.pipe.pgrid.to_dict(), "grid": ds.grid.to_dict(), "kind": ds.kind,
-            "n_views": ds.n_views, "in_dim": tr.in_dim, "model": tr.model.state_dict(),
-            "optimizer": tr.opt.state_dict(), "epoch": epoch,
+    ckpt = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "config": tr.cfg, **_rig_record(tr),
+            "in_dim": tr.in_dim, "model": tr.model.state_dict(), "optimizer": tr.opt.state_dict(), "epoch": epoch,
             "standing": tr.regressor.state() if tr.regressor else None, "threshold": metrics["threshold"],
-            "val": metrics, "best": tr.best, "seed": seed, "fit_frames": fit_frames,
-            "val_frames": val_frames, "dataset": str(ds.root)}
+            "val": metrics, "best": tr.best, "seed": seed}
     save_checkpoint(ckpt, out / "last.pt")
     if improved:
         save_checkpoint({k: v for k, v in ckpt.items() if k != "optimizer"}, out / "model.pt")
@@ -297,7 +324,8 @@ def baseline_train(root, out=None, config: str | None = None, epochs: int | None
                    coverage: bool | None = None, lr: float | None = None, max_frames: int | None = None,
                    resume: bool = False, force: bool = False, device: str | None = None,
                    threads: int | None = None, quiet: bool = False, **overrides) -> Path:
-    """Train the baseline on ``root``'s train split into the run folder ``out``; returns
+    """Train the baseline on ``root``'s train split (a dataset folder) or train sequences (a GMVD
+    collection: each sequence on its own grid and cameras) into the run folder ``out``; returns
     ``out/model.pt``. ``config``: a name of :data:`CONFIGS` (default 'cpu'; with ``resume``
     the run's own); the other options override its fields (None: the config's); ``overrides``:
     any other config field (e.g. ``batch=4``)."""
@@ -309,28 +337,29 @@ def baseline_train(root, out=None, config: str | None = None, epochs: int | None
                  lr=lr, **overrides)
     cfg = None if resume else make_config(config or DEFAULT_CONFIG, epochs=epochs, **given)
     from mvbench.baseline.model import select_device
-    from mvbench.datasets import load_dataset
     world, rank = _dist_info()
     dev = select_device(device, threads, distributed=world > 1)
-    ds = load_dataset(root)
+    source = open_source(root)
+    if cfg is not None:
+        check_source(source, cfg)
     out, state = _open_run(out, resume, force, rank)
     if state is not None:
         cfg = _resume_config(state, config, epochs, given)
-    fit_frames, val_frames = _pick_frames(ds, cfg, max_frames, state, out / "last.pt")
-    tr = _build(ds, cfg, state, fit_frames, seed, quiet, dev, rank, world, out / "last.pt")
+    data = load_train_data(source, cfg["val_fraction"], max_frames, state, out / "last.pt")
+    tr = _build(data, cfg, state, seed, quiet, dev, rank, world, out / "last.pt")
     if rank == 0 and state is None:
-        _write_run_config(out, tr, seed, fit_frames, val_frames)
-    gt_val = ds.ground_truth(val_frames)
+        _write_run_config(out, tr, seed)
+    gt_val = data.val_truth()
     for epoch in range(tr.start_epoch, int(cfg["epochs"])):
         t0 = time.perf_counter()
-        losses = _train_epoch(tr, epoch, fit_frames, seed, rank, world, quiet)
+        losses = _train_epoch(tr, epoch, seed, rank, world, quiet)
         if rank == 0:
-            _finish_epoch(tr, out, epoch, losses, t0, seed, fit_frames, val_frames, gt_val, quiet)
+            _finish_epoch(tr, out, epoch, losses, t0, seed, gt_val, quiet)
         if world > 1:
             import torch.distributed as dist
             dist.barrier()
     if rank == 0:
-        _warn_if_blind(tr, len(fit_frames))
+        _warn_if_blind(tr, data.fit_count)
     if world > 1:
         import torch.distributed as dist
         dist.destroy_process_group()
@@ -357,13 +386,16 @@ def heatmaps(model, pipe: FramePipeline, frames, seed: int, dev, split_tag="val"
     return [heatmap(model, pipe, f, box_seed(seed, split_tag), point_seed(seed, split_tag, f), dev) for f in frames]
 
 
-def validate(model, pipe: FramePipeline, frames, gt, cfg: dict, seed: int, dev) -> dict:
-    """Strict MODA/MODP/P/R on validation frames at the best of ``cfg['thresholds']``."""
+def validate(model, pipes, data: TrainData, gt, cfg: dict, seed: int, dev) -> dict:
+    """Strict MODA/MODP/P/R on every part's validation frames (pooled; frames keyed as in
+    :meth:`TrainData.val_keys`, ``gt`` = :meth:`TrainData.val_truth`) at the best of ``cfg['thresholds']``."""
     from mvbench.baseline.decode import decode, detections_table
-    probs = heatmaps(model, pipe, frames, seed, dev, "val")
+    probs = [(pipe.pgrid, p) for pipe, part in zip(pipes, data.parts)
+             for p in heatmaps(model, pipe, part.val, seed, dev, "val")]
+    frames = data.val_keys()
     best, most = None, 0
     for t in cfg["thresholds"]:
-        dets = [decode(p, pipe.pgrid, t, cfg["nms"], cfg["refine"]) for p in probs]
+        dets = [decode(p, pg, t, cfg["nms"], cfg["refine"]) for pg, p in probs]
         pred = detections_table(frames, [d[0] for d in dets], [d[1] for d in dets])
         m = score(gt, pred, frames)
         most = max(most, m["N_pred"])

@@ -64,7 +64,9 @@ def baseline_cmd():
 @click.option("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine).")
 @click.option("--quiet", is_flag=True, default=False, help="No progress or per-epoch lines on stderr.")
 def train_cmd(**options):
-    """Train on ROOT's train split (validating on its last 10 %), writing RUN/model.pt."""
+    """Train on ROOT's train split (validating on its last 10 %), writing RUN/model.pt. ROOT may be
+    a GMVD collection: one model for every rig, trained on its train sequences (by its split files),
+    each on its own grid and cameras."""
     import os
 
     from mvbench.baseline.train import baseline_train
@@ -91,7 +93,9 @@ def train_cmd(**options):
               help="Write every heatmap peak above a low floor with its score (.txt: 'frame gx gy score'), "
                    "for AP and `mvbench eval --threshold-from`.")
 def predict_cmd(**options):
-    """Detect people in ROOT's SPLIT with a trained baseline; writes an `mvbench eval` file."""
+    """Detect people in ROOT's SPLIT with a trained baseline; writes an `mvbench eval` file. ROOT may
+    be a GMVD collection: each sequence's SPLIT frames (by its split files) in one CSV
+    sequence,frame,x,y,score."""
     from mvbench.baseline.predict import baseline_predict
     from mvbench.fileio import is_stdout
     df = baseline_predict(**options)

@@ -41,7 +41,7 @@ def standing_point_fn(spec: str) -> StandingPointFn:
     reg = _load_regressor(ckpt)
 
     def learned(ds, frame, dets) -> np.ndarray:
-        if reg.n_views != ds.n_views:
+        if reg.n_views and reg.n_views != ds.n_views:      # 0: a collection's regressor, any rig
             raise UsageError(f"the standing-point model was trained on {reg.n_views} views, the dataset has "
                              f"{ds.n_views}", ckpt)
         return reg.predict(dets[list(BOX)].to_numpy(np.float64), dets["view"].to_numpy(), ds.cameras)

@@ -43,8 +43,9 @@ def oracle_points(cameras, boxes, views, truth_xy) -> np.ndarray:
     return sp
 
 
-def box_features(boxes, views, cameras) -> np.ndarray:
-    """(B, 9 + V) float32 geometry features of boxes in their views."""
+def box_features(boxes, views, cameras, view_identity: bool = True) -> np.ndarray:
+    """(B, 9 + V) float32 geometry features of boxes in their views; (B, 9) without
+    ``view_identity`` (no one-hot of the view: the same features on any rig)."""
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     views = np.asarray(views, dtype=np.int64)
     size = np.array([cameras[int(v)].image_size for v in views], np.float64).reshape(-1, 2)
@@ -53,22 +54,29 @@ def box_features(boxes, views, cameras) -> np.ndarray:
     h = np.maximum(b[:, 3] - b[:, 1], 1.0)
     f = np.stack([b[:, 0] / W, b[:, 1] / H, b[:, 2] / W, b[:, 3] / H, np.log(w / h), np.log(h / H),
                   b[:, 0] <= 1, b[:, 2] >= W - 1, b[:, 3] >= H - 1], axis=1)
+    if not view_identity:
+        return f.astype(np.float32)
     onehot = np.eye(len(cameras))[views]
     return np.concatenate([f, onehot], axis=1).astype(np.float32)
 
 
 class StandingRegressor:
-    """MLP (features -> hidden -> hidden -> 2) predicting (du, dv) / box height from the bottom centre."""
+    """MLP (features -> hidden -> hidden -> 2) predicting (du, dv) / box height from the bottom centre.
+
+    ``n_views`` > 0: the features include the view's one-hot (one rig, that many cameras);
+    ``n_views`` = 0: they do not, so one regressor serves any rig (trained on a collection's
+    sequences with :meth:`fit_many`)."""
 
     def __init__(self, n_views: int, hidden: int = 64, state: dict | None = None):
         import torch
         from torch import nn
         self.n_views = n_views
         self.hidden = hidden
-        self.net = nn.Sequential(nn.Linear(9 + n_views, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
+        n_in = 9 + int(n_views)
+        self.net = nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
                                  nn.ReLU(), nn.Linear(hidden, 2))
-        self.mean = torch.zeros(9 + n_views)
-        self.std = torch.ones(9 + n_views)
+        self.mean = torch.zeros(n_in)
+        self.std = torch.ones(n_in)
         if state is not None:
             self.net.load_state_dict(state["net"])
             self.mean, self.std = state["mean"], state["std"]
@@ -92,12 +100,22 @@ class StandingRegressor:
     def fit(self, boxes, views, cameras, foot_px, steps: int = 1500, lr: float = 3e-3, seed: int = 0,
             val_fraction: float = 0.1) -> dict:
         """Train on boxes with known foot pixels; returns (and keeps) a report of pixel errors."""
+        return self.fit_many([(boxes, views, cameras, foot_px)], steps, lr, seed, val_fraction)
+
+    def fit_many(self, parts, steps: int = 1500, lr: float = 3e-3, seed: int = 0, val_fraction: float = 0.1) -> dict:
+        """:meth:`fit` on the boxes of several rigs: ``parts`` = [(boxes, views, cameras, foot_px)],
+        each part's features in its own cameras (``n_views`` 0 for more than one rig)."""
         import torch
-        ok = np.isfinite(foot_px).all(axis=1)
-        if ok.sum() < 20:
-            raise UsageError(f"too few boxes with a known standing point ({int(ok.sum())}) to train the regressor")
-        X = box_features(boxes[ok], views[ok], cameras)
-        Y = self.targets(boxes[ok], foot_px[ok])
+        Xs, Bs, Fs = [], [], []
+        for boxes, views, cameras, foot_px in parts:
+            boxes, views, foot_px = np.asarray(boxes, np.float64).reshape(-1, 4), np.asarray(views), np.asarray(foot_px)
+            ok = np.isfinite(foot_px).all(axis=1)
+            Xs.append(box_features(boxes[ok], views[ok], cameras, self.n_views > 0))
+            Bs.append(boxes[ok]); Fs.append(foot_px[ok])
+        X, boxes, foot = np.concatenate(Xs), np.concatenate(Bs), np.concatenate(Fs)
+        if len(X) < 20:
+            raise UsageError(f"too few boxes with a known standing point ({len(X)}) to train the regressor")
+        Y = self.targets(boxes, foot)
         rng = np.random.default_rng(seed)
         perm = rng.permutation(len(X))
         n_val = max(1, int(val_fraction * len(X)))
@@ -124,27 +142,30 @@ class StandingRegressor:
             opt.step()
             sched.step()
         self.net.eval()
-        h = np.maximum(boxes[ok][:, 3] - boxes[ok][:, 1], 1.0)
-        pred = self.predict(boxes[ok][va], views[ok][va], cameras)
-        err = np.linalg.norm(pred - foot_px[ok][va], axis=1)
-        err_b = np.linalg.norm(bottom_centre(boxes[ok][va]) - foot_px[ok][va], axis=1)
-        self.report = {"boxes": int(ok.sum()), "held_out": int(n_val),
+        h = np.maximum(boxes[:, 3] - boxes[:, 1], 1.0)
+        pred = self._predict(X[va], boxes[va])
+        err = np.linalg.norm(pred - foot[va], axis=1)
+        err_b = np.linalg.norm(bottom_centre(boxes[va]) - foot[va], axis=1)
+        self.report = {"boxes": int(len(X)), "held_out": int(n_val),
                        "median_px": float(np.median(err)), "median_px_bottom": float(np.median(err_b)),
                        "median_frac_height": float(np.median(err / h[va])),
                        "median_frac_height_bottom": float(np.median(err_b / h[va]))}
         return self.report
 
+    def _predict(self, X: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """(B, 2) standing-point pixels of boxes with features ``X``."""
+        import torch
+        with torch.no_grad():
+            d = self.net((torch.from_numpy(X) - self.mean) / self.std).numpy().astype(np.float64)
+        h = np.maximum(boxes[:, 3] - boxes[:, 1], 1.0)
+        return bottom_centre(boxes) + d * h[:, None]
+
     def predict(self, boxes, views, cameras) -> np.ndarray:
         """(B, 2) standing-point pixels."""
-        import torch
         b = np.asarray(boxes, np.float64).reshape(-1, 4)
         if not len(b):
             return np.zeros((0, 2))
-        X = (torch.from_numpy(box_features(b, views, cameras)) - self.mean) / self.std
-        with torch.no_grad():
-            d = self.net(X).numpy().astype(np.float64)
-        h = np.maximum(b[:, 3] - b[:, 1], 1.0)
-        return bottom_centre(b) + d * h[:, None]
+        return self._predict(box_features(b, views, cameras, self.n_views > 0), b)
 
 
 def standing_points(method: str, cameras, fb, regressor: StandingRegressor | None = None) -> np.ndarray:
