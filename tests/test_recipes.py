@@ -1,6 +1,7 @@
 """docs/architecture.md's recipes, followed literally: a throwaway metric goes through evaluate,
 the report, the JSON and CSV, the bootstrap and the leaderboard (collect, render); a throwaway
-dataset kind goes through load, eval and track. If a recipe leaves a step out, these fail."""
+dataset kind goes through load, eval and track, and a throwaway layout family's folder with its
+own config.json through load, info and eval. If a recipe leaves a step out, these fail."""
 from __future__ import annotations
 
 import json
@@ -95,7 +96,7 @@ def test_without_the_new_metric_the_table_is_unchanged():
 
 @pytest.fixture
 def toy_kind():
-    """Recipe "Add a dataset kind", step 1: one DatasetKind entry (here a Wildtrack-like layout
+    """Recipe "Add a layout family", step 1: one DatasetKind entry (here a Wildtrack-like layout
     whose cameras are Toy1..Toy7, filmed at 5 frames per second)."""
     from mvbench.datasets.kinds import KINDS, register_kind, unregister_kind
 
@@ -144,3 +145,55 @@ def test_a_new_dataset_kind_loads_scores_and_tracks_at_its_own_frame_rate(toy_ki
     wt_t = evaluate_tracks([str(tmp_path / "t.csv")], root=str(wildtrack_root), split="all",
                            allow_extra_frames=True, bootstrap=0)
     assert len(toy_t.gt_changes) < len(wt_t.gt_changes) and toy_t.settings["dataset"] == "toytrack"
+
+
+@pytest.fixture
+def rig_family():
+    """Recipe "Add a layout family", step 1: the family's conventions (MultiviewX's files, cameras
+    named Cam1, Cam2, ..., 4 frames per second) and no grid of its own: every folder of it carries a
+    config.json (``needs_config``), which gives the grid, camera count, image size and frames."""
+    from mvbench.datasets.kinds import KINDS, register_kind, unregister_kind
+
+    fam = replace(KINDS["multiviewx"], name="camrig", base="camrig", camera_pattern=r"Cam\d+$",
+                  folder_names=("camrig",), name_aliases=(), frame_rate=4.0, needs_config=True)
+    register_kind(fam)
+    yield fam
+    unregister_kind("camrig")
+
+
+def _rig_folder(tmp_path: Path) -> Path:
+    """MultiviewX's test people on a 30 x 20 m grid from (-2, -3) m with 4 of its cameras, renamed Cam1..Cam4."""
+    from gmvdsets import custom_rig
+    root = custom_rig(tmp_path, cameras=[0, 1, 3, 5], dst_name="camrig_seq")
+    for p in sorted((root / "calibrations").glob("*/*.xml")):
+        p.rename(p.with_name(p.name.replace("_Camera", "_Cam")))
+    names = sorted(p.name for p in (root / "calibrations" / "extrinsic").iterdir())
+    assert names == ["extr_Cam1.xml", "extr_Cam2.xml", "extr_Cam4.xml", "extr_Cam6.xml"]
+    return root
+
+
+def test_a_new_layout_family_loads_its_folders_with_their_config_json_and_scores_them(rig_family, tmp_path):
+    from gmvdsets import cli
+    from mvbench.datasets import load_dataset
+    from mvbench.errors import DataError
+    from mvbench.evaluation.run import evaluate_files
+
+    root = _rig_folder(tmp_path)
+    ds = load_dataset(root)                                   # the family detected from the camera names
+    assert ds.kind == "camrig" and ds.n_views == 4 and ds.frame_rate == 4.0
+    assert ds.grid.shape == (1200, 800) and ds.grid.origin == (-2.0, -3.0)       # config.json's, not the kind's
+    code, out, err = cli("info", root)
+    assert code == 0, err
+    assert "kind      camrig" in out and "grid      1200 x 800 cells of 2.5 cm from (-2, -3) m" in out
+    assert "num_cam 4" in out and "Cam6" in out
+    pred = tmp_path / "pred.csv"
+    ds.ground_truth("test")[["frame", "x", "y"]].to_csv(pred, index=False)
+    res = evaluate_files([str(pred)], root=str(root), bootstrap=0).methods[0].result
+    assert res.metrics["MODA"] == 100.0 and res.counts["TP"] == len(ds.ground_truth("test"))
+    code, out, err = cli("eval", pred, "--root", root, "--bootstrap", "0", "--json", "-", "-q")
+    assert code == 0 and json.loads(out)["methods"][0]["metrics"]["MODA"] == 100.0, err
+    (root / "config.json").unlink()                           # a family folder without its config.json
+    with pytest.raises(DataError, match="no config.json: a camrig folder's grid, cameras and frames come from"):
+        load_dataset(root)
+    code, _, err = cli("info", root)
+    assert code == 2 and err.count("\n") == 1 and "no config.json" in err
