@@ -189,3 +189,15 @@ def test_torch_adapter_over_a_collection_gives_each_sequence_its_own_grid(tmp_pa
     assert (a["sequence"], b["sequence"]) == RIG_TRAIN
     assert a["bev"].shape == (300, 200) and b["bev"].shape == (280, 180)
     assert (len(a["boxes"]), len(b["boxes"])) == (6, 3)
+
+
+def test_eval_refuses_the_released_default_mask_on_a_grid_of_its_own(tmp_path):
+    from gmvdsets import MULTIVIEWX_CONFIG, cli, copy_set
+    rig = custom_rig(tmp_path, dst_name="rigm")
+    pred = tmp_path / "p.csv"
+    pred.write_text("frame,x,y\n1,1.0,1.0\n")
+    code, _, se = cli("eval", pred, "--root", rig, "--mask", "--bootstrap", 0)
+    assert code == 2 and "grid of its own" in se
+    same = copy_set(tmp_path, "multiviewx", MULTIVIEWX_CONFIG, "mvx_gmvd")   # GMVD's config: the released grid
+    code, _, se = cli("eval", pred, "--root", same, "--mask", "--bootstrap", 0)
+    assert "grid of its own" not in se

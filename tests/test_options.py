@@ -23,6 +23,8 @@ EVAL_CASES = [
     {"score_column": 4, "threshold": 0.5, "nuscenes_unit": "cm"},
     {"threshold_from": ("a=val.csv", "b=v2.csv"), "val_frames": (1400, 1405)},
     {"threshold_from": ("val.csv",), "val_frames": "1400:1795"},
+    {"root": "data/Wildtrack", "cameras": "1,3,5,7", "gt_visible_in": 2, "by_views": True},
+    {"root": "data/Wildtrack", "cameras": "CVLab1,IDIAP2", "by_views": True},
 ]
 #: fields no document records: the frame drawn by --plot
 EVAL_NOT_RECORDED = {"plot_frame"}

@@ -77,6 +77,17 @@ OPTIONS = [
                   "the train split)."),
     click.option("--plot-curves", "plot_curves", default=None, type=click.Path(),
                   help="Write MODA-vs-threshold and precision-recall of the scored methods (PNG)."),
+    click.option("--cameras", default=None, metavar="LIST",
+                  help="Cameras for --gt-visible-in / --by-views: 1-based numbers in the order mvbench info lists "
+                  "them, or names, e.g. 1,3,5,7 (docs/eval.md, 'Which cameras see a person')."),
+    click.option("--gt-visible-in", "gt_visible_in", type=int, default=None, metavar="K",
+                  help="Ignore GT people with a box in fewer than K of the cameras: a prediction matched to one "
+                  "counts neither way (default: no restriction, the field's convention)."),
+    click.option("--by-views", "by_views", is_flag=True, default=False,
+                  help="Recall by the number of cameras that see each person, precision by the cameras covering "
+                  "each prediction (terminal, JSON by_views)."),
+    click.option("--plot-views", "plot_views", default=None, type=click.Path(),
+                  help="With --by-views: a bar chart of recall by cameras seeing the person (PNG)."),
     click.option("--nuscenes-unit", "nuscenes_unit", type=click.Choice(["m", "cm", "cells"]), default="m",
                   show_default=True, help="Unit of the nuScenes AP thresholds 0.5, 1, 2, 4 of scored files: cm "
                   "reproduces EarlyBird's Wildtrack mAP_3D (docs/scored.md)."),

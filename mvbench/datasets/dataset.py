@@ -141,6 +141,17 @@ class Dataset:
         return pd.DataFrame({"frame": fr, "x": xy[:, 0], "y": xy[:, 1],
                              "id": np.concatenate(ids) if ids else np.zeros(0, np.int64)})
 
+    def view_counts(self, split="all", cameras=None) -> np.ndarray:
+        """(n,) int: for each row of :meth:`ground_truth` of ``split`` (same order), how many of
+        ``cameras`` (0-based indices; default every camera) have a box of that person."""
+        cams = list(range(self.n_views)) if cameras is None else list(cameras)
+        out = []
+        for f in self._frames_of(split):
+            a = self.annotations(f)
+            keep = a.visible
+            out.append((~np.isnan(a.boxes[keep][:, cams, 0])).sum(axis=1).astype(np.int64))
+        return np.concatenate(out) if out else np.zeros(0, np.int64)
+
     # ---- images ----------------------------------------------------------------------
     @cached_property
     def _images(self) -> dict[int, dict[int, Path]]:

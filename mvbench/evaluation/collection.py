@@ -33,7 +33,8 @@ from mvbench.evaluation.scoring import EvalResult
 
 #: options that describe one dataset's frame or a radius sweep: refused with a collection
 _ONE_DATASET = {"plot": "--plot", "plot_frame": "--plot-frame", "sweep": "--sweep", "gt": "--gt",
-                "frames": "--frames", "plot_curves": "--plot-curves"}
+                "frames": "--frames", "plot_curves": "--plot-curves", "cameras": "--cameras",
+                "gt_visible_in": "--gt-visible-in", "by_views": "--by-views", "plot_views": "--plot-views"}
 
 
 @dataclass

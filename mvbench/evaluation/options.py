@@ -242,11 +242,14 @@ class EvalOptions(Options):
     threshold_from: tuple = option("--threshold-from", (), show=_repeated, many=True)
     val_frames: str | tuple | None = option("--val-frames", show=_joined(",", ",", int))
     nuscenes_unit: str = option("--nuscenes-unit", "m")
+    cameras: str | None = option("--cameras")
+    gt_visible_in: int | None = option("--gt-visible-in")
+    by_views: bool = option("--by-views", False)
 
     LINE_ORDER = ("dataset", "root", "gt", "gt_format", "split", "format", "axes", "unit", "frames", "origin",
                   "compat", "radius", "mask", "mask_grid", "mask_mode", "ci", "bootstrap", "block", "seed",
                   "plot_frame", "sweep", "allow_extra_frames", "no_check", "score_column", "threshold",
-                  "threshold_from", "val_frames", "nuscenes_unit")
+                  "threshold_from", "val_frames", "nuscenes_unit", "cameras", "gt_visible_in", "by_views")
 
     def _extra(self, kw: dict) -> None:
         if kw.get("track"):          # tracking sits above evaluation: it cannot hand over
@@ -268,6 +271,25 @@ class EvalOptions(Options):
         check_block(self.block)
         self._check_radius()
         self._check_scored()
+        self._check_views()
+
+    def _check_views(self) -> None:
+        """--cameras / --gt-visible-in / --by-views on their own (the camera list against the
+        dataset's cameras is checked by the run, which has them)."""
+        k = self.gt_visible_in
+        if k is not None:
+            if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+                raise UsageError(f"--gt-visible-in must be a whole number of cameras >= 1, got {k!r}")
+            if self.compat != "strict":
+                raise UsageError(f"--gt-visible-in is not defined for --compat {self.compat}",
+                                 hint="the reference evaluators have no ignored people; use --compat strict")
+        if self.by_views and self.compat != "strict":
+            raise UsageError(f"--by-views needs --compat strict (got {self.compat})",
+                             hint="its recall per camera count uses strict matching")
+        if self.cameras is not None and k is None and not self.by_views:
+            raise UsageError("--cameras on mvbench eval needs --gt-visible-in K or --by-views",
+                             hint="scoring itself never drops people: --gt-visible-in K ignores those seen by "
+                                  "fewer than K of the cameras")
 
     def _check_scored(self) -> None:
         """The scored options on their own (the validation files are read by the run)."""
@@ -332,6 +354,12 @@ class EvalOptions(Options):
             s["score_column"] = int(self.score_column)
         if self.nuscenes_unit != "m":
             s["nuscenes_unit"] = self.nuscenes_unit
+        if self.cameras is not None:
+            s["cameras"] = str(self.cameras)
+        if self.gt_visible_in is not None:
+            s["gt_visible_in"] = int(self.gt_visible_in)
+        if self.by_views:
+            s["by_views"] = True
         if self.threshold is not None or self.threshold_from:
             s["threshold"] = self.threshold_value
             s["threshold_from"] = dict(_named(p) for p in self.threshold_from) or None
@@ -345,7 +373,8 @@ class EvalOptions(Options):
         Settings record the split the run scored: a strict run's split name is kept."""
         s, gt = settings, gt or {}
         kw = {k: s[k] for k in ("dataset", "compat", "radius", "mask_grid", "ci", "bootstrap", "seed", "block",
-                                "gt_format", "axes", "unit", "frames", "score_column", "threshold", "nuscenes_unit")
+                                "gt_format", "axes", "unit", "frames", "score_column", "threshold", "nuscenes_unit",
+                                "cameras", "gt_visible_in")
               if s.get(k) is not None}
         kw.update(split=s.get("split") if s.get("split") in SPLITS else None, format=s.get("format") or "auto",
                   mask_mode=s.get("mask_mode") or "both")
@@ -354,6 +383,7 @@ class EvalOptions(Options):
         kw["origin"] = tuple(s["origin"]) if s.get("origin") else None
         kw["sweep"] = tuple(s["sweep"]) if s.get("sweep") else None
         kw["allow_extra_frames"] = bool(s.get("allow_extra_frames", False))
+        kw["by_views"] = bool(s.get("by_views", False))
         kw["no_check"] = not bool(s.get("check", True))
         if s.get("threshold_from"):
             kw["threshold_from"] = tuple((f"{n}=" if n else "") + p for n, p in s["threshold_from"].items())
@@ -392,6 +422,7 @@ class Outputs(_Table):
     per_frame: str | None = option("--per-frame")
     plot: str | None = option("--plot")
     plot_curves: str | None = option("--plot-curves", after="val_frames")
+    plot_views: str | None = option("--plot-views", after="by_views")
     force: bool = option("--force", False)
 
     def paths(self) -> dict:

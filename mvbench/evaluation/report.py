@@ -69,8 +69,10 @@ def table(report, per_sequence: bool = False) -> str:
             lines.append(f"note ({m.name}): {n}")
         if m.sweep:
             lines.append(f"sweep ({m.name}): " + "  ".join(f"{row['radius']:g} m: {_f(row['MODA'])}" for row in m.sweep))
+    from mvbench.evaluation.by_views import table_lines as views_lines
     from mvbench.evaluation.scored.run import table_lines
     lines += table_lines(report)
+    lines += views_lines(report)
     return "\n".join(lines)
 
 

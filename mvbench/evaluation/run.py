@@ -50,6 +50,8 @@ class MethodResult:
     macro: dict | None = None       # a collection: the mean over sequences of each metric
     macro_ci: dict = field(default_factory=dict)
     seq_results: list = field(default_factory=list)   # a collection: (sequence, EvalResult) pairs
+    by_views: list | None = None    # --by-views: one entry per camera count (mvbench.evaluation.by_views)
+    views_tables: dict | None = None    # --by-views: its per-frame bucket counts
 
     @property
     def pred(self):
@@ -104,6 +106,8 @@ class EvalReport:
                 d["sequences"] = [{"sequence": q["sequence"], "frames": q["frames"],
                                    "metrics": {k: _num(q["metrics"][k]) for k in METRICS},
                                    "counts": {k: int(v) for k, v in q["counts"].items()}} for q in m.sequences]
+            if m.by_views is not None:
+                d["by_views"] = m.by_views
             if m.sweep:
                 d["sweep"] = [{k: (_num(v) if isinstance(v, float) else v) for k, v in row.items()} for row in m.sweep]
             methods.append(d)
@@ -131,12 +135,15 @@ class _Scoring:
     mask_mode: str
     allow_extra_frames: bool
     check: bool
+    gt_ignore: object = None        # --gt-visible-in: a bool per GT row (ignored people)
 
     def kwargs(self) -> dict:
         """Keyword arguments of :func:`evaluate` (and ``sweep_rows``) but the radius."""
         kw = dict(compat=self.compat, mask=self.mask, mask_mode=self.mask_mode, grid=self.G.grid)
         if self.compat == "strict":
             kw.update(frames=self.G.split_frames, extra_frames="drop" if self.allow_extra_frames else "error")
+            if self.gt_ignore is not None:
+                kw["gt_ignore"] = self.gt_ignore
         return kw
 
     def evaluate(self, pred) -> EvalResult:
@@ -179,12 +186,19 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
         report = evaluate_collection(preds, o, out, sopts, _warn, command)
         report.warnings = warnings
         return report
-    G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn)
+    views = (o.cameras or "") if (o.cameras is not None or o.gt_visible_in is not None or o.by_views) else None
+    G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn, views)
     _note_gt(G, o.compat, o.split, _warn)
+    gt_ignore = _gt_rule(G, o.gt_visible_in)
+    if o.mask == "default" and G.kind and _own_grid(G):
+        raise UsageError("--mask without a file: the default mask is the released dataset's, and this folder has "
+                         "a grid of its own (config.json)", o.root,
+                         hint="write one for it: mvbench mask ROOT --method coverage --out m.mask.json; --mask m.mask.json")
     mk = resolve_mask(o.mask, G.kind or o.dataset, o.mask_grid)
     if mk is not None and G.kind and mk.meta.get("dataset") and mk.meta["dataset"].rstrip("+") != G.kind.rstrip("+"):
         _warn(f"mask {mk.path} is for {mk.meta['dataset']}, the data is {G.kind}")
-    sc = _Scoring(G, o.compat, float(o.radius), mk, o.mask_mode, bool(o.allow_extra_frames), not o.no_check)
+    sc = _Scoring(G, o.compat, float(o.radius), mk, o.mask_mode, bool(o.allow_extra_frames), not o.no_check,
+                  gt_ignore)
     methods = []
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else []):
         m = _score_file(name, path, own_fmt or o.format, o.layout, sc, sopts)
@@ -192,6 +206,10 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
             _warn(s)
         if o.radii:
             m.sweep = sweep_rows(G.df, m.columns, o.radii, **sc.kwargs())
+        if o.by_views:
+            from mvbench.evaluation.by_views import entries, views_tables
+            m.views_tables = views_tables(G, m.result, m.columns, mk, o.mask_mode)
+            m.by_views = entries(m.views_tables, o.gt_visible_in)
         methods.append(m)
     comparisons = _bootstrap(methods, o.bootstrap, o.seed, o.block, o.compat, o.ci)
     settings = {**_settings(o, G, mk), **scored_run.settings_of(sopts, any(m.scored for m in methods))}
@@ -203,7 +221,42 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
                   plot_frame=o.plot_frame, force=out.force)
     if out.plot_curves:
         scored_run.plot(report, sopts, out.force)
+    if out.plot_views:
+        if not o.by_views:
+            raise UsageError("--plot-views draws --by-views: give both")
+        from mvbench.evaluation.by_views import plot_views
+        plot_views(report, out.plot_views, out.force)
     return report
+
+
+def _gt_rule(G: GroundTruth, k) -> np.ndarray | None:
+    """--gt-visible-in K: the ignored GT rows (seen by fewer than K of the listed cameras), the
+    rule recorded in the GT info; None without it."""
+    if G.views is not None:
+        G.info["rule"] = ("every annotated person (the field's convention)" if k is None else
+                          f"people with a box in at least {k} of the {len(G.cameras)} listed cameras; the others "
+                          "are ignored (a prediction matched to one counts neither way)")
+    if k is None:
+        return None
+    if k > len(G.cameras):
+        raise UsageError(f"--gt-visible-in {k} is more than the {len(G.cameras)} cameras listed",
+                         hint="K counts cameras of --cameras (default: every camera)")
+    ignored = np.asarray(G.views) < int(k)
+    G.info["n_ignored"] = int(ignored.sum())
+    return ignored
+
+
+def _own_grid(G: GroundTruth) -> bool:
+    """Whether the dataset's grid is not its kind's standard grid (a config.json of its own)."""
+    from mvbench.datasets.kinds import grid_for
+    try:
+        std = grid_for(G.kind)
+    except Exception:                       # noqa: BLE001 - a kind without a standard grid
+        return True
+    if std is None or G.grid is None:
+        return G.grid is not std
+    same = lambda g: (tuple(map(float, g.origin)), float(g.cell), tuple(g.shape))   # noqa: E731
+    return same(G.grid) != same(std)
 
 
 def _is_collection(root) -> bool:
@@ -217,12 +270,12 @@ def check_eval_outputs(outputs: dict, force: bool, inputs: dict | None = None) -
     from mvbench.extras import require
     from mvbench.fileio import check_outputs, is_stdout
 
-    for opt in ("--plot", "--plot-curves"):
+    for opt in ("--plot", "--plot-curves", "--plot-views"):
         p = outputs.get(opt)
         if p and is_stdout(p):
             raise UsageError(f"{opt} - : a PNG is not written to standard output", hint="give a file name")
     check_outputs(outputs, inputs, force)
-    for opt in ("--plot", "--plot-curves"):
+    for opt in ("--plot", "--plot-curves", "--plot-views"):
         if outputs.get(opt):
             require(f"mvbench eval {opt}", "matplotlib")
 
@@ -349,7 +402,17 @@ def _bootstrap(methods: list[MethodResult], bootstrap: int, seed: int, block: in
         cm = np.zeros((union.size, 5))
         cm[np.searchsorted(union, m.result.frames)] = m.result.counts_matrix()
         mats.append(cm)
-    samples = paired_bootstrap(mats, bootstrap, seed, block, compat)
+    views = [m for m in methods if m.views_tables is not None]
+    if views:
+        from mvbench.evaluation.by_views import add_cis, stacked_columns
+        cols = [stacked_columns(m.views_tables, union) for m in views]
+        samples, extra = paired_bootstrap(mats, bootstrap, seed, block, compat, extra=np.hstack(cols))
+        lo = 0
+        for m, c in zip(views, cols):
+            add_cis(m.by_views, extra[:, lo:lo + c.shape[1]], ci)
+            lo += c.shape[1]
+    else:
+        samples = paired_bootstrap(mats, bootstrap, seed, block, compat)
     boot = {}
     for m, smp in zip(methods, samples):
         m.ci = {k: percentile_ci(smp[k], ci) for k in CI_METRICS}

@@ -42,6 +42,7 @@ class EvalResult:
     notes: list[str] = field(default_factory=list)
     mask_mode: str | None = None
     crashed: bool = False
+    ignored_matches: tuple | None = None     # (gt rows, pred rows) matched to ignored people (gt_ignore)
 
     def __repr__(self) -> str:
         m = ", ".join(f"{k} {v:.1f}" for k, v in self.metrics.items())
@@ -113,7 +114,7 @@ def _to_cells(xy: np.ndarray, origin, cell: float) -> np.ndarray:
 
 def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
              mask_mode: str = "both", frames: Sequence[int] | None = None,
-             extra_frames: str = "error", grid=None) -> EvalResult:
+             extra_frames: str = "error", grid=None, gt_ignore=None) -> EvalResult:
     """Score ``pred`` against ``gt`` (DataFrames with frame, x, y in metres).
 
     - ``radius`` (metres): match distance; in pyeval/matlab it becomes td = radius / 2.5 cm cells.
@@ -129,6 +130,10 @@ def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
       both inputs.
     - ``grid``: used only by pyeval/matlab to express points in the field's 2.5 cm cells
       (default: cells from (0, 0)).
+    - ``gt_ignore`` (strict): a bool per GT row, True = an *ignored* person (e.g. seen by too
+      few of the test cameras, ``--gt-visible-in``). Predictions are matched against every GT
+      row as usual; a prediction matched to an ignored person is neither TP nor FP (it counts
+      in ``ignored``), an ignored person is never missed, unmatched predictions are FP.
     """
     if compat not in COMPAT_MODES:
         raise UsageError(f"unknown compat mode {compat!r}", hint="use strict, pyeval or matlab")
@@ -146,12 +151,21 @@ def evaluate(gt, pred, radius: float = 0.5, compat: str = "strict", mask=None,
         mask = load_mask(mask)
     gt_f, gt_xy = _xyf(gt, "gt")
     pr_f, pr_xy = _xyf(pred, "pred")
+    if gt_ignore is not None:
+        gt_ignore = np.asarray(gt_ignore, bool)
+        if compat != "strict":
+            raise UsageError("ignored ground truth (--gt-visible-in) is only defined for --compat strict",
+                             hint="the reference evaluators have no ignored people")
+        if gt_ignore.shape != gt_f.shape:
+            raise UsageError(f"gt_ignore has {gt_ignore.size} values for {gt_f.size} GT rows")
+        if not gt_ignore.any():
+            gt_ignore = None
     if compat == "strict":
-        return _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, extra_frames)
+        return _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, extra_frames, gt_ignore)
     return _evaluate_compat(gt_f, gt_xy, pr_f, pr_xy, radius, compat, mask, mask_mode, frames, grid)
 
 
-def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, extra_frames):
+def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, extra_frames, gt_ignore=None):
     from mvbench.evaluation.matching.strict import Matches, match_strict
 
     notes: list[str] = []
@@ -197,6 +211,14 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
         absorbed = cand[m2.pred]
         counted[absorbed] = False
         counted[pr_sel & ~matched & ~pr_in] = False
+    ignored_matches = None
+    if gt_ignore is not None:           # matched as usual; a match to an ignored person counts neither way
+        to_ignored = gt_ignore[m.gt]
+        counted[m.pred[to_ignored]] = False
+        ignored_matches = (m.gt[to_ignored], m.pred[to_ignored])
+        m = Matches(m.gt[~to_ignored], m.pred[~to_ignored], m.dist[~to_ignored])
+        gsel = gsel & ~gt_ignore
+        gi = np.flatnonzero(gsel)
     nf = fr.size
     n_gt = np.bincount(gt_fi if gi is None else gt_fi[gi], minlength=nf)
     n_pr = np.bincount(pr_fi[counted], minlength=nf)
@@ -205,8 +227,10 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
     tp = np.bincount(mf, minlength=nf)
     simv = np.clip(1.0 - m.dist / radius, 0.0, 1.0)
     sim = np.bincount(mf, weights=simv, minlength=nf)
-    return _result("strict", radius, fr, n_gt, n_pr, tp, sim, m.gt, m.pred, m.dist, gt_f, notes,
-                   mask_mode if mask is not None else None, ign)
+    r = _result("strict", radius, fr, n_gt, n_pr, tp, sim, m.gt, m.pred, m.dist, gt_f, notes,
+                mask_mode if mask is not None else None, ign)
+    r.ignored_matches = ignored_matches
+    return r
 
 
 def _evaluate_compat(gt_f, gt_xy, pr_f, pr_xy, radius, compat, mask, mask_mode, frames, grid):

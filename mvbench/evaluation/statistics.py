@@ -39,16 +39,20 @@ CHUNK_CELLS = 1 << 21
 
 
 def paired_bootstrap(counts: list[np.ndarray], n_boot: int, seed: int = 0, block: int = 1,
-                     compat: str = "strict") -> list[dict[str, np.ndarray]]:
+                     compat: str = "strict", extra: np.ndarray | None = None):
     """Per-resample metrics of several methods on the same resampled frames.
 
     ``counts[i]`` is method i's (n_frames, 5) count matrix on a common frame list. Resamples
     are drawn in chunks of :data:`CHUNK` (bounded memory: CHUNK x n_frames weights at a time).
+    ``extra``: more per-frame columns (n_frames, E) resampled with the same draws; then the
+    result is (metrics, their (n_boot, E) resampled totals).
     """
     if not counts:
         return []
     n_frames = counts[0].shape[0]
-    stacked = np.hstack([np.asarray(c, np.float64) for c in counts])          # (F, 5 M)
+    n_counts = 5 * len(counts)
+    stacked = np.hstack([np.asarray(c, np.float64) for c in counts]
+                        + ([np.asarray(extra, np.float64)] if extra is not None else []))    # (F, 5 M [+ E])
     tot = np.zeros((n_boot, stacked.shape[1]))
     rng = np.random.default_rng(seed)
     # fewer resamples per chunk on long sequences: bounded memory (the draws are the same numbers
@@ -62,7 +66,7 @@ def paired_bootstrap(counts: list[np.ndarray], n_boot: int, seed: int = 0, block
     for i in range(len(counts)):
         t = tot[:, 5 * i:5 * i + 5]
         out.append(clear_mod(t[:, 0], t[:, 1], t[:, 2], t[:, 3], t[:, 4], compat))
-    return out
+    return out if extra is None else (out, tot[:, n_counts:])
 
 
 def block_weights(rng, n_frames: int, k: int, block: int) -> np.ndarray:

@@ -19,20 +19,28 @@ class GroundTruth:
     kind: str | None
     split_frames: list[int] | None       # frames of the split (strict scoring; frame conversion)
     info: dict
+    views: object = None                 # per GT row: how many of the listed cameras have its box
+    cameras: list | None = None          # the listed cameras (Camera objects), with views
 
 
 def load_ground_truth(dataset: str | None, root: str | None, gt: str | None, split: str | None,
                       gt_format: str = "mvdet", compat: str = "strict",
-                      warn: Callable[[str], None] | None = None) -> GroundTruth:
-    """GT table in metres + grid + split frames, from --dataset/--root and/or --gt."""
+                      warn: Callable[[str], None] | None = None, views: str | None = None) -> GroundTruth:
+    """GT table in metres + grid + split frames, from --dataset/--root and/or --gt. ``views``
+    ('' = every camera, else a --cameras list): also count, per GT row, the listed cameras
+    that have a box of the person (the annotations' per-view boxes: a dataset, not a GT file)."""
     if gt is None:
         if dataset is None and root is None:
             raise UsageError("no ground truth: pass --dataset NAME, --root PATH or --gt FILE")
-        return _from_dataset(dataset, root, split or "test", compat)
+        return _from_dataset(dataset, root, split or "test", compat, views)
+    if views is not None:
+        raise UsageError("--by-views / --gt-visible-in need the annotations' per-view boxes, which a GT file "
+                         "does not have", gt, hint="score against the dataset: --root PATH (or --dataset NAME) "
+                                                   "without --gt")
     return _from_file(dataset, root, gt, split, gt_format, warn)
 
 
-def _from_dataset(dataset, root, split: str, compat: str) -> GroundTruth:
+def _from_dataset(dataset, root, split: str, compat: str, views: str | None = None) -> GroundTruth:
     from mvbench.datasets import find_dataset_root, load_dataset
 
     r = find_dataset_root(dataset, root) if dataset else Path(root)
@@ -41,7 +49,15 @@ def _from_dataset(dataset, root, split: str, compat: str) -> GroundTruth:
     df = ds.ground_truth("all" if compat != "strict" else split)
     info = {"dataset": ds.kind, "root": str(r), "sha256": ds.annotations_sha256,
             "split": split, "n_points": int(len(df))}
-    return GroundTruth(df, ds.grid, ds.kind, sf, info)
+    G = GroundTruth(df, ds.grid, ds.kind, sf, info)
+    if views is not None:
+        from mvbench.datasets.cameras import parse_camera_list
+        names = [c.name for c in ds.cameras]
+        cams = parse_camera_list(views, names) if views else tuple(range(len(names)))
+        G.views = ds.view_counts("all" if compat != "strict" else split, cams)
+        G.cameras = [ds.cameras[i] for i in cams]
+        info["cameras"] = [names[i] for i in cams]
+    return G
 
 
 def _from_file(dataset, root, gt, split, gt_format, warn) -> GroundTruth:

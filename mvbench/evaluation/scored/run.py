@@ -150,6 +150,13 @@ def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout
             raise UsageError(f"method {name!r} has no score column, needed by --threshold/--threshold-from/--plot-curves",
                              hint="CSV/JSON 'score', or --score-column N for text")
         return sc.evaluate(pdf), None, None
+    if getattr(sc, "gt_ignore", None) is not None:
+        if opts.declared:
+            raise UsageError("--threshold/--threshold-from/--plot-curves with --gt-visible-in: AP and the threshold "
+                             "curve know no ignored people", hint="score the thresholded file without scores")
+        notes.append("scores not used: AP and the threshold curve know no ignored people (--gt-visible-in); "
+                     "every prediction is kept")
+        return sc.evaluate(pdf), None, None
     if sc.compat != "strict" or (sc.mask is not None and sc.mask_mode == "ignore"):
         notes.append("scores not used: AP and the threshold curve need --compat strict without --mask-mode ignore; "
                      "every prediction is kept")
