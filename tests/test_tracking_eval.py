@@ -101,7 +101,8 @@ def test_every_eval_option_is_a_track_option_or_refused_as_detection_only(files)
     d = files[0]
     sample = {"axes": "yx", "unit": "cm", "frames": "split-index", "origin": "0,0", "sweep": "0.5",
               "plot_frame": 1800, "score_column": 4, "threshold": 0.5, "threshold_from": ["v.csv"],
-              "val_frames": "1:2", "plot_curves": "c.png", "nuscenes_unit": "cm"}
+              "val_frames": "1:2", "plot_curves": "c.png", "nuscenes_unit": "cm", "cameras": "1,2",
+              "gt_visible_in": 2, "by_views": True, "plot_views": "v.png"}
     assert set(sample) == set(detection_only())
     for name, value in sample.items():
         flag = next(o for p in cmd.params if p.name == name for o in p.opts if o.startswith("--"))

@@ -27,13 +27,7 @@ def table(report, per_sequence: bool = False) -> str:
     rows = []
     for m in report.ranked():
         r = m.result
-        cells = []
-        for k in shown:
-            v = _f(r.metrics[k.name], k.fmt)
-            if have_ci and m.ci.get(k.name):
-                lo, hi = m.ci[k.name]
-                v += f" [{_f(lo, k.fmt)}, {_f(hi, k.fmt)}]"
-            cells.append(v)
+        cells = _cells(r.metrics, m.ci if have_ci else {}, shown)
         c = r.counts
         rows.append([m.name] + cells + [str(c["TP"]), str(c["FP"]), str(c["FN"]), str(c["N_gt"]), str(r.n_frames)])
     ci_lbl = f" [{s['ci']:g}% CI]" if have_ci else ""
@@ -76,18 +70,24 @@ def table(report, per_sequence: bool = False) -> str:
     return "\n".join(lines)
 
 
+def _cells(metrics: dict, ci: dict, shown) -> list[str]:
+    """The metric cells of a row: each value, with its interval when ``ci`` has one."""
+    cells = []
+    for k in shown:
+        v = _f(metrics[k.name], k.fmt)
+        if ci.get(k.name):
+            lo, hi = ci[k.name]
+            v += f" [{_f(lo, k.fmt)}, {_f(hi, k.fmt)}]"
+        cells.append(v)
+    return cells
+
+
 def _collection_rows(report, shown, have_ci, per_sequence: bool) -> list[list[str]]:
     """Rows of a collection's table: each method's mean over sequences, then (``per_sequence``)
     its row per sequence."""
     rows = []
     for m in report.ranked():
-        cells = []
-        for k in shown:
-            v = _f(m.macro[k.name], k.fmt)
-            if have_ci and m.macro_ci.get(k.name):
-                lo, hi = m.macro_ci[k.name]
-                v += f" [{_f(lo, k.fmt)}, {_f(hi, k.fmt)}]"
-            cells.append(v)
+        cells = _cells(m.macro, m.macro_ci if have_ci else {}, shown)
         rows.append([f"{m.name} (mean of {len(m.sequences)} sequences)"] + cells + [""] * 5)
     if per_sequence:
         for m in report.ranked():
