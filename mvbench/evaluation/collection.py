@@ -99,20 +99,46 @@ def sequence_tables(path: Path, fmt: str, layout_opts: dict, cg: CollectionGT,
                     allow_extra: bool) -> tuple[dict, list[str]]:
     """({sequence: (raw table, layout)}, warnings) of one prediction file or mirrored folder."""
     known = {s.name for s in cg.collection.sequences}
-    scored = set(cg.names)
     if path.is_dir():
         parts = _tree_files(path, known)
     else:
         parts = _split_by_sequence(path, fmt, layout_opts, known)
+    warnings = drop_unscored(parts, set(cg.names), cg.split, path, allow_extra, lambda v: len(v[0]), "predictions")
+    return parts, warnings
+
+
+def drop_unscored(parts: dict, scored: set, split: str, path, allow_extra: bool, size, what: str) -> list[str]:
+    """Remove from ``parts`` ({sequence: rows}) the sequences without ``split`` frames: an error
+    naming the first, or with ``allow_extra`` one warning each (``size(rows)``: how many rows)."""
     warnings = []
     for name in [n for n in parts if n not in scored]:
-        raw = parts[name][0]
+        n = size(parts[name])
         if not allow_extra:
-            raise UsageError(f"{len(raw)} predictions of sequence {name}, which has no {cg.split} frames", path,
-                             hint="--allow-extra-frames drops them (e.g. a file with every split's predictions)")
-        warnings.append(f"{path}: {len(raw)} predictions of sequence {name} (no {cg.split} frames) dropped")
+            raise UsageError(f"{n} {what} of sequence {name}, which has no {split} frames", path,
+                             hint=f"--allow-extra-frames drops them (e.g. a file with every split's {what})")
+        warnings.append(f"{path}: {n} {what} of sequence {name} (no {split} frames) dropped")
         del parts[name]
-    return parts, warnings
+    return warnings
+
+
+def sequence_rows(values, known: set, path, line_of) -> dict[str, np.ndarray]:
+    """{sequence: its row indices, in file order} of a ``sequence`` column (each spelling
+    normalised once, not each row); an unknown sequence is a DataError at ``line_of(row)``."""
+    import pandas as pd
+
+    codes, spelled = pd.factorize(pd.Series(values, dtype=object))
+    names = [normalise_name(v) for v in spelled]
+    for k, u in enumerate(names):
+        if u not in known:
+            raise DataError(f"unknown sequence {spelled[k]!r}: no split file names it", path,
+                            line_of(int(np.argmax(codes == k))),
+                            hint="sequences are named as the split files name them, e.g. " + sorted(known)[0])
+    order = np.argsort(codes, kind="stable")                 # rows of each spelling, in file order
+    bounds = np.searchsorted(codes[order], np.arange(len(names) + 1))
+    rows: dict[str, list] = {}
+    for k, u in enumerate(names):
+        rows.setdefault(u, []).append(order[bounds[k]:bounds[k + 1]])
+    return {u: np.sort(np.concatenate(r)) if len(r) > 1 else r[0] for u, r in rows.items()}
 
 
 def _split_by_sequence(path: Path, fmt: str, layout_opts: dict, known: set) -> dict:
@@ -123,33 +149,29 @@ def _split_by_sequence(path: Path, fmt: str, layout_opts: dict, known: set) -> d
     lay = resolve_layout(fmt, path, **layout_opts)
     raw = read_raw(path, lay)
     if raw.sequence is None:
-        raise UsageError("no 'sequence' column: scored against a collection, each row names its sequence", path,
-                         hint="a CSV/JSON column 'sequence' (e.g. DATASETS/scene5/config1/seq1), or PRED a folder "
-                              "mirroring the collection's tree with one file per sequence")
-    import pandas as pd
-
-    codes, spelled = pd.factorize(pd.Series(raw.sequence, dtype=object))
-    names = [normalise_name(v) for v in spelled]            # each spelling once, not each row
-    for k, u in enumerate(names):
-        if u not in known:
-            r = int(np.argmax(codes == k))
-            line = f"record {r}" if lay.kind == "json" else line_of_row(path, r, skip_header=True)
-            raise DataError(f"unknown sequence {spelled[k]!r}: no split file names it", path, line,
-                            hint="sequences are named as the split files name them, e.g. " + sorted(known)[0])
-    order = np.argsort(codes, kind="stable")                 # rows of each spelling, in file order
-    bounds = np.searchsorted(codes[order], np.arange(len(names) + 1))
-    rows: dict[str, list] = {}
-    for k, u in enumerate(names):
-        rows.setdefault(u, []).append(order[bounds[k]:bounds[k + 1]])
-    return {u: (raw.subset(np.sort(np.concatenate(r)) if len(r) > 1 else r[0], f"{path} (sequence {u})"), lay)
-            for u, r in rows.items()}
+        raise no_sequence_column(path)
+    rows = sequence_rows(raw.sequence, known, path, lambda r: f"record {r}" if lay.kind == "json"
+                         else line_of_row(path, r, skip_header=True))
+    return {u: (raw.subset(r, f"{path} (sequence {u})"), lay) for u, r in rows.items()}
 
 
-def _tree_files(folder: Path, known: set) -> dict:
-    """A folder mirroring the collection: DIR/<sequence>.<ext> or one file in DIR/<sequence>/."""
-    from mvbench.evaluation.files.layouts import resolve_layout
+def no_sequence_column(path) -> UsageError:
+    return UsageError("no 'sequence' column: scored against a collection, each row names its sequence", path,
+                      hint="a CSV/JSON column 'sequence' (e.g. DATASETS/scene5/config1/seq1), or PRED a folder "
+                           "mirroring the collection's tree with one file per sequence")
+
+
+def mirrors(p: Path, known: set) -> bool:
+    """Whether a folder PRED mirrors the collection (one method) rather than holds one file per method."""
+    if any(q.is_dir() for q in p.iterdir() if not q.name.startswith(".")):
+        return True
+    return any(normalise_name(q.with_suffix("").name) in known for q in p.iterdir())
+
+
+def tree_paths(folder: Path, known: set, what: str = "prediction file") -> dict[str, Path]:
+    """{sequence: file} of a folder mirroring the collection: DIR/<sequence>.<ext> or one file in
+    DIR/<sequence>/ (.txt, .csv, .json); a file naming no sequence, or two for one, is an error."""
     from mvbench.evaluation.files.predfiles import PRED_SUFFIXES
-    from mvbench.evaluation.files.readers import read_raw
     from mvbench.fileio import check_readable
 
     found: dict[str, Path] = {}
@@ -164,11 +186,31 @@ def _tree_files(folder: Path, known: set) -> dict:
                             hint=f"one file per sequence: {folder}/<sequence>.txt, e.g. {folder}/{sorted(known)[0]}.txt")
         if name in found:
             raise DataError(f"two files for sequence {name} (also {found[name]})", p)
-        found[name] = check_readable(p, "prediction file")
+        found[name] = check_readable(p, what)
     if not found:
-        raise UsageError("no prediction files in the folder (one per sequence: DIR/<sequence>.txt)", folder)
+        raise UsageError(f"no {what}s in the folder (one per sequence: DIR/<sequence>.txt)", folder)
+    return found
+
+
+def tree_sha256(path: Path) -> str:
+    """A file's sha256; a folder's: of its files' relative paths and hashes."""
+    from mvbench.fileio import sha256_file
+
+    if not path.is_dir():
+        return sha256_file(path)
+    h = hashlib.sha256()
+    for p in sorted(q for q in path.rglob("*") if q.is_file()):
+        h.update(f"{p.relative_to(path).as_posix()} {sha256_file(p)}\n".encode())
+    return h.hexdigest()
+
+
+def _tree_files(folder: Path, known: set) -> dict:
+    """A folder mirroring the collection, each file read as a detection file."""
+    from mvbench.evaluation.files.layouts import resolve_layout
+    from mvbench.evaluation.files.readers import read_raw
+
     out = {}
-    for name, p in found.items():
+    for name, p in tree_paths(folder, known).items():
         lay = resolve_layout("auto", p)
         raw = read_raw(p, lay)
         if raw.sequence is not None and any(normalise_name(v) != name for v in raw.sequence):

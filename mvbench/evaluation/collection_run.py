@@ -9,8 +9,8 @@ import numpy as np
 
 from mvbench.errors import MvbenchError, UsageError
 from mvbench.evaluation.collection import (CollectionGT, check_collection_options, load_collection_gt,
-                                           macro_metrics, normalise_name, pooled_result, sequence_counts,
-                                           sequence_mask, sequence_tables, wrap_sequence_error)
+                                           macro_metrics, mirrors, pooled_result, sequence_counts,
+                                           sequence_mask, sequence_tables, tree_sha256, wrap_sequence_error)
 from mvbench.evaluation.metrics import CI_METRICS
 
 
@@ -29,7 +29,7 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
                             o.mask_mode, bool(o.allow_extra_frames), not o.no_check) for s in cg.sequences}
     known = {s.name for s in cg.collection.sequences}
     methods = []
-    for name, path, own_fmt in expand_preds(preds, tree=lambda p: _mirrors(p, known)):
+    for name, path, own_fmt in expand_preds(preds, tree=lambda p: mirrors(p, known)):
         m = _score_method(name, Path(path), own_fmt or o.format, o.layout, cg, scs, sopts, o)
         for s in m.warnings[:SHOWN_WARNINGS]:
             warn(s)
@@ -49,13 +49,6 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
                                                            threshold_from=list(sopts.validation.values())))
     write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, force=out.force)
     return report
-
-
-def _mirrors(p: Path, known: set) -> bool:
-    """Whether a folder PRED mirrors the collection (one method) rather than holds one file per method."""
-    if any(q.is_dir() for q in p.iterdir() if not q.name.startswith(".")):
-        return True
-    return any(normalise_name(q.with_suffix("").name) in known for q in p.iterdir())
 
 
 def _pseudo_gt(cg: CollectionGT):
@@ -81,7 +74,6 @@ def _empty(has_score: bool) -> dict:
 def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dict, sopts, o):
     """One method's MethodResult: ``result`` pooled, ``sequences`` / ``macro`` beside it."""
     from mvbench.evaluation.run import MethodResult, prepare_table, score_table
-    from mvbench.fileio import sha256_file
 
     parts, mw = sequence_tables(path, fmt, layout_opts, cg, bool(o.allow_extra_frames))
     tables, lays = {}, {}
@@ -118,23 +110,12 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
                          "counts": dict(res.counts)})
     pooled = pooled_result(results, o.compat)
     lay0 = next(iter(lays.values()))[0] if lays else None
-    m = MethodResult(name, str(path), _sha(path, sha256_file), lay0.describe() if lay0 else "", pooled,
+    m = MethodResult(name, str(path), tree_sha256(path), lay0.describe() if lay0 else "", pooled,
                      lay0.name if lay0 else fmt, _pooled_columns(tables), warnings=mw, scored=scored, curve=curve)
     m.sequences = seq_docs
     m.macro = macro_metrics(results)
     m.seq_results = results
     return m
-
-
-def _sha(path: Path, sha256_file) -> str:
-    """A file's sha256; a folder's: of its files' relative paths and hashes."""
-    import hashlib
-    if not path.is_dir():
-        return sha256_file(path)
-    h = hashlib.sha256()
-    for p in sorted(q for q in path.rglob("*") if q.is_file()):
-        h.update(f"{p.relative_to(path).as_posix()} {sha256_file(p)}\n".encode())
-    return h.hexdigest()
 
 
 def _pooled_columns(tables: dict) -> dict:
