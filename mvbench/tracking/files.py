@@ -6,6 +6,10 @@ BEV MOT text in grid cells.
 - ``earlybird``: ``frame,id,-1,-1,-1,-1,score,x,y,-1`` with x, y in the dataset's grid cells
   (2.5 cm), as EarlyBird writes ``mota_pred.txt`` / ``mota_gt.txt`` (``np.savetxt('%f')``).
 - ``tracktacular``: the same with a leading sequence column.
+- scored against a collection (``--root COLLECTION``), a CSV may lead with a ``sequence`` column
+  (``sequence,frame,id,x,y[,score]``) and a JSON record may hold a ``sequence`` field: the
+  sequence's path as the split files name it (:func:`read_track_columns`). Elsewhere such a file
+  is refused, naming ``--root COLLECTION``.
 
 Every reader is loud: a one-line FormatError naming the file and the line (or record) for a
 wrong column count, a token that is not a plain decimal number (``1_800``, ``nan``, ``inf``,
@@ -34,6 +38,8 @@ _MOT = {"frame": 0, "id": 1, "score": 6, "x": 7, "y": 8}
 _MOT_UNUSED = (2, 3, 4, 5, 9)
 _MOT_COLS = 10
 _CSV_COLS = ("frame", "id", "x", "y", "score")
+#: the text column of a collection's track file (CSV's first column, a JSON record's field)
+SEQUENCE = "sequence"
 _NUMBER = re.compile(rb"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 #: Bytes a numeric body may hold; anything else (letters but e/E, '_', '#') goes the slow way.
 _ALLOWED = bytes(range(256)).translate(None, b"0123456789+-.eE, \t\r\n")
@@ -133,7 +139,7 @@ def sniff(path, text: str) -> str:
     first = _first_line(text)[1]
     if first.startswith("{") or str(path).lower().endswith(".json"):
         return "json"
-    if first.lower().startswith("frame"):
+    if first.lower().startswith(("frame", SEQUENCE)):
         return "csv"
     n = len(first.split(","))
     if n == _MOT_COLS:
@@ -145,19 +151,70 @@ def sniff(path, text: str) -> str:
 
 
 def _read_csv(path, text: str, keep_order: bool):
+    seq, table, lines = _csv_columns(path, text)
+    if seq is not None:
+        raise _has_sequences(path)
+    return as_tracks(table, path, lines, keep_order)
+
+
+def _has_sequences(path) -> UsageError:
+    return UsageError("the track file has a 'sequence' column: it is scored against a collection", path,
+                      hint="pass --root COLLECTION (a folder with train_datapath.csv / test_datapath.csv)")
+
+
+def _csv_columns(path, text: str):
+    """(sequence column or None, {column: values}, row -> line) of a track CSV: header
+    ``[sequence,]frame,id,x,y[,score]``; a sequence is the text before a row's first comma."""
     hl, header, body_start = _first_line(text)
     if not header:
         raise FormatError("empty CSV: expected a header line 'frame,id,x,y[,score]'", path)
     cols = [c.strip().lower() for c in header.split(",")]
+    seq_col = cols[0] == SEQUENCE
+    cols = cols[1:] if seq_col else cols
     if cols[:4] != ["frame", "id", "x", "y"] or cols[4:] not in ([], ["score"]):
         raise FormatError(f"CSV header {header!r}", path, hl + 1,
-                          hint="the header must be frame,id,x,y[,score] (metres)")
+                          hint="the header must be [sequence,]frame,id,x,y[,score] (metres)")
     body = text[body_start:]
+    seqs = None
+    if seq_col:
+        seqs, body = _sequence_field(body, path, hl + 2)
     a = _numeric(body, path, hl + 2, len(cols))
     lines = _Lines(text, hl + 1)
     table = {c: a[:, k] for k, c in enumerate(cols)}
     table.update(_integer_columns(body, a, {"frame": 0, "id": 1}, path, lines))
-    return as_tracks(table, path, lines, keep_order)
+    return seqs, table, lines
+
+
+def _sequence_field(body: str, path, first_line: int) -> tuple[np.ndarray, str]:
+    """(each non-empty row's sequence, the body without it): blank lines are kept so that the
+    numeric body's line numbers stay the file's."""
+    seqs, rest = [], []
+    for i, line in enumerate(body.split("\n")):
+        if not line.strip():
+            rest.append("")
+            continue
+        name, sep, tail = line.partition(",")
+        if not sep or not name.strip() or not tail.strip():
+            raise FormatError("expected sequence,frame,id,x,y[,score]" if name.strip() else "column sequence: missing",
+                              path, first_line + i, hint="each row names its sequence as the split files do, "
+                              "e.g. DATASETS/scene5/config1/seq1")
+        seqs.append(name.strip())
+        rest.append(tail)
+    return np.asarray(seqs, dtype=object), "\n".join(rest)
+
+
+def read_track_columns(path, format: str = "auto"):
+    """(sequence column or None, {column: values}, row -> line or record) of a CSV or JSON track
+    file as written (frames and ids exact), before the per-table checks of ``as_tracks`` (a
+    collection's file holds one table per sequence, each checked on its own)."""
+    fmt = _format_name(format)
+    text = read_text(path, "track file")
+    fmt = sniff(path, text) if fmt == "auto" else fmt
+    if fmt == "csv":
+        return _csv_columns(path, text)
+    if fmt == "json":
+        return _json_columns(path, text)
+    return None, None, None
 
 
 def _json_number(v, path, where: str):
@@ -174,6 +231,14 @@ def _json_float(token: str):
 
 
 def _read_json(path, text: str, keep_order: bool):
+    seq, table, names = _json_columns(path, text)
+    if seq is not None:
+        raise _has_sequences(path)
+    return as_tracks(table, path, names, keep_order)
+
+
+def _json_columns(path, text: str):
+    """(sequence column or None, {column: values}, record names) of an mvbench tracks JSON."""
     def bad_constant(c):
         raise FormatError(f"{c} is not a finite number", path)
     try:
@@ -186,18 +251,25 @@ def _read_json(path, text: str, keep_order: bool):
         raise FormatError("not an mvbench tracks JSON", path,
                           hint='expected {"mvbench_tracks": 1, "tracks": [{"frame", "id", "x", "y"[, "score"]}]}')
     recs = doc["tracks"]
-    has_score = bool(recs) and isinstance(recs[0], dict) and "score" in recs[0]
-    keys = ("frame", "id", "x", "y", "score") if has_score else ("frame", "id", "x", "y")
+    first = recs[0] if recs and isinstance(recs[0], dict) else {}
+    keys = ("frame", "id", "x", "y", "score") if "score" in first else ("frame", "id", "x", "y")
+    with_seq = SEQUENCE in first
     cols = {k: [] for k in keys}
+    seqs = []
     for i, r in enumerate(recs):
-        if not isinstance(r, dict) or set(r) != set(keys):
-            raise FormatError(f"record needs exactly the fields {', '.join(keys)}", path, f"tracks[{i}]")
+        if not isinstance(r, dict) or set(r) != set(keys) | ({SEQUENCE} if with_seq else set()):
+            raise FormatError(f"record needs exactly the fields {', '.join(((SEQUENCE,) if with_seq else ()) + keys)}",
+                              path, f"tracks[{i}]")
+        if with_seq:
+            if not isinstance(r[SEQUENCE], str) or not r[SEQUENCE].strip():
+                raise FormatError(f"{r[SEQUENCE]!r} is not a sequence path", path, f"tracks[{i}].sequence")
+            seqs.append(r[SEQUENCE].strip())
         for k in keys:
             cols[k].append(_json_number(r[k], path, f"tracks[{i}].{k}"))
     names = [f"tracks[{i}]" for i in range(len(recs))]
     table = {k: exact_integers(v, k, path, [f"{n}.{k}" for n in names]) if k in ("frame", "id")
              else _json_floats(v, path, k) for k, v in cols.items()}
-    return as_tracks(table, path, names, keep_order)
+    return (np.asarray(seqs, dtype=object) if with_seq else None), table, names
 
 
 def _json_floats(values: list, path, key: str) -> np.ndarray:
@@ -233,7 +305,7 @@ def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence,
     xy = grid.cell_to_xy(a[:, [_MOT["x"] + off, _MOT["y"] + off]])
     cols = {"frame": ints["frame"][rows], "id": ints["id"][rows], "x": xy[:, 0], "y": xy[:, 1],
             "score": a[:, 6 + off]}
-    return as_tracks(cols, path, _Remap(lines, rows), keep_order=keep_order)
+    return as_tracks(cols, path, RowSubset(lines, rows), keep_order=keep_order)
 
 
 def read_sequences(path, grid: GroundGrid | None, keep_order: bool = True) -> dict:
@@ -250,8 +322,8 @@ def read_sequences(path, grid: GroundGrid | None, keep_order: bool = True) -> di
                                     "x": np.zeros(0), "y": np.zeros(0), "score": np.zeros(0)})}
 
 
-class _Remap:
-    """Row of a selected sequence -> file line."""
+class RowSubset:
+    """Row of a selection (``rows``) -> the file line (or record) ``lines`` gives its row."""
 
     def __init__(self, lines: _Lines, rows: np.ndarray):
         self.lines, self.rows = lines, rows
