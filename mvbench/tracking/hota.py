@@ -149,3 +149,26 @@ def _weighted(fd: FrameData, radius: float, w: np.ndarray, fixed=None) -> dict:
     return {"HOTA": float(h.mean()), "DetA": float(deta.mean()), "AssA": float(assa.mean()),
             "LocA": float(loca.mean()), "HOTA_a": h, "DetA_a": deta, "AssA_a": assa, "LocA_a": loca,
             "TP_a": n_tp, "FN_a": fn, "FP_a": fp}
+
+
+def from_sums(tp, fn, fp, assa_tp, loca_tp) -> dict:
+    """HOTA, DetA, AssA, LocA (means over α) and the per-α arrays from per-α sums over sequences
+    (the last axis is α; leading axes, e.g. bootstrap resamples, are kept): TrackEval's
+    ``HOTA.combine_sequences``: DetA = TP / max(1, TP + FN + FP), AssA = Σ AssA·TP / max(1, TP),
+    LocA = max(1e-10, Σ LocA·TP) / max(1e-10, TP), HOTA = sqrt(DetA · AssA)."""
+    tp, fn, fp = (np.asarray(v, np.float64) for v in (tp, fn, fp))
+    assa = np.asarray(assa_tp, np.float64) / np.maximum(1.0, tp)
+    loca = np.maximum(1e-10, np.asarray(loca_tp, np.float64)) / np.maximum(1e-10, tp)
+    deta = tp / np.maximum(1.0, tp + fn + fp)
+    h = np.sqrt(deta * assa)
+    return {"HOTA": h.mean(-1), "DetA": deta.mean(-1), "AssA": assa.mean(-1), "LocA": loca.mean(-1),
+            "HOTA_a": h, "DetA_a": deta, "AssA_a": assa, "LocA_a": loca, "TP_a": tp, "FN_a": fn, "FP_a": fp}
+
+
+def combine(parts: list[dict]) -> dict:
+    """:func:`from_sums` of several sequences' :func:`hota` results (their per-α arrays)."""
+    if not parts:
+        return from_sums(*(np.zeros(ALPHAS.size) for _ in range(5)))
+    tot = {k: sum(np.asarray(p[k], np.float64) for p in parts) for k in ("TP_a", "FN_a", "FP_a")}
+    return from_sums(tot["TP_a"], tot["FN_a"], tot["FP_a"], sum(p["AssA_a"] * p["TP_a"] for p in parts),
+                     sum(p["LocA_a"] * p["TP_a"] for p in parts))

@@ -37,6 +37,7 @@ class TrackScore:
     frames: np.ndarray
     hota_alpha: dict = field(default_factory=dict)
     per_frame: dict = field(default_factory=dict)
+    sums: dict = field(default_factory=dict)        # the float totals pooling needs: dist_sum, det_sim
 
 
 def _cut(df, frames: np.ndarray, keep_order: bool):
@@ -181,8 +182,35 @@ def score_tracks(gt, pred, radius: float = DEFAULT_RADIUS, frames=None) -> Track
                           **{"hota_" + k: h[k] for k in ("HOTA", "DetA", "AssA", "LocA")}})
     counts = {**{k: v for k, v in c.items() if k != "dist_sum"}, **ids, "det_TP": det["TP"],
               "det_FP": det["FP"], "det_FN": det["FN"], "frames": int(fd.frames.size)}
-    alpha = {k: h[k].tolist() for k in ("HOTA_a", "DetA_a", "AssA_a", "LocA_a")}
-    return TrackScore(m, counts, radius, fd.frames, alpha, per_frame_counts(fd, ev))
+    alpha = {k: h[k].tolist() for k in ALPHA_KEYS}
+    return TrackScore(m, counts, radius, fd.frames, alpha, per_frame_counts(fd, ev),
+                      {"dist_sum": float(c["dist_sum"]), "det_sim": float(det["sim"])})
+
+
+#: HOTA's per-α values a score keeps (the last three are what pooling sums)
+ALPHA_KEYS = ("HOTA_a", "DetA_a", "AssA_a", "LocA_a", "TP_a", "FN_a", "FP_a")
+#: the counts that pool by summing (every count of a score but the frame count, which also sums)
+_SUMMED = ("num_objects", "num_predictions", "num_matches", "num_switches", "num_detections", "num_misses",
+           "num_false_positives", "num_fragmentations", "mostly_tracked", "partially_tracked", "mostly_lost",
+           "num_unique_objects", "num_transfer", "num_ascend", "num_migrate", "IDTP", "IDFP", "IDFN",
+           "det_TP", "det_FP", "det_FN", "frames")
+
+
+def combine_sequences(scores: list[TrackScore], radius: float) -> TrackScore:
+    """One score of several sequences, as TrackEval's ``combine_sequences`` pools them: CLEAR's
+    and identity's counts summed (MOTA, MOTP, IDF1 ... from the totals; MT/PT/ML, IDSW, Frag
+    summed), MODA/MODP from the summed id-free counts, HOTA from the per-α sums of TP/FN/FP with
+    AssA and LocA weighted by each sequence's TP (:func:`mvbench.tracking.hota.combine`). A
+    sequence's ids are its own: the same id in two sequences is two tracks."""
+    from mvbench.tracking.hota import combine
+
+    counts = {k: int(sum(s.counts[k] for s in scores)) for k in _SUMMED}
+    sums = {k: float(sum(s.sums[k] for s in scores)) for k in ("dist_sum", "det_sim")}
+    h = combine([{k: np.asarray(s.hota_alpha[k], np.float64) for k in ALPHA_KEYS} for s in scores])
+    m = tracking_metrics({**counts, **sums, "radius": radius,
+                          **{"hota_" + k: h[k] for k in ("HOTA", "DetA", "AssA", "LocA")}})
+    frames = np.concatenate([s.frames for s in scores]) if scores else np.zeros(0, np.int64)
+    return TrackScore(m, counts, radius, frames, {k: h[k].tolist() for k in ALPHA_KEYS}, {}, sums)
 
 
 def track_metrics(gt, pred, radius: float = DEFAULT_RADIUS, frames=None) -> dict:

@@ -68,8 +68,9 @@ class Prepared:
     id_pairs: tuple
 
 
-def prepare_method(gt, pred, radius: float, frames) -> Prepared:
-    """Score ``pred`` on ``frames`` and keep what the resamples need."""
+def prepare_method(gt, pred, radius: float, frames, score=None) -> Prepared:
+    """Score ``pred`` on ``frames`` (or take its ``score``, already computed) and keep what the
+    resamples need."""
     from mvbench.evaluation.matching.strict import max_matching_min_cost
     from mvbench.tracking.clear import clear_events, per_frame_counts
     from mvbench.tracking.hota import matches
@@ -77,7 +78,7 @@ def prepare_method(gt, pred, radius: float, frames) -> Prepared:
     from mvbench.tracking.tracks import as_tracks
 
     gt, pred = as_tracks(gt), as_tracks(pred)
-    score = score_tracks(gt, pred, radius, frames)
+    score = score_tracks(gt, pred, radius, frames) if score is None else score
     fd = prepare(gt, pred, score.radius, frames)
     n = fd.frames.size
     table = per_frame_counts(fd, clear_events(fd))
@@ -89,15 +90,25 @@ def prepare_method(gt, pred, radius: float, frames) -> Prepared:
     return Prepared(fd, score, score.radius, table, matches(fd, score.radius), pairs)
 
 
-def summed_metrics(p: Prepared, w: np.ndarray) -> dict[str, np.ndarray]:
-    """CLEAR MOT and MODA/MODP of every resample (rows of ``w``): weighted per-frame sums."""
-    t = {k: np.asarray(w, np.float64) @ np.asarray(p.table[k], np.float64) for k in FRAME_COLUMNS[1:]}
+def frame_sums(p: Prepared, w: np.ndarray) -> dict[str, np.ndarray]:
+    """The per-frame table's columns summed with the weights of every resample (rows of ``w``)."""
+    return {k: np.asarray(w, np.float64) @ np.asarray(p.table[k], np.float64) for k in FRAME_COLUMNS[1:]}
+
+
+def metrics_of_sums(t: dict, radius: float) -> dict[str, np.ndarray]:
+    """CLEAR MOT and MODA/MODP (``SUMMED_KEYS``) from weighted per-frame sums (:func:`frame_sums`,
+    or their totals over a collection's drawn sequences)."""
     counts = {"num_objects": t["gt"], "num_predictions": t["pred"], "num_misses": t["misses"],
               "num_switches": t["switches"], "num_false_positives": t["false_positives"],
-              "num_detections": t["matches"] + t["switches"], "dist_sum": t["dist_sum"], "radius": p.radius,
+              "num_detections": t["matches"] + t["switches"], "dist_sum": t["dist_sum"], "radius": radius,
               "det_TP": t["det_tp"], "det_FP": t["pred"] - t["det_tp"], "det_FN": t["gt"] - t["det_tp"],
               "det_sim": t["det_sim"]}
     return resampled_tracking_metrics(counts, SUMMED_KEYS)
+
+
+def summed_metrics(p: Prepared, w: np.ndarray) -> dict[str, np.ndarray]:
+    """CLEAR MOT and MODA/MODP of every resample (rows of ``w``): weighted per-frame sums."""
+    return metrics_of_sums(frame_sums(p, w), p.radius)
 
 
 def recomputed_metrics(p: Prepared, w: np.ndarray, exact_hota: bool = True) -> dict[str, float]:
