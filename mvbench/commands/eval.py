@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import click
 
-from mvbench.errors import UsageError
-
 from mvbench.commands import calls
 from mvbench.evaluation.files.layouts import presets_help
 
@@ -63,7 +61,8 @@ OPTIONS = [
     click.option("--force", is_flag=True, default=False, help="Overwrite existing output files."),
     click.option("--quiet", "-q", is_flag=True, default=False, help="No table on stdout."),
     click.option("--per-sequence", "per_sequence", is_flag=True, default=False,
-                  help="With --root COLLECTION: one table row per method and sequence (docs/collections.md)."),
+                  help="With --root COLLECTION: one table row per method and sequence (docs/collections.md; "
+                  "with --track docs/tracking.md)."),
     click.option("--track", is_flag=True, default=False, help="PRED are track files (frame,id,x,y; EarlyBird / "
                   "TrackTacular text): MOTA, IDF1, HOTA ... ranked by IDF1 (docs/tracking.md)."),
     click.option("--score-column", "score_column", type=int, default=None, metavar="N",
@@ -111,8 +110,6 @@ def eval_cmd(preds, quiet, track, per_sequence, **parsed):
     """
     from mvbench.fileio import is_stdout
 
-    if track and per_sequence:
-        raise UsageError("--per-sequence is for detection files on a collection, not with --track")
     if track:                                 # the tracking layer sits above evaluation: dispatch here
         from mvbench.tracking import eval_files as api, eval_report as rep
         from mvbench.tracking.options import track_arguments as arguments

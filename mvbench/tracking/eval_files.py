@@ -55,6 +55,8 @@ class TrackMethod:
     notes: list = field(default_factory=list)
     outside_rows: int = 0           # prediction rows of frames that are not scored
     sequences: dict | None = None   # TrackTacular compat: each sequence's summary (the metrics are OVERALL's)
+    score: object = None            # strict: the TrackScore (a collection pools them)
+    collection: object = None       # a collection: tracking.collection.CollectionScores (macro, per sequence)
 
 
 @dataclass
@@ -113,10 +115,14 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
         if warn is not None:
             warn(msg)
 
+    if o.root is not None and _is_collection(o.root):        # --gt is refused there, by name
+        from mvbench.tracking.collection import evaluate_track_collection
+        report = evaluate_track_collection(preds, o, out, _warn, command)
+        report.warnings = warnings
+        return report
     G = load_track_gt(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, check=not o.no_check, warn=_warn)
     for c in G.changes:
-        _warn(f"ground truth id {c['id']} jumps {c['distance']:.2f} m in frames {c['frame_from']} -> "
-              f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
+        _warn(jump_warning(c))
     mk = _mask(o.mask, o.mask_grid, G, o.mask_mode)
     methods = []
     from mvbench.evaluation.files.predfiles import expand_preds
@@ -131,6 +137,17 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, plot=out.plot,
                   force=out.force)
     return report
+
+
+def _is_collection(root) -> bool:
+    from mvbench.datasets.collection import looks_like_collection
+    return Path(root).is_dir() and looks_like_collection(root)
+
+
+def jump_warning(c: dict) -> str:
+    """The warning of one GT id split at a jump (:func:`mvbench.tracking.gt.split_jumps`)."""
+    return (f"ground truth id {c['id']} jumps {c['distance']:.2f} m in frames {c['frame_from']} -> "
+            f"{c['frame_to']} ({c['speed']:.1f} m/s): {c['kind']}, scored as id {c['new_id']}")
 
 
 def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: bool = True, warn=None) -> TrackGT:
@@ -210,11 +227,12 @@ def _mask(mask, mask_grid, G: TrackGT, mask_mode: str):
 
     mk = resolve_mask(mask, G.kind, mask_grid)
     if mk is not None and mask_mode == "both":
-        G.tracks = _inside(G.tracks, mk)
+        G.tracks = inside_mask(G.tracks, mk)
     return mk
 
 
-def _inside(t, mk):
+def inside_mask(t, mk):
+    """The rows of track table ``t`` inside mask ``mk``."""
     keep = np.asarray(mk.contains(t[["x", "y"]].to_numpy()), bool)
     return t[keep].reset_index(drop=True)
 
@@ -224,9 +242,7 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, chec
     """Read, check and score one track file (rows of other frames than the scored ones are
     noted; most rows there is an error, see :mod:`mvbench.tracking.checks`)."""
     from mvbench.fileio import sha256_file
-    from mvbench.tracking.checks import check_frames, check_tracks
     from mvbench.tracking.files import is_tracktacular, read_tracks, track_format
-    from mvbench.tracking.metrics import score_tracks
 
     keep = compat == "motmetrics"
     if keep and G.grid is None:
@@ -234,24 +250,49 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, chec
     if keep and "path" in G.info and is_tracktacular(path, fmt) and mk is None:
         return _tracktacular(name, path, G)
     p = read_tracks(path, fmt, grid=G.grid, keep_order=keep)
+    if not keep:
+        return score_table(name, path, p, track_format(path, fmt), G, radius, mk, check, allow_extra_frames, warn,
+                           sha256_file(path), fmt)
     if check:
+        from mvbench.tracking.checks import check_tracks
         check_tracks(p, path, track_format(path, fmt), G.grid, G.tracks, radius, warn=warn)
+    p, notes, out = _cut_to_scored(p, path, G, mk, True)
+    from mvbench.tracking.compat import mot_bev_compat
+    s = mot_bev_compat(G.tracks, p, G.grid, frames=G.frames)
+    return TrackMethod(name, str(path), sha256_file(path), fmt, p, compat_metrics(s), dict(s), int(len(G.frames)),
+                       compat_summary=dict(s), notes=notes, outside_rows=out)
+
+
+def score_table(name, path, p, read_as: str, G: TrackGT, radius, mk, check: bool, allow_extra_frames: bool, warn,
+                sha: str, fmt: str) -> TrackMethod:
+    """Check and score (strict) track table ``p``, read from ``path`` as ``read_as``, against
+    G: the misread-file checks, the mask, the rows of unscored frames noted (most of them an
+    error unless ``allow_extra_frames``), then every metric on G's frames."""
+    from mvbench.tracking.checks import check_tracks
+    from mvbench.tracking.metrics import score_tracks
+
+    if check:
+        check_tracks(p, path, read_as, G.grid, G.tracks, radius, warn=warn)
+    p, notes, out = _cut_to_scored(p, path, G, mk, allow_extra_frames)
+    s = score_tracks(G.tracks, p, radius, G.frames)
+    m = TrackMethod(name, str(path), sha, fmt, p, s.metrics, s.counts, int(s.frames.size), s.per_frame,
+                    notes=notes, outside_rows=out)
+    m.score = s
+    return m
+
+
+def _cut_to_scored(p, path, G: TrackGT, mk, allow_extra: bool):
+    """(the table inside the mask, notes, rows of unscored frames) of track table ``p``."""
+    from mvbench.tracking.checks import check_frames
+
     if mk is not None:
-        p = _inside(p, mk)
+        p = inside_mask(p, mk)
     notes, out = [], 0
     if G.frames is not None and len(p):
-        out = check_frames(p, G.frames, path, allow_extra_frames or keep)
+        out = check_frames(p, G.frames, path, allow_extra)
         if out:
             notes.append(f"{out} prediction row(s) in frames that are not scored (ignored)")
-    sha = sha256_file(path)
-    if keep:
-        from mvbench.tracking.compat import mot_bev_compat
-        s = mot_bev_compat(G.tracks, p, G.grid, frames=G.frames)
-        return TrackMethod(name, str(path), sha, fmt, p, compat_metrics(s), dict(s), int(len(G.frames)),
-                           compat_summary=dict(s), notes=notes, outside_rows=out)
-    s = score_tracks(G.tracks, p, radius, G.frames)
-    return TrackMethod(name, str(path), sha, fmt, p, s.metrics, s.counts, int(s.frames.size), s.per_frame,
-                       notes=notes, outside_rows=out)
+    return p, notes, out
 
 
 def _tracktacular(name, path, G: TrackGT) -> TrackMethod:
