@@ -135,7 +135,7 @@ def table(report, per_sequence: bool = False) -> str:
         what = "two-level bootstrap (sequences, then " + kind + " frames)" if s.get("collection") \
             else kind + " frame bootstrap"
         lines.append(f"CIs: {what}, {s['bootstrap']} resamples, seed {s['seed']}, {s['ci']:g}%"
-                     + (f", blocks of {s['block']} frames" if s.get("block") else "")
+                     + (_blocks(s) if s.get("block") else "")
                      + ("; IDF1 and HOTA intervals shifted back by the resamples' lean" if s.get("interval") else ""))
     lines += _comparison_lines(report.comparisons)
     most = SHOWN_NOTES if s.get("collection") else None
@@ -144,6 +144,12 @@ def table(report, per_sequence: bool = False) -> str:
         if most is not None and len(m.notes) > most:
             lines.append(f"note ({m.name}): {len(m.notes) - most} more notes (the JSON's notes list every one)")
     return "\n".join(lines)
+
+
+def _blocks(s: dict) -> str:
+    if s.get("collection"):                  # each sequence's blocks leave it four (effective_block)
+        return f", blocks of at most {s['block']} frames, at least four per sequence"
+    return f", blocks of {s['block']} frames"
 
 
 def _comparison_lines(comparisons: list) -> list[str]:
