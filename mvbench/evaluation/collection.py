@@ -78,16 +78,18 @@ def load_collection_gt(root, split: str | None, compat: str = "strict") -> Colle
     if not frames:
         raise UsageError(f"the collection has no {sp} frames (its split files name no sequence for {sp})", root)
     truths = read_truths(c, {n: (fr if compat == "strict" else "all") for n, fr in frames.items()})
-    seqs, h, n_points = [], hashlib.sha256(), 0
+    seqs, h, hs, n_points = [], hashlib.sha256(), hashlib.sha256(), 0
     for name, fr in frames.items():
         t = truths[name]
         n_points += len(t.columns["frame"])
         h.update(f"{name} {t.sha256}\n".encode())
+        hs.update(f"{name} {','.join(str(int(f)) for f in fr)}\n".encode())
         info = {"dataset": t.kind, "root": str(c.sequence(name).root), "sequence": name, "split": sp,
                 "n_points": int(len(t.columns["frame"]))}
         seqs.append(SequenceGT(name, GroundTruth(t.columns, t.grid, t.kind, list(fr), info)))
     info = {"collection": str(Path(root)), "root": str(Path(root)), "split": sp,
             "split_files": [str(f) for f in c.split_files], "sequences": len(seqs), "sha256": h.hexdigest(),
+            "split_sha256": hs.hexdigest(),
             "n_points": n_points, "frames": sum(len(s.G.split_frames) for s in seqs)}
     return CollectionGT(Path(root), sp, c, seqs, info)
 

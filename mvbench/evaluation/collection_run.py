@@ -81,7 +81,6 @@ def _empty(has_score: bool) -> dict:
 def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dict, sopts, o):
     """One method's MethodResult: ``result`` pooled, ``sequences`` / ``macro`` beside it."""
     from mvbench.evaluation.run import MethodResult, prepare_table, score_table
-    from mvbench.fileio import sha256_file
 
     parts, mw = sequence_tables(path, fmt, layout_opts, cg, bool(o.allow_extra_frames))
     tables, lays = {}, {}
@@ -118,7 +117,7 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
                          "counts": dict(res.counts)})
     pooled = pooled_result(results, o.compat)
     lay0 = next(iter(lays.values()))[0] if lays else None
-    m = MethodResult(name, str(path), _sha(path, sha256_file), lay0.describe() if lay0 else "", pooled,
+    m = MethodResult(name, str(path), prediction_sha256(path), lay0.describe() if lay0 else "", pooled,
                      lay0.name if lay0 else fmt, _pooled_columns(tables), warnings=mw, scored=scored, curve=curve)
     m.sequences = seq_docs
     m.macro = macro_metrics(results)
@@ -126,9 +125,13 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
     return m
 
 
-def _sha(path: Path, sha256_file) -> str:
-    """A file's sha256; a folder's: of its files' relative paths and hashes."""
+def prediction_sha256(path: Path) -> str:
+    """A prediction file's sha256; a folder's (mirroring the collection): of its files' relative
+    paths and hashes (what the JSON records and the leaderboard re-checks)."""
     import hashlib
+
+    from mvbench.fileio import sha256_file
+    path = Path(path)
     if not path.is_dir():
         return sha256_file(path)
     h = hashlib.sha256()
