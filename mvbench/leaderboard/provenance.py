@@ -21,8 +21,9 @@ from pathlib import PurePosixPath, PureWindowsPath
 
 from mvbench.datasets.datapaths import names_data_dir, portable_command, portable_path
 
-#: (section, key) of the path-valued fields of an eval result besides its methods' files
-PATH_FIELDS = (("settings", "root"), ("settings", "mask"), ("gt", "root"), ("gt", "path"))
+#: (section, key) of the path-valued fields of an eval result besides its methods' files (and a
+#: collection's ``gt.split_files``, a list)
+PATH_FIELDS = (("settings", "root"), ("settings", "mask"), ("gt", "root"), ("gt", "path"), ("gt", "collection"))
 
 
 def portable_result(result: dict, base=None) -> dict:
@@ -32,14 +33,36 @@ def portable_result(result: dict, base=None) -> dict:
     out = copy.deepcopy(result)
     if "command" in out:
         out["command"] = portable_command(out["command"], base)
+    moved: dict[str, str] = {}
+
+    def move(p: str) -> str:
+        moved[p] = portable_path(p, base)
+        return moved[p]
     for section, key in PATH_FIELDS:
         d = out.get(section)
         if isinstance(d, dict) and isinstance(d.get(key), str):
-            d[key] = portable_path(d[key], base)
+            d[key] = move(d[key])
     for m in out.get("methods") or []:
         if isinstance(m, dict) and isinstance(m.get("file"), str):
-            m["file"] = portable_path(m["file"], base)
+            m["file"] = move(m["file"])
+    gt = out.get("gt")
+    if isinstance(gt, dict) and isinstance(gt.get("split_files"), list):
+        gt["split_files"] = [move(f) if isinstance(f, str) else f for f in gt["split_files"]]
+    _portable_notes(out, {k: v for k, v in moved.items() if k != v})
     return out
+
+
+def _portable_notes(result: dict, moved: dict[str, str]) -> None:
+    """The evaluator's notes name the files as they were given: written as the moved paths too
+    (what the re-evaluation's notes read once their located paths are swapped back)."""
+    for m in result.get("methods") or []:
+        if isinstance(m, dict) and isinstance(m.get("notes"), list) and moved:
+            notes = []
+            for n in m["notes"]:
+                for here, there in sorted(moved.items(), key=lambda kv: -len(kv[0])):
+                    n = n.replace(here, there) if isinstance(n, str) else n
+                notes.append(n)
+            m["notes"] = notes
 
 
 def portable_files(status: dict[str, str], base=None) -> dict[str, str]:
@@ -76,6 +99,9 @@ def _recorded_files(result: dict) -> list[str]:
         d = result.get(section)
         if isinstance(d, dict) and isinstance(d.get(key), str):
             out.append(d[key])
+    split_files = (result.get("gt") or {}).get("split_files")
+    if isinstance(split_files, list):
+        out += [f for f in split_files if isinstance(f, str)]
     tf = (result.get("settings") or {}).get("threshold_from")
     if isinstance(tf, dict):
         out += [v for v in tf.values() if isinstance(v, str)]
