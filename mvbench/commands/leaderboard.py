@@ -13,8 +13,8 @@ from mvbench.evaluation.metrics import BOARD_METRICS as METRICS
 @calls("mvbench.leaderboard.publish:leaderboard_render")
 @click.group("leaderboard", invoke_without_command=True)
 @click.option("--dataset", "datasets", multiple=True, default=(), metavar="NAME",
-              help="Only these boards: a dataset (wildtrack, multiviewx, wildtrack+, multiviewx+) or a "
-                   "board id; repeatable. Default: every board.")
+              help="Only these boards: a dataset (wildtrack, multiviewx, wildtrack+, multiviewx+, "
+                   "collection: every collection board) or a board id; repeatable. Default: every board.")
 @click.option("--metric", type=click.Choice(METRICS), default="MODA", show_default=True,
               help="Sort by (and chart) this metric.")
 @click.option("--out", type=click.Path(file_okay=False), default=None,

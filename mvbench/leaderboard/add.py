@@ -6,6 +6,7 @@ from typing import Sequence
 
 from mvbench.datasets.kinds import KINDS, grid_for
 from mvbench.errors import FormatError, OutputExistsError, UsageError
+from mvbench.leaderboard.collection import COLLECTION, collection_frames, is_collection
 from mvbench.leaderboard.command import eval_command
 from mvbench.leaderboard.boards import Board, BoardSet, board_mismatches, load_boards, mask_hashes, normalise_dataset
 from mvbench.leaderboard.folder import DEFAULT_DIR, default_board_dir
@@ -30,7 +31,7 @@ def _verify_self_hash(result: dict, path: Path) -> None:
 
 def _verify_inputs(result: dict, bases: Sequence[Path], path: Path) -> dict[str, str]:
     """Re-hash the prediction and GT files; refuse any that changed or that are not here."""
-    from mvbench.fileio import sha256_file
+    from mvbench.evaluation.collection_run import prediction_sha256
 
     items = [(m["file"], m["sha256"], f"method {m['name']!r}") for m in result["methods"]]
     gt = result.get("gt", {})
@@ -38,7 +39,7 @@ def _verify_inputs(result: dict, bases: Sequence[Path], path: Path) -> dict[str,
         items.append((gt["path"], gt["sha256"], "ground truth"))
     status: dict[str, str] = {}
     for f, sha, what in items:
-        got = sha256_file(need_file(f, f"{what}'s file", bases, path))
+        got = prediction_sha256(need_file(f, f"{what}'s file", bases, path))   # a folder of a collection too
         if got != sha:
             raise FormatError(f"{what}: {f} now hashes to {got[:12]}…, the result records {sha[:12]}…; "
                               "the file changed after it was scored", path, hint="re-run `mvbench eval --json`")
@@ -51,6 +52,8 @@ def _prediction_frames(result: dict, m: dict, bases: Sequence[Path]) -> dict | N
     from mvbench.errors import MvbenchError
 
     s = result["settings"]
+    if is_collection(result):                       # its sequences' frames: {"count", "outside_split"}
+        return collection_frames(result, m, bases)
     kind = normalise_dataset(s.get("dataset"))
     p = locate(m["file"], bases)
     if p is None or kind not in KINDS:              # a kind of the registry: its grid and split
@@ -82,7 +85,7 @@ def _pick_board(boards: BoardSet, board: str | None, result: dict, m: dict, foun
     if len(fits) > 1:
         raise UsageError(f"method {m['name']!r} fits several boards ({', '.join(b.id for b in fits)})", path,
                          hint="choose one with --board")
-    ds = normalise_dataset(result["settings"].get("dataset"))
+    ds = COLLECTION if is_collection(result) else normalise_dataset(result["settings"].get("dataset"))
     near = [b for b in boards.boards if b.dataset == ds] or list(boards.boards)
     why = {b.id: board_mismatches(b, boards, result, m, found, frames) for b in near}
     best = min(near, key=lambda b: len(why[b.id]))

@@ -2,8 +2,9 @@
 
 ``leaderboard/boards.json`` defines each board: dataset, split, the number of test frames, the
 matching radius, the compatibility modes accepted, the mask (by the sha256 of its file) and the
-mask modes accepted. ``leaderboard/published.csv`` holds quoted numbers, one row per
-(board, method). An :class:`Entry` is one row of the rendered leaderboard, quoted or computed.
+mask modes accepted; a collection board (``"dataset": "collection"``) its ``collection`` object
+instead of a frame range and a mask (:mod:`mvbench.leaderboard.collection`).
+``leaderboard/published.csv`` holds quoted numbers, one row per (board, method). An :class:`Entry` is one row of the rendered leaderboard, quoted or computed.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from mvbench.errors import FormatError, UsageError
 from mvbench.fileio import sha256_file
 from mvbench.datasets.kinds import dataset_aliases
 from mvbench.evaluation.metrics import BOARD_METRICS
+from mvbench.leaderboard.collection import CollectionSpec, collection_mismatches, collection_spec, kind_mismatch
 from mvbench.leaderboard.records import MODES, Run, n_frames, read_json
 from mvbench.leaderboard.text import one_line
 
@@ -55,13 +57,25 @@ class Board:
     dataset: str
     split: str
     frames: int
-    frame_range: tuple[int, int]
+    frame_range: tuple[int, int] | None       # None on a collection board (each sequence has its own)
     radius_m: float
     modes: tuple[str, ...]
     mask: str | None
     mask_modes: tuple[str, ...]
     description: str
     gt_sha256: tuple[str, ...] = ()
+    collection: CollectionSpec | None = None   # a board of a collection of sequences (GMVD)
+
+    def data(self) -> dict:
+        """Plain data of the board for the rendering's hash (a one-dataset board's as before
+        collection boards existed, so its renderings keep their bytes)."""
+        from dataclasses import asdict
+        d = dict(self.__dict__)
+        if self.collection is None:
+            del d["collection"]
+        else:
+            d["collection"] = asdict(self.collection)
+        return d
 
 
 @dataclass(frozen=True)
@@ -97,12 +111,13 @@ def load_boards(board_dir: Path) -> BoardSet:
     boards = []
     for i, b in enumerate(raw.get("boards") or []):
         try:
+            coll = collection_spec(b, b.get("id"), path)
             board = Board(id=b["id"], title=b["title"], dataset=b["dataset"], split=b["split"],
-                          frames=int(b["frames"]), frame_range=tuple(b["frame_range"]),
+                          frames=int(b["frames"]), frame_range=None if coll else tuple(b["frame_range"]),
                           radius_m=float(b["radius_m"]), modes=tuple(b["modes"]), mask=b.get("mask"),
                           mask_modes=tuple(b.get("mask_modes") or ()), description=b.get("description", ""),
-                          gt_sha256=tuple(sorted(b.get("gt_sha256") or ())))
-        except (KeyError, TypeError, ValueError) as e:
+                          gt_sha256=tuple(sorted(b.get("gt_sha256") or ())), collection=coll)
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
             raise FormatError(f"board {i}: missing or bad field {e}", path) from None
         if board.mask is not None and board.mask not in masks:
             raise FormatError(f"board {board.id!r} names mask {board.mask!r}, which 'masks' does not define", path)
@@ -140,6 +155,7 @@ class Entry:
     run: Run | None = None
     inputs: str = "images"                # what the method was given (see leaderboard.rows)
     also: tuple[str, ...] = ()            # further run files with identical numbers (other modes)
+    beside: dict | None = None            # a collection board: {"figure", "MODA", "ci"} of the other figure
 
     def value(self, metric: str) -> float | None:
         return self.metrics.get(metric)
@@ -151,6 +167,8 @@ class Entry:
                                            "inputs")}
         if self.also:
             d["also"] = list(self.also)
+        if self.beside is not None:
+            d["beside"] = self.beside
         d["ci"] = {k: list(v) for k, v in sorted(self.ci.items())}
         if self.run is not None:
             d["run"] = {"name": self.run.name, "sha256": self.run.record["sha256"]}
@@ -232,14 +250,21 @@ def _run_metrics(m: dict) -> dict:
     return out
 
 
-def run_entry(run: Run) -> Entry:
-    """The leaderboard row of a verified run."""
+def run_entry(run: Run, board: Board | None = None) -> Entry:
+    """The leaderboard row of a verified run (on a collection ``board``: its ranking figure, and
+    the MODA of the other figure beside it)."""
     m, rec, s = run.method, run.record, run.settings
     ci = {k: (float(v[0]), float(v[1])) for k, v in (m.get("ci") or {}).items()
           if k in BOARD_METRICS and None not in v}
+    metrics, beside = _run_metrics(m), None
+    if board is not None and board.collection is not None:
+        from mvbench.leaderboard.collection import figures
+        metrics, ci, beside = figures(m, board.collection.rank)
+        if board.collection.rank == "pooled":
+            metrics = _run_metrics(m)
     frames = n_frames(m)
     return Entry(board=run.board, method=rec["method"]["name"], provenance="computed",
-                 metrics=_run_metrics(m), mode=s["compat"],
+                 metrics=metrics, mode=s["compat"], beside=beside,
                  mask=mask_label(s), citation=rec["method"].get("citation", ""), cite_key="",
                  source=f"runs/{run.name}.json", note=rec["method"].get("note", ""), ci=ci,
                  counts={k: int(m["counts"][k]) for k in ("TP", "FP", "FN", "N_gt", "N_pred")},
@@ -342,6 +367,11 @@ def board_mismatches(board: Board, boards: BoardSet, result: dict, method: dict,
     needed in pyeval/matlab modes, which score the predicted frames rather than a named split.
     """
     s = result["settings"]
+    other_kind = kind_mismatch(board, result)
+    if other_kind:
+        return [other_kind]
+    if board.collection is not None:
+        return collection_mismatches(board, result, method, frames_seen)
     why = []
     ds = normalise_dataset(s.get("dataset")) or normalise_dataset(result.get("gt", {}).get("dataset"))
     if ds != board.dataset:

@@ -44,7 +44,7 @@ def collect(board_dir: str | Path = DEFAULT_DIR) -> tuple[BoardSet, list[Entry]]
     entries = load_published(d, boards)
     runs = load_runs(d / "runs")
     _runs_on_boards(boards, runs)
-    entries += [run_entry(r) for r in runs]
+    entries += [run_entry(r, boards.get(r.board)) for r in runs]
     return boards, entries
 
 

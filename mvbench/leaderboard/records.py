@@ -172,6 +172,9 @@ def validate_result(result: Any, path: Path) -> None:
             raise FormatError(f"method {name!r}: counts do not add up (TP+FP must equal N_pred and "
                               f"TP+FN must equal N_gt; found {cnt})", path)
         check_metrics(name, met, cnt, compat, path)
+        if result["settings"].get("collection") is True:
+            from mvbench.leaderboard.collection import validate_collection
+            validate_collection(result, p, path)
         ci = get_field(result, f"{p}.ci", path, (dict,), optional=True)
         for k, v in (ci or {}).items():
             if k not in METRICS or v == [None, None]:
@@ -258,7 +261,8 @@ def _check_wrapper(rec: dict, path: Path) -> None:
         raise FormatError("field 'verified.mask_sha256' should be a list of sha256 strings", path)
     frames = verified.get("frames")
     if frames is not None:
-        for k in ("first", "last", "count"):
+        for k in (("count", "outside_split") if isinstance(frames, dict) and "outside_split" in frames
+                  else ("first", "last", "count")):             # a collection run: its sequences' frames
             get_field(rec, f"verified.frames.{k}", path, (int,))
 
 

@@ -70,7 +70,8 @@ def _split_arg(result: dict) -> str | None:
         if t.startswith("--split="):
             return t.split("=", 1)[1]
     s = result["settings"]
-    return s.get("split") if s.get("compat") == "strict" and s.get("split") in SPLITS else None
+    scored_split = s.get("compat") == "strict" or s.get("collection") is True    # a collection's split, any mode
+    return s.get("split") if scored_split and s.get("split") in SPLITS else None
 
 
 def _format_suffix(m: dict, fmt: str) -> str:
@@ -186,7 +187,7 @@ def _differences(recorded: Any, fresh: Any, dotted: str) -> list[tuple[str, Any,
 #: compared by :mod:`mvbench.leaderboard.command`), the result's own hash, and paths (where the
 #: files are, recorded as ``$MVBENCH_DATA/...``; their content is compared by sha256)
 NOT_COMPARED = {"": ("command", "sha256"), "settings": ("root", "mask", "threshold_from"),
-                "gt": ("root", "path"), "method": ("file",)}
+                "gt": ("root", "path", "collection", "split_files"), "method": ("file",)}
 
 
 def compare(result: dict, fresh: dict, path: Path, not_compared: dict = NOT_COMPARED) -> None:

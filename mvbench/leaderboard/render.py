@@ -31,7 +31,7 @@ def metric_title(name: str) -> str:
 def data_hash(boards: BoardSet, entries: list[Entry], metric: str, selected: list[str]) -> str:
     """sha256 of everything a rendering depends on (boards, entries, metric, selection, layout)."""
     return sha256_json({"render_version": RENDER_VERSION, "metric": metric, "selected": selected,
-                        "boards": [b.__dict__ for b in boards.boards],
+                        "boards": [b.data() for b in boards.boards],
                         "entries": [e.as_dict() for e in entries]})
 
 
@@ -85,6 +85,9 @@ def _ci_level(e: Entry) -> str:
 
 
 def _board_line(b: Board) -> str:
+    if b.collection is not None:
+        from mvbench.leaderboard.collection import board_line
+        return board_line(b)
     mask = f"mask `{b.mask}` (mask modes {', '.join(b.mask_modes)})" if b.mask else "no mask"
     return (f"Split `{b.split}`: frames {b.frame_range[0]}..{b.frame_range[1]} ({b.frames} frames); "
             f"match radius {b.radius_m:g} m; {mask}; modes accepted: {', '.join(b.modes)}.")
@@ -144,10 +147,10 @@ def render_markdown(boards: BoardSet, entries: list[Entry], metric: str, selecte
             continue
         main, oracle = split_sections(es)
         notes: list[str] = []
-        L += _markdown_table(main, refs, metric, link_root, notes)
+        L += _markdown_table(main, refs, metric, link_root, notes, b)
         if oracle:
             L += [f"### {oracle_title(b.title)}", "", ORACLE_TEXT, ""]
-            L += _markdown_table(oracle, refs, metric, link_root, notes)
+            L += _markdown_table(oracle, refs, metric, link_root, notes, b)
         for i, n in enumerate(notes, 1):
             L.append(f"<sup>{i}</sup> {n}  ")
         if notes:
@@ -166,16 +169,30 @@ def _sources_md(e: Entry, link_root: str) -> str:
     return " · ".join(f"[{s}]({link_root}{s})" for s in (e.source,) + e.also)
 
 
-def _markdown_table(es: list[Entry], refs, metric: str, link_root: str, notes: list[str]) -> list[str]:
+def _beside(b: Board | None) -> list[str]:
+    """The title of a collection board's extra column (the other figure's MODA), else none."""
+    if b is None or b.collection is None:
+        return []
+    from mvbench.leaderboard.collection import beside_title
+    return [beside_title(b)]
+
+
+def _beside_text(e: Entry) -> str:
+    v, ci = (e.beside or {}).get("MODA"), (e.beside or {}).get("ci")
+    return f"{fmt(v)} ({ci[0]:.1f}–{ci[1]:.1f})" if v is not None and ci else fmt(v)
+
+
+def _markdown_table(es: list[Entry], refs, metric: str, link_root: str, notes: list[str],
+                    board: Board | None = None) -> list[str]:
     """One ranked table (rank 1 = best ``metric``); footnote texts are appended to ``notes``."""
-    titles = [metric_title(m) for m in BOARD_METRICS]
+    titles = [metric_title(m) for m in BOARD_METRICS] + _beside(board)
     L = ["| # | method | " + " | ".join(titles) + " | provenance | mode | threshold | inputs | source |",
          "|--:|---|" + "--:|" * len(titles) + "---|---|---|---|---|"]
     rank = 0
     for e in es:
         has = e.value(metric) is not None
         rank += has
-        cells = [fmt_ci(e, m) for m in BOARD_METRICS]
+        cells = [fmt_ci(e, m) for m in BOARD_METRICS] + [_beside_text(e) for _ in _beside(board)]
         n = _ref_no(refs, e)
         if e.provenance == "quoted":
             src = "Table 1" + (f" [{n}]" if n else "")
@@ -206,12 +223,18 @@ def _markdown_runs(runs: list[Entry], link_root: str) -> list[str]:
                  + (f"{_ci_level(e)} CI from {s.get('bootstrap', '?')} bootstrap resamples (seed "
                     f"{s.get('seed', '?')}); " if e.ci else "no CI; ")
                  + f"predictions {code(_basename(m['file']))} sha256 {short_hash(m['sha256'])}, GT sha256 "
-                 f"{short_hash(r.result['gt']['sha256'])}; mvbench {md(r.result['mvbench_version'])}.  ")
+                 f"{short_hash(r.result['gt']['sha256'])}; mvbench {md(r.result['mvbench_version'])}"
+                 + (f"; {md(_sequences(e))}" if e.beside is not None else "") + ".  ")
         L.append(f"  {code(_command(r))}" + ("  " if m.get("notes") else ""))
         for n in m.get("notes") or []:
             L.append(f"  eval note: {md(n)}" + ("  " if n is not m["notes"][-1] else ""))
     L.append("")
     return L
+
+
+def _sequences(e: Entry) -> str:
+    from mvbench.leaderboard.collection import run_details
+    return run_details(e)
 
 
 def protocol(e: Entry) -> str:
@@ -317,6 +340,12 @@ def _num_cell(e: Entry, metric: str) -> str:
     return f'<td class="num" data-v="{v:.6f}">{v:.1f}{extra}</td>'
 
 
+def _beside_cell(e: Entry) -> str:
+    b = e.beside or {}
+    return _num_cell(Entry(e.board, e.method, e.provenance, {"MODA": b.get("MODA")}, e.mode, e.mask,
+                           ci={"MODA": tuple(b["ci"])} if b.get("ci") else {}), "MODA")
+
+
 def _bar_cell(e: Entry, metric: str) -> str:
     v = e.value(metric)
     if v is None:
@@ -340,11 +369,13 @@ def _html_source(e: Entry, refs, link_root: str) -> str:
     return "<br>".join(f'<a class="run" href="{_e(link_root + s)}" title="{_e(s)}">{_e(t)}</a>' for s, t in runs) + ref
 
 
-def _html_table(bid: str, table_id: str, es: list[Entry], refs, metric: str, link_root: str) -> list[str]:
-    """One sortable, ranked table of a board's rows."""
+def _html_table(bid: str, table_id: str, es: list[Entry], refs, metric: str, link_root: str,
+                board: Board | None = None) -> list[str]:
+    """One sortable, ranked table of a board's rows (a collection board's: the other figure's MODA too)."""
     P = [f'<table class="lb" id="{_e(table_id)}">', "<thead><tr>",
          '<th data-key="rank" data-type="num">#</th>', '<th data-key="method" data-type="text">method</th>']
     P += [f'<th data-key="{m}" data-type="num">{_e(metric_title(m))}</th>' for m in BOARD_METRICS]
+    P += [f'<th data-key="beside-MODA" data-type="num">{_e(t)}</th>' for t in _beside(board)]
     P += [f'<th data-key="bar" data-type="num">{_e(metric_title(metric))} bar</th>',
           '<th data-key="provenance" data-type="text">provenance</th>',
           '<th data-key="mode" data-type="text">mode</th>', '<th data-key="threshold" data-type="text">threshold</th>',
@@ -358,7 +389,8 @@ def _html_table(bid: str, table_id: str, es: list[Entry], refs, metric: str, lin
         P.append(f'<tr class="{e.provenance}" data-board="{_e(bid)}">'
                  + (f'<td class="num" data-v="{rank}">{rank}</td>' if has else '<td class="num" data-v="">–</td>')
                  + f'<td data-v="{_e(e.method.lower())}">{_e(e.method)}{note}</td>'
-                 + "".join(_num_cell(e, m) for m in BOARD_METRICS) + _bar_cell(e, metric)
+                 + "".join(_num_cell(e, m) for m in BOARD_METRICS)
+                 + "".join(_beside_cell(e) for _ in _beside(board)) + _bar_cell(e, metric)
                  + f'<td><span class="tag {e.provenance}">{e.provenance}</span></td>'
                  + f'<td class="mode">{_e(e.mode)}</td><td>{_e(protocol(e))}</td><td>{_e(e.inputs)}</td>'
                  + f'<td>{_html_source(e, refs, link_root)}</td></tr>')
@@ -397,33 +429,38 @@ def render_html(boards: BoardSet, entries: list[Entry], metric: str, selected: l
             P.append("<p>No entries yet.</p>")
             continue
         main, oracle = split_sections(es)
-        P += _html_table(bid, f"table-{bid}", main, refs, metric, link_root)
+        P += _html_table(bid, f"table-{bid}", main, refs, metric, link_root, b)
         if oracle:
             P += [f'<h3 id="{_e(bid)}-gt-inputs">{_e(oracle_title(b.title))}</h3>',
                   f'<p class="board">{_e(ORACLE_TEXT)}</p>']
-            P += _html_table(bid, f"table-{bid}-gt-inputs", oracle, refs, metric, link_root)
+            P += _html_table(bid, f"table-{bid}-gt-inputs", oracle, refs, metric, link_root, b)
         runs = sort_entries([e for e in entries if e.board == bid and e.run is not None], metric)
         if runs:
             P.append(f'<details class="runs"><summary>{len(runs)} computed run(s): commands, counts, hashes</summary><ul>')
-            for e in runs:
-                r, m, st = e.run, e.run.method, e.run.settings
-                c = e.counts
-                ci = (f"{_e(_ci_level(e))} CI from {_e(st.get('bootstrap', '?'))} bootstrap resamples (seed "
-                      f"{_e(st.get('seed', '?'))})" if e.ci else "no CI")
-                notes = "".join(f"<br><small class=\"note\">eval note: {_e(n)}</small>" for n in m.get("notes") or [])
-                P.append(f'<li><a href="{_e(link_root + e.source)}"><code>{_e(e.source)}</code></a>: {_e(e.method)}, '
-                         f"mode {_e(e.mode)}, mask {_e(e.mask or 'none')}"
-                         + (f" ({_e(st.get('mask_mode'))})" if e.mask else "")
-                         + f"; {e.frames} frames; TP {c['TP']}, FP {c['FP']}, FN {c['FN']}, N_gt {c['N_gt']}; {ci}; "
-                         f"predictions {_e(_basename(m['file']))} sha256 <code>{_e(short_hash(m['sha256']))}</code>, GT sha256 "
-                         f"<code>{_e(short_hash(r.result['gt']['sha256']))}</code>; mvbench {_e(r.result['mvbench_version'])}"
-                         f"<br><code>{_e(_command(r))}</code>{notes}</li>")
+            P += [_html_run(e, link_root) for e in runs]
             P.append("</ul></details>")
     if refs:
         P += ["<h2>References</h2>", '<ol class="refs">']
         P += [f'<li id="ref-{i}">{_e(c)}</li>' for i, c in enumerate(refs.values(), 1)]
         P.append("</ol>")
     return "\n".join(P + ([extra] if extra else []) + _html_footer(h, shown))
+
+
+def _html_run(e: Entry, link_root: str) -> str:
+    """One computed run under a board's table: counts, CI, hashes, command and notes."""
+    r, m, st = e.run, e.run.method, e.run.settings
+    c = e.counts
+    ci = (f"{_e(_ci_level(e))} CI from {_e(st.get('bootstrap', '?'))} bootstrap resamples (seed "
+          f"{_e(st.get('seed', '?'))})" if e.ci else "no CI")
+    notes = "".join(f"<br><small class=\"note\">eval note: {_e(n)}</small>" for n in m.get("notes") or [])
+    return (f'<li><a href="{_e(link_root + e.source)}"><code>{_e(e.source)}</code></a>: {_e(e.method)}, '
+            f"mode {_e(e.mode)}, mask {_e(e.mask or 'none')}"
+            + (f" ({_e(st.get('mask_mode'))})" if e.mask else "")
+            + f"; {e.frames} frames; TP {c['TP']}, FP {c['FP']}, FN {c['FN']}, N_gt {c['N_gt']}; {ci}; "
+            f"predictions {_e(_basename(m['file']))} sha256 <code>{_e(short_hash(m['sha256']))}</code>, GT sha256 "
+            f"<code>{_e(short_hash(r.result['gt']['sha256']))}</code>; mvbench {_e(r.result['mvbench_version'])}"
+            + (f"; {_e(_sequences(e))}" if e.beside is not None else "")
+            + f"<br><code>{_e(_command(r))}</code>{notes}</li>")
 
 
 def _html_footer(h: str, shown: list[Entry]) -> list[str]:

@@ -55,7 +55,8 @@ def _r(v):
 def _numbers(e: Entry) -> tuple:
     return (tuple(sorted((k, _r(v)) for k, v in e.metrics.items())),
             tuple(sorted((k, tuple(_r(x) for x in v)) for k, v in e.ci.items())),
-            tuple(sorted((e.counts or {}).items())), e.frames)
+            tuple(sorted((e.counts or {}).items())), e.frames,
+            (_r((e.beside or {}).get("MODA")), tuple(_r(x) for x in (e.beside or {}).get("ci") or ())))
 
 
 def _key(e: Entry) -> tuple | None:

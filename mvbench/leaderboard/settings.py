@@ -87,6 +87,7 @@ DETECTION = {
     "threshold_protocol": (_opt(_text), "fixed, validation or null"),
     "threshold_from": (_named_paths, "{name: validation file} or null"),
     "val_frames": (_val_frames, "a list of frames or null"),
+    "collection": (lambda v: isinstance(v, bool), "true (scored on a collection) or false"),
 }
 
 TRACKING = {
