@@ -61,7 +61,7 @@ OPTIONS = [
     click.option("--force", is_flag=True, default=False, help="Overwrite existing output files."),
     click.option("--quiet", "-q", is_flag=True, default=False, help="No table on stdout."),
     click.option("--per-sequence", "per_sequence", is_flag=True, default=False,
-                  help="With --root COLLECTION: one table row per method and sequence (docs/collections.md; "
+                  help="With --root COLLECTION: one table row per method and sequence (docs/eval.md \"Collections\"; "
                   "with --track docs/tracking.md)."),
     click.option("--track", is_flag=True, default=False, help="PRED are track files (frame,id,x,y; EarlyBird / "
                   "TrackTacular text): MOTA, IDF1, HOTA ... ranked by IDF1 (docs/tracking.md)."),

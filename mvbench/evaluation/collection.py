@@ -196,9 +196,11 @@ def tree_paths(folder: Path, known: set, what: str = "prediction file") -> dict[
 
 
 def tree_sha256(path: Path) -> str:
-    """A file's sha256; a folder's: of its files' relative paths and hashes."""
+    """A file's sha256; a folder's (mirroring a collection): of its files' relative paths and
+    hashes (what the JSON records and the leaderboard re-checks)."""
     from mvbench.fileio import sha256_file
 
+    path = Path(path)
     if not path.is_dir():
         return sha256_file(path)
     h = hashlib.sha256()
