@@ -42,7 +42,20 @@ def _text(s: dict) -> str:
         lines.append(f"  {c['name']:<8} {c['resolution'][0]}x{c['resolution'][1]}  centre "
                      f"({c['centre_m'][0]:.2f}, {c['centre_m'][1]:.2f}) m, height {c['height_m']:.2f} m"
                      + ("  distortion" if c["distortion"] else "") + ("  (released with negative depth sign)" if c["depth_sign"] < 0 else ""))
+    if s.get("subset"):
+        lines += _subset_text(s["subset"])
     return "\n".join(lines)
+
+
+def _subset_text(u: dict) -> list[str]:
+    a, p = u["area"], u["people"]
+    counts = "  ".join(f"{k}: {n}" for k, n in enumerate(p["by_count"]))
+    return [f"subset    cameras {', '.join(map(str, u['numbers']))} ({', '.join(u['cameras'])}) of {u['of']}",
+            f"  area    seen by >= 1: {100 * a['seen_by_1']:.1f} %, >= 2: {100 * a['seen_by_2']:.1f} % "
+            f"(ground points every {a['step_m'] * 100:g} cm)",
+            f"  people  seen by >= 1: {100 * p['seen_by_1']:.1f} %, >= 2: {100 * p['seen_by_2']:.1f} % of {p['total']} "
+            f"(all frames); cameras per person mean {p['mean_cameras']}",
+            f"  people by cameras seeing them  {counts}"]
 
 
 def _collection_text(s: dict) -> str:
@@ -73,11 +86,14 @@ def _collection_text(s: dict) -> str:
 @click.option("--split-file", "split_files", multiple=True, type=click.Path(),
               help="A GMVD split file (rows split, path, train_ratio, sample_require; paths relative to ROOT); "
                    "repeatable. Default for a collection: ROOT/train_datapath.csv and ROOT/test_datapath.csv.")
+@click.option("--cameras", default=None, metavar="LIST",
+              help="Describe what these cameras see (1-based numbers in the order listed, or names, e.g. 1,3,5,7): "
+                   "the area and the annotated people seen by >= 1 and >= 2 of them.")
 @click.option("--json", "as_json", is_flag=True, default=False, help="Print JSON instead of text.")
-def info_cmd(root, kind, split_files, as_json):
+def info_cmd(root, kind, split_files, cameras, as_json):
     """Describe a dataset folder (kind, cameras, grid and area in metres, frames, splits, people) or a
     GMVD collection (scenes, configs, sequences, cameras, frames per split)."""
-    s = info(root=root, kind=kind, split_files=list(split_files) or None)
+    s = info(root=root, kind=kind, split_files=list(split_files) or None, cameras=cameras)
     click.echo(json.dumps(s, indent=2) if as_json else (_collection_text(s) if s.get("collection") else _text(s)))
 
 

@@ -19,11 +19,20 @@ class FrameAnnotations:
     pids: np.ndarray
     boxes: np.ndarray
     sha256: str = ""            # of the file's bytes (read_frame), for the dataset's one annotations hash
+    #: a camera subset's frame (Dataset.with_cameras): who the whole rig sees (the GT stays the rig's)
+    seen: np.ndarray | None = None
 
     @property
     def visible(self) -> np.ndarray:
-        """(n,) True where at least one view has a box (the field's gt.txt rule)."""
+        """(n,) True where at least one view has a box (the field's gt.txt rule); on a camera
+        subset, a view of the whole rig (the ground truth does not shrink with the cameras)."""
+        if self.seen is not None:
+            return self.seen
         return ~np.all(np.isnan(self.boxes[:, :, 0]), axis=1)
+
+    def with_views(self, views) -> "FrameAnnotations":
+        """The same people with the boxes of ``views`` (0-based) only; ``visible`` unchanged."""
+        return FrameAnnotations(self.ids, self.pids, self.boxes[:, list(views)], self.sha256, self.visible)
 
 
 def load_json(path: Path):

@@ -40,6 +40,10 @@ class Dataset:
         self.config = config
         #: frame -> its annotation file
         self.annotation_files: dict[int, Path] = {}
+        #: a camera subset (:meth:`with_cameras`): the folder's 0-based indices of its views (None: all)
+        self.view_ids: tuple[int, ...] | None = None
+        #: the names of the folder's cameras, all of them (a subset's rig)
+        self.rig_names: list[str] = [c.name for c in cameras]
 
     def __repr__(self) -> str:
         return f"Dataset({str(self.root)!r}, kind={self.kind!r}, views={self.n_views}, frames={len(self.frames)})"
@@ -48,6 +52,35 @@ class Dataset:
     @property
     def n_views(self) -> int:
         return len(self.cameras)
+
+    def with_cameras(self, cameras) -> "Dataset":
+        """The folder seen by a subset of its cameras: ``cameras`` a list spec ('1,3,5,7', names;
+        :func:`mvbench.datasets.cameras.parse_camera_list`) or 0-based indices (a tuple of ints).
+        Views are renumbered 0..k-1 in the order given; the boxes, images and outside people are
+        those views' only; the ground truth stays the rig's (a person counts when any camera of
+        the folder has a box: the field's convention; ``view_counts`` tells who the subset sees)."""
+        import copy
+
+        from mvbench.datasets.cameras import parse_camera_list
+        mine = list(self.view_ids) if self.view_ids is not None else list(range(self.n_views))
+        if isinstance(cameras, tuple) and all(isinstance(i, int) for i in cameras):
+            idx = list(cameras)
+        else:
+            idx = list(parse_camera_list(cameras, [c.name for c in self.cameras]))
+        sub = copy.copy(self)
+        sub.cameras = [self.cameras[i] for i in idx]
+        sub.view_ids = tuple(mine[i] for i in idx)
+        sub._ann = {f: a.with_views(idx) for f, a in self._ann.items()}
+        sub.__dict__.pop("_images", None)
+        sub.__dict__.pop("frames", None)
+        return sub
+
+    @property
+    def camera_record(self) -> dict:
+        """What a run records about its cameras: names, 1-based numbers in the folder, the rig's count."""
+        ids = self.view_ids if self.view_ids is not None else tuple(range(self.n_views))
+        return {"names": [c.name for c in self.cameras], "numbers": [i + 1 for i in ids],
+                "of": len(self.rig_names), "rig": list(self.rig_names)}
 
     @cached_property
     def frames(self) -> list[int]:
@@ -102,11 +135,13 @@ class Dataset:
         out = []
         # Wildtrack+ *_all.json files write centimetres, MultiviewX+ *_outside.json metres
         unit = OUTSIDE_SUFFIXES[outside_suffix_of(path.name)]
-        for p in read_outside(path, self.n_views, unit):
+        ids = self.view_ids if self.view_ids is not None else range(self.n_views)
+        for p in read_outside(path, len(self.rig_names), unit):
             pts = [w for w in p["world_points"] if w is not None]
             out.append(OutsidePerson(p["id"], np.mean(pts, axis=0)[:2],
-                                     tuple(None if b is None else Box(*b) for b in p["boxes"]),
-                                     tuple(p["standing_points"]), tuple(p["world_points"])))
+                                     tuple(None if p["boxes"][v] is None else Box(*p["boxes"][v]) for v in ids),
+                                     tuple(p["standing_points"][v] for v in ids),
+                                     tuple(p["world_points"][v] for v in ids)))
         return out
 
     @cached_property
@@ -158,7 +193,7 @@ class Dataset:
         """view -> {image number -> path}, indexed once."""
         out = {}
         for v in range(self.n_views):
-            d = self.root / "Image_subsets" / f"C{v + 1}"
+            d = self.root / "Image_subsets" / f"C{(self.view_ids[v] if self.view_ids is not None else v) + 1}"
             imgs = {}
             if d.is_dir():
                 for p in d.iterdir():

@@ -40,7 +40,8 @@ def _folders(source, split: str) -> tuple[dict, list[tuple[str | None, int]]]:
     return {None: source}, [(None, f) for f in source.split(split)]
 
 
-def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = True, image_scale: float = 1.0):
+def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = True, image_scale: float = 1.0,
+                  cameras=None):
     """Wrap ``ds`` as a ``torch.utils.data.Dataset`` over the frames of ``split``.
 
     ``ds`` is a Dataset (its frames of ``split``) or a Collection (each sequence's frames of
@@ -51,11 +52,19 @@ def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = 
     Gaussian target on the folder's own grid (its config.json's, where it has one) coarsened by
     ``bev_factor`` (4 → 10 cm on 2.5 cm grids). V and the BEV shape are each folder's own, so the
     items of a collection's sequences may differ in size; ``.bev_grids`` maps each sequence name
-    (None for a Dataset) to its BEV grid.
+    (None for a Dataset) to its BEV grid. ``cameras`` (a Dataset only; '1,3,5,7' or names): only
+    those views, renumbered 0..k-1 in the order given (``images`` and ``boxes`` have k entries;
+    ``positions`` and ``bev`` stay every annotated person); ``.cameras`` records their names.
     """
     from mvbench.extras import require
 
     require("the torch adapter (torch_dataset)", "torch")
+    if cameras is not None:
+        from mvbench.datasets.collection import Collection
+        if isinstance(ds, Collection):
+            raise UsageError("cameras= applies to one dataset folder: a collection's sequences have rigs of their own",
+                             ds.root, hint="wrap one sequence's Dataset, or leave cameras out")
+        ds = ds.with_cameras(cameras)
     folders, items = _folders(ds, split)
     if images and any(d.has_images for d in folders.values()):
         require("the torch adapter's images (torch_dataset(images=True))", "cv2", instead="images=False")
@@ -94,4 +103,5 @@ def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = 
 
     out = _Frames()
     out.bev_grids = bev_grids
+    out.cameras = {name: [c.name for c in d.cameras] for name, d in folders.items()}
     return out
