@@ -49,6 +49,9 @@ _OPTIONS = (
                  help="coverage: use the calibrations of DIR (a dataset folder or its calibrations/)."),
     click.option("--cell", type=float, default=D.cell, show_default=True, help="Mask cell size in metres."),
     click.option("--min-views", type=int, default=D.min_views, show_default=True, help="coverage: cameras that must see a cell."),
+    click.option("--cameras", default=None, metavar="LIST",
+                 help="coverage: only these cameras (1-based numbers in the order mvbench info lists them, or names; "
+                      "recorded in the file)."),
     click.option("--roi", type=click.Path(), default=None, metavar="FILE",
                  help="coverage: per-view image ROI polygons (MVAug/MVFlow SceneSetConfig JSON)."),
     click.option("--roi-key", default=D.roi_key, show_default=True,
@@ -81,7 +84,7 @@ _OPTIONS = (
 @calls("mvbench.masks.run:mask", cli_only=())
 @click.command("mask")
 @options(*_OPTIONS)
-def mask_cmd(root, methods, kind, intrinsics, calib_from, cell, min_views, roi, roi_key, margin, radius, min_count,
+def mask_cmd(root, methods, kind, intrinsics, calib_from, cell, min_views, cameras, roi, roi_key, margin, radius, min_count,
              fill_holes, import_path, import_grid, import_transpose, import_threshold, use_test_labels, compare,
              compare_grid, name, out, dry_run, preview, json_out, force):
     """Generate, import or compare a ground-plane evaluation mask; several methods intersect.
@@ -90,7 +93,7 @@ def mask_cmd(root, methods, kind, intrinsics, calib_from, cell, min_views, roi, 
     statistics only describe it. The file records the method, parameters, the exact command
     and the inputs' SHA-256."""
     res = mask(root=root, methods=methods, kind=kind, intrinsics=intrinsics, calib_from=calib_from, cell=cell,
-               min_views=min_views, roi=roi, roi_key=roi_key, margin=margin, radius=radius, min_count=min_count,
+               min_views=min_views, cameras=cameras, roi=roi, roi_key=roi_key, margin=margin, radius=radius, min_count=min_count,
                fill_holes=fill_holes, import_path=import_path, import_grid=import_grid,
                import_transpose=import_transpose, import_threshold=import_threshold, use_test_labels=use_test_labels,
                compare=compare, compare_grid=compare_grid, name=name, out=out, dry_run=dry_run, preview=preview,

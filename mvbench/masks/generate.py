@@ -150,14 +150,18 @@ def generate_mask(ds, methods, cell: float = DEFAULTS.cell, min_views: int = DEF
                   import_path=None, import_grid=None, import_transpose: bool = False,
                   import_threshold: float = DEFAULTS.import_threshold,
                   use_test_labels: bool = False, compare=None, compare_grid=None, command: str = "",
-                  dataset_name: str | None = None) -> MaskResult:
+                  dataset_name: str | None = None, cameras=None) -> MaskResult:
     """Build a mask on ``ds`` (a loaded Dataset) with ``methods`` (intersection) and report on it.
 
     Test labels are used only for the report, never for the mask, unless ``use_test_labels``.
     With 'import' as the only method the output grid is the imported mask's own grid.
+    ``cameras`` (coverage only; a list spec, :func:`mvbench.datasets.cameras.parse_camera_list`):
+    the coverage of those cameras alone, recorded in the file's coverage parameters.
     """
     from mvbench.masks.maskfile import Mask
     methods = check_methods(methods)
+    if cameras is not None and "coverage" not in methods:
+        raise UsageError("--cameras chooses the cameras of --method coverage", hint="add --method coverage")
     n = check_numbers(ds.grid, margin, radius, min_count, import_threshold)
     margin, radius, min_count, import_threshold = n["margin"], n["radius"], n["min_count"], n["import_threshold"]
     train_xy = ds.ground_truth("train")[["x", "y"]].to_numpy()
@@ -170,7 +174,7 @@ def generate_mask(ds, methods, cell: float = DEFAULTS.cell, min_views: int = DEF
     grid = ext[1] if methods == ["import"] else output_grid(ds.grid, cell)
     opts = dict(min_views=min_views, roi=roi, roi_key=roi_key, margin=margin, radius=radius, min_count=min_count,
                 fill_holes=fill_holes, import_path=import_path, import_transpose=import_transpose,
-                import_threshold=import_threshold, use_test_labels=use_test_labels)
+                import_threshold=import_threshold, use_test_labels=use_test_labels, cameras=cameras)
     parts, params, inputs = _method_parts(ds, methods, grid, ext, opts)
     arr = np.ones((grid.nx, grid.ny), bool)
     for a in parts.values():
@@ -208,10 +212,17 @@ def _method_parts(ds, methods: list[str], grid: GroundGrid, ext, o: dict):
         if m == "coverage":
             roi = o["roi"]
             rois = read_rois(roi, ds.cameras, o["roi_key"]) if roi else None
-            parts[m] = coverage_mask(ds.cameras, grid, o["min_views"], rois)
+            idx = list(range(ds.n_views))
+            if o["cameras"] is not None:
+                from mvbench.datasets.cameras import parse_camera_list
+                idx = list(parse_camera_list(o["cameras"], [c.name for c in ds.cameras]))
+            cams = [ds.cameras[i] for i in idx]
+            parts[m] = coverage_mask(cams, grid, o["min_views"], [rois[i] for i in idx] if rois else None)
             params["coverage"] = {"min_views": o["min_views"], "roi": str(roi) if roi else None,
                                   "roi_key": o["roi_key"] if roi else None,
-                                  "distortion": [c.has_distortion for c in ds.cameras]}
+                                  "distortion": [c.has_distortion for c in cams],
+                                  **({"cameras": [c.name for c in cams], "camera_numbers": [i + 1 for i in idx],
+                                      "of_cameras": ds.n_views} if o["cameras"] is not None else {})}
             inputs["calibrations"] = _calibration_hashes(ds)
             if roi:
                 inputs["roi"] = file_hashes([roi])

@@ -13,12 +13,13 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
          roi_key=D.roi_key, margin=D.margin, radius=D.radius, min_count=D.min_count, fill_holes=D.fill_holes,
          import_path=None, import_grid=None, import_transpose=False, import_threshold=D.import_threshold,
          use_test_labels=False, compare=None, compare_grid=None, name=None, out=None, dry_run=False,
-         preview=True, json_out=None, force=False, command=None):
+         preview=True, json_out=None, force=False, command=None, cameras=None):
     """Generate (or import) a mask, write ``<out>.mask.json`` + ``.npy`` + preview ``.png`` and
     return the MaskResult. ``out`` defaults to ``annotations/<dataset>[-<name>].mask.json``
     under the current folder; ``dry_run`` only reports. ``json_out``: the report as JSON ('-':
     the caller prints it). ``command`` is recorded in the file (the CLI passes the exact command
-    line). Every option is checked here, so a Python caller gets the CLI's errors."""
+    line). ``cameras`` (coverage): only those cameras' coverage ('1,3,5,7' or names), recorded in
+    the file. Every option is checked here, so a Python caller gets the CLI's errors."""
     from mvbench.datasets import load_dataset
     from mvbench.datasets.kinds import get_kind
     from mvbench.fileio import check_outputs, is_stdout, write_json
@@ -32,7 +33,11 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
     dataset = get_kind(ds.kind).base
     if methods != ["import"]:
         output_grid(ds.grid, cell)             # a bad --cell is refused before any file is looked at
-    out, npy, png = _output_paths(out, name, _default_stem(ds, dataset))
+    stem = _default_stem(ds, dataset)
+    if cameras is not None:                      # a subset's mask never takes the rig's default name
+        from mvbench.datasets.cameras import parse_camera_list
+        stem += "-cameras" + "-".join(str(i + 1) for i in parse_camera_list(cameras, [c.name for c in ds.cameras]))
+    out, npy, png = _output_paths(out, name, stem)
     outputs = {} if dry_run else {"--out": out, "--out (its array)": npy, "--out (its preview)": png if preview else None}
     check_outputs({**outputs, "--json": json_out},
                   {"ROOT": root, "--calib-from": calib_from, "--roi": roi, "--import": mask_files(import_path),
@@ -48,7 +53,7 @@ def mask(root, methods=(), kind=None, intrinsics=None, calib_from=None, cell=D.c
                         radius=radius, min_count=min_count, fill_holes=fill_holes, import_path=import_path,
                         import_grid=import_grid, import_transpose=import_transpose,
                         import_threshold=import_threshold, use_test_labels=use_test_labels, compare=compare,
-                        compare_grid=compare_grid, command=command, dataset_name=dataset)
+                        compare_grid=compare_grid, command=command, dataset_name=dataset, cameras=cameras)
     if calib_from is not None:
         res.mask.meta["parameters"]["calib_from"] = str(calib_from)
     res.report["files"] = None
