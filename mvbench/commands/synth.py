@@ -12,6 +12,8 @@ from mvbench.synth.scene import synth
 
 #: the defaults are synth's own (written once, in its signature)
 D = {k: p.default for k, p in inspect.signature(synth).parameters.items()}
+HELP_CAMERAS = ("Render only these cameras of the rig (1-based numbers or names, e.g. 1,3,5,7): the same scene, "
+                "the views renumbered 1..k in the rig's order; the marker records which. Not with --layout gmvd.")
 HELP = {
     "rig": "Camera layout: wildtrack (7 cameras, Wildtrack layout; the default), multiviewx (6 low wide cameras, "
            "MultiviewX layout) or ring:N (N cameras on a ring, MultiviewX layout). Not with --layout gmvd (every "
@@ -45,6 +47,7 @@ HELP = {
 @click.option("--layout", type=click.Choice(["dataset", "gmvd"]), default=D["layout"], show_default=True,
               help=HELP["layout"])
 @click.option("--scenes", default=D["scenes"], type=int, help="Scenes of a --layout gmvd collection (2..20; default 3).")
+@click.option("--cameras", default=D["cameras"], metavar="LIST", help=HELP_CAMERAS)
 @click.option("--force", is_flag=True, default=D["force"], help="Replace an earlier synthetic set in OUT.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only the summary line.")
 def synth_cmd(out, quiet, **options):

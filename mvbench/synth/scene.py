@@ -86,6 +86,8 @@ class SynthArgs:
     min_visible: int
     #: where people walk (None: uniformly, the walk model of sets written before --density)
     density: Density | None = None
+    #: ``--cameras``: the whole rig's 0-based indices of the views written (None: every camera)
+    view_ids: tuple[int, ...] | None = None
 
 
 def check_args(rig, frames, people, outside, scale, seed, image_format, boxes, min_visible,
@@ -153,7 +155,7 @@ def render_images(root: Path, a: SynthArgs, cams, tracks: Tracks, fnums, progres
             t0 = time.perf_counter()
             backdrop = render_backdrop(cam, a.rig.env, supersample=2)
             t_bg += time.perf_counter() - t0
-            gain_rng = np.random.default_rng([a.seed, 5, v])
+            gain_rng = np.random.default_rng([a.seed, 5, a.view_ids[v] if a.view_ids else v])
             gain = tuple(float(g) for g in 1.0 + gain_rng.normal(0, 0.012, 3) + gain_rng.normal(0, 0.04))
             jobs = []
             for i, f in enumerate(fnums):
@@ -161,7 +163,8 @@ def render_images(root: Path, a: SynthArgs, cams, tracks: Tracks, fnums, progres
                 vr = render_view(cam, tracks.bodies(i), backdrop)
                 rnd.n_in[i, v], rnd.n_vis[i, v], rnd.cut[i, v] = vr.n_in_image, vr.n_visible, vr.cut
                 rnd.box_full[i, v], rnd.box_vis[i, v] = vr.box_full, vr.box_visible
-                img = finish_image(vr.rgb, np.random.default_rng([a.seed, 6, v, f]), gain=gain)
+                img = finish_image(vr.rgb, np.random.default_rng([a.seed, 6, a.view_ids[v] if a.view_ids else v, f]),
+                                   gain=gain)
                 t_render += time.perf_counter() - t0
                 stem = a.rig.image_stem(f)
                 jobs.append(pool.submit(save, root / "Image_subsets" / f"C{v + 1}" / (stem + ext), img, False))
@@ -212,7 +215,7 @@ def write_set(root: Path, a: SynthArgs, cams, tracks: Tracks, args: dict, progre
 def synth(out, rig: str | None = None, frames: int = 40, people: int = 20, outside: int = 10,
           scale: float = 0.25, seed: int = 0, image_format: str | None = None, boxes: str = "full",
           min_visible: int = 1, density: str | None = None, layout: str = "dataset", scenes: int | None = None,
-          force: bool = False, progress=None, tracks: Tracks | None = None):
+          force: bool = False, progress=None, tracks: Tracks | None = None, cameras=None):
     """Write a synthetic dataset to ``out`` (see the module docstring and docs/synth.md).
 
     ``rig``: 'wildtrack' (None), 'multiviewx' or 'ring:N'.
@@ -231,10 +234,15 @@ def synth(out, rig: str | None = None, frames: int = 40, people: int = 20, outsi
     collection of ``scenes`` scenes, each with its own rigs: :mod:`mvbench.synth.collection`,
     which returns its own result; ``rig``, ``density`` and ``tracks`` do not apply to it).
     The set appears in ``out`` only when complete (mvbench.synth.output); missing parent folders
-    of ``out`` are created.
+    of ``out`` are created. ``cameras`` ('1,3,5,7' or names of the rig): only those views of the
+    same scene and people are rendered and written, renumbered 1..k in the rig's order (their
+    names kept); the marker's ``args.cameras`` records which cameras of the rig they are.
     """
     t_start = time.perf_counter()
     require("mvbench synth", "cv2")
+    if cameras is not None and layout == "gmvd":
+        raise UsageError("--cameras applies to one rig (--layout dataset): a collection's rigs are its own",
+                         hint="leave --cameras out with --layout gmvd")
     if layout == "gmvd":
         from mvbench.synth.collection import synth_collection
         return synth_collection(out, scenes, frames, people, outside, scale, seed, image_format, boxes, min_visible,
@@ -250,18 +258,36 @@ def synth(out, rig: str | None = None, frames: int = 40, people: int = 20, outsi
     except OSError as e:
         raise UsageError(f"cannot use this folder: {e.strerror or e}", e.filename or out) from None
     cams = a.rig.cameras(a.scale)
+    sub = _camera_subset(a, cams, cameras)
     custom = tracks is not None
     if not custom and a.density is not None and a.density.uses_test_labels:
         print(f"mvbench: warning: --density {density}: made from a TEST split's labels (use_test_labels in its "
               "file, recorded in this set's marker); a set made with it must not train or tune a method that is "
               "scored on that test split", file=sys.stderr)
     if not custom:
-        tracks = simulate(a, cams)
+        tracks = simulate(a, cams)        # the whole rig's scene: a subset sees the same people
     seconds = {"simulate": time.perf_counter() - t_start}
     done = {}
-    write_whole(target, out, lambda work: done.update(write_set(work, a, cams, tracks, marker_args(a, custom),
-                                                                progress)))
+    args = marker_args(a, custom)
+    if sub is not None:
+        a, cams, args["cameras"] = sub
+    write_whole(target, out, lambda work: done.update(write_set(work, a, cams, tracks, args, progress)))
     seconds.update(done["seconds"])
     seconds["total"] = time.perf_counter() - t_start
     return SynthResult(Path(out), a.rig, done["frames"], len(cams) * a.frames, done["n_boxes"],
                        done["n_outside_boxes"], seconds)
+
+
+def _camera_subset(a: SynthArgs, cams, cameras):
+    """(args on the rig of those cameras, their cameras, the marker's record) for ``cameras``
+    (None: None); views in the rig's order, so that the folder's camera order is theirs."""
+    if cameras is None:
+        return None
+    from dataclasses import replace
+
+    from mvbench.datasets.cameras import parse_camera_list
+    names = [s.name for s in a.rig.specs]
+    idx = tuple(sorted(parse_camera_list(cameras, names)))
+    rig = replace(a.rig, specs=tuple(a.rig.specs[i] for i in idx))
+    record = {"numbers": [i + 1 for i in idx], "names": [names[i] for i in idx], "of": len(names), "rig": names}
+    return replace(a, rig=rig, view_ids=idx), [cams[i] for i in idx], record
