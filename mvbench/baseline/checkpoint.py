@@ -127,16 +127,19 @@ OTHER_RIG_HINT = "a model trained on one folder predicts on that rig; train on a
 
 def check_rig(ckpt: dict, ds, hint: str | None = None) -> None:
     """UsageError unless ``ds`` has the ground grid and camera count the checkpoint was trained on
-    (a collection's checkpoint is rig-agnostic: any grid and camera count)."""
+    (the rig's count: a camera subset of the rig passes; which subset, mvbench.baseline.cameras);
+    a collection's checkpoint is rig-agnostic: any grid and camera count."""
     from mvbench.errors import UsageError
     if ckpt.get("sequences") is not None:
         return
     if ds.grid.to_dict() != ckpt["grid"]:
         raise UsageError(f"dataset grid {ds.grid.to_dict()['shape']} differs from the checkpoint's "
                          f"{ckpt['grid'].get('shape')}", ds.root, hint=hint)
-    if int(ds.n_views) != int(ckpt["n_views"]):
-        raise UsageError(f"dataset has {ds.n_views} cameras, the checkpoint was trained with "
-                         f"{ckpt['n_views']}", ds.root, hint=hint)
+    rec = ckpt.get("cameras")
+    rig = int(rec["of"]) if isinstance(rec, dict) and "of" in rec else int(ckpt["n_views"])
+    have = len(getattr(ds, "rig_names", ds.cameras))
+    if have != rig:
+        raise UsageError(f"dataset has {have} cameras, the checkpoint was trained on a rig of {rig}", ds.root, hint=hint)
 
 
 def sequences_of(ckpt: dict, path) -> list[dict] | None:

@@ -62,6 +62,8 @@ class Predictor:
         self.model.eval()
         self.threshold = float(ckpt["threshold"])
         self._pipes: dict = {}
+        #: what differs from training (other cameras than the run's), once each
+        self.notes: list[str] = []
 
     @classmethod
     def from_checkpoint(cls, path, device: str | None = None, **overrides) -> "Predictor":
@@ -74,9 +76,14 @@ class Predictor:
         from mvbench.baseline.pipeline import FramePipeline
         pipe = self._pipes.get(id(ds))
         if pipe is None or pipe.ds is not ds:
+            from mvbench.baseline.cameras import SlotRegressor, camera_plan, trained_cameras
             check_rig(self.ckpt, ds, OTHER_RIG_HINT)
+            slots, note = camera_plan(self.ckpt, self.config, ds)
+            if note and note not in self.notes:
+                self.notes.append(note)
+            reg = self.regressor if slots is None else SlotRegressor(self.regressor, slots, len(trained_cameras(self.ckpt)[0]))
             # the classical detector's background model comes from the training frames, as in training
-            pipe = FramePipeline(ds, self.config, self.regressor, detector_frames=self.fit_frames(ds) or None)
+            pipe = FramePipeline(ds, self.config, reg, detector_frames=self.fit_frames(ds) or None)
             if self.pgrid is not None and pipe.pgrid != self.pgrid:
                 raise DataError("the checkpoint's pillar grid does not match its config and ground grid",
                                 self.path)
@@ -143,7 +150,7 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
                      height: str | None = None, standing: str | None = None, jitter: float | None = None,
                      miss: float | None = None, false: float | None = None, boxes: str | None = None,
                      force: bool = False, device: str | None = None, threads: int | None = None,
-                     frames=None, noise: dict | None = None, all_scores: bool = False):
+                     frames=None, noise: dict | None = None, all_scores: bool = False, cameras=None):
     """Detections (DataFrame frame, x, y, score; metres) of ``split`` (or of ``frames``) by the
     checkpoint ``ckpt``; written to ``out`` when given ('.txt' = the field's grid text, '.json' =
     mvbench JSON, '-' = CSV on standard output, else CSV in metres). ``root`` is a dataset folder
@@ -153,7 +160,10 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
     oracle's box noise; None keeps the checkpoint's. ``all_scores``: every heatmap peak with
     probability >= ``decode.ALL_SCORES_FLOOR``, with its score (a '.txt' file gets a 4th column,
     the score), for AP and the threshold protocol of ``mvbench eval`` instead of the peaks above
-    the chosen threshold."""
+    the chosen threshold. ``cameras`` (one folder: '1,3,5,7' or names): the model sees only those
+    views (default: the run's training cameras); other cameras than training's work where the
+    model does not know its cameras by identity (mvbench.baseline.cameras), and
+    ``attrs['notes']`` says what differs."""
     _check_predict_args(ckpt, split, out, threshold, seed, threads, force, root)
     if all_scores and threshold is not None:
         raise UsageError("--all-scores and --threshold exclude each other",
@@ -168,6 +178,7 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
                                  if v is not None}}
     pred = Predictor.from_checkpoint(ckpt, dev, standing=standing, height=height, sample_rate=sample_rate,
                                      depth=depth, boxes=boxes, noise=noise or None)
+    jobs = _with_cameras(jobs, pred.ckpt, cameras)
     if all_scores:
         threshold = ALL_SCORES_FLOOR
     t0 = time.perf_counter()
@@ -175,7 +186,8 @@ def baseline_predict(root, ckpt=None, split: str = "test", out=None, threshold: 
     _warn_if_blind(pred, ckpt)                   # once it ran: an error stays the only line
     df.attrs.update({"seconds": time.perf_counter() - t0, "frames": sum(len(j[2]) for j in jobs),
                      "threshold": pred.threshold if threshold is None else threshold, "all_scores": bool(all_scores),
-                     "trained_on_these_frames": overlap})
+                     "trained_on_these_frames": overlap, "notes": list(pred.notes),
+                     "cameras": jobs[0][1].camera_record if jobs[0][0] is None else None})
     if out is not None:
         if jobs[0][0] is None:
             write_predictions(df, out, force=force, grid=jobs[0][1].grid, text_score=bool(all_scores))
@@ -205,6 +217,18 @@ def _jobs(root, split: str, frames, out) -> list[tuple]:
     if not jobs:
         raise UsageError(f"the collection has no {split} frames (no {split} row of its split files gives any)", root)
     return jobs
+
+
+def _with_cameras(jobs, ckpt: dict, cameras) -> list[tuple]:
+    """The jobs' folder seen by ``cameras`` (default: the run's training cameras)."""
+    from mvbench.baseline.cameras import default_cameras
+    if jobs[0][0] is not None:
+        if cameras is not None:
+            raise UsageError("--cameras applies to one dataset folder: a collection's sequences have rigs of their own",
+                             hint="predict one sequence folder, or leave --cameras out")
+        return jobs
+    _, ds, fr = jobs[0]
+    return [(None, default_cameras(ckpt, ds) if cameras is None else ds.with_cameras(cameras), fr)]
 
 
 def _predict_jobs(pred: Predictor, jobs, seed: int, threshold) -> tuple["pd.DataFrame", int]:

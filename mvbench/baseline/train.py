@@ -223,7 +223,7 @@ def _write_run_config(out: Path, tr: _Trainer, seed: int) -> None:
            "standing_report": tr.regressor.report if tr.regressor else None}
     if d.collection is None:
         p = d.parts[0]
-        doc.update(kind=p.ds.kind, fit_frames=_span(p.fit), val_frames=_span(p.val))
+        doc.update(kind=p.ds.kind, cameras=p.ds.camera_record, fit_frames=_span(p.fit), val_frames=_span(p.val))
     else:
         doc.update(kind=None, collection=str(d.collection), sequences=[
             {**{k: v for k, v in p.record().items() if k not in ("fit", "val")},
@@ -285,7 +285,7 @@ def _rig_record(tr: _Trainer) -> dict:
     if d.collection is None:
         p = d.parts[0]
         return {"pillar_grid": tr.pipes[0].pgrid.to_dict(), "grid": p.ds.grid.to_dict(), "kind": p.ds.kind,
-                "n_views": p.ds.n_views, "fit_frames": p.fit, "val_frames": p.val, "dataset": str(p.ds.root)}
+                "n_views": p.ds.n_views, "cameras": p.ds.camera_record, "fit_frames": p.fit, "val_frames": p.val, "dataset": str(p.ds.root)}
     return {"pillar_grid": None, "grid": None, "kind": None, "n_views": None,
             "sequences": [p.record() for p in d.parts], "dataset": str(d.root)}
 
@@ -323,12 +323,14 @@ def baseline_train(root, out=None, config: str | None = None, epochs: int | None
                    miss: float | None = None, false: float | None = None, boxes: str | None = None,
                    coverage: bool | None = None, lr: float | None = None, max_frames: int | None = None,
                    resume: bool = False, force: bool = False, device: str | None = None,
-                   threads: int | None = None, quiet: bool = False, **overrides) -> Path:
+                   threads: int | None = None, quiet: bool = False, cameras=None, **overrides) -> Path:
     """Train the baseline on ``root``'s train split (a dataset folder) or train sequences (a GMVD
     collection: each sequence on its own grid and cameras) into the run folder ``out``; returns
     ``out/model.pt``. ``config``: a name of :data:`CONFIGS` (default 'cpu'; with ``resume``
     the run's own); the other options override its fields (None: the config's); ``overrides``:
-    any other config field (e.g. ``batch=4``)."""
+    any other config field (e.g. ``batch=4``). ``cameras`` (one folder: '2,4,5,6' or names): the
+    network sees only those views (the ground truth stays every annotated person); the run config
+    and checkpoint record them."""
     require("mvbench baseline train", "torch")
     check_run_numbers(epochs, seed, max_frames, threads, lr)
     noise = {k: v for k, v in (("jitter", jitter), ("miss", miss), ("false", false)) if v is not None}
@@ -339,10 +341,13 @@ def baseline_train(root, out=None, config: str | None = None, epochs: int | None
     from mvbench.baseline.model import select_device
     world, rank = _dist_info()
     dev = select_device(device, threads, distributed=world > 1)
-    source = open_source(root)
+    from mvbench.baseline.cameras import train_source
+    source = train_source(open_source(root), cameras)
     if cfg is not None:
         check_source(source, cfg)
     out, state = _open_run(out, resume, force, rank)
+    if state is not None:
+        source = train_source(open_source(root), cameras, state)
     if state is not None:
         cfg = _resume_config(state, config, epochs, given)
     data = load_train_data(source, cfg["val_fraction"], max_frames, state, out / "last.pt")

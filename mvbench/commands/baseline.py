@@ -56,6 +56,9 @@ def baseline_cmd():
 @ablation_options
 @click.option("--coverage", is_flag=True, default=None,
               help="mvbench extension: give the network the per-cell fraction of cameras that see it.")
+@click.option("--cameras", default=None, metavar="LIST",
+              help="Train with these cameras only (1-based numbers in the order mvbench info lists them, or names, "
+                   "e.g. 2,4,5,6; recorded in the run). Default: every camera.")
 @click.option("--lr", type=float, default=None, help="Adam learning rate (default: the config's).")
 @click.option("--max-frames", type=int, default=None, help="Train on this many evenly spaced frames (quick runs).")
 @click.option("--resume", is_flag=True, default=False, help="Continue from RUN/last.pt.")
@@ -85,6 +88,9 @@ def train_cmd(**options):
                    "else CSV in metres.")
 @click.option("--threshold", type=float, default=None, help="Heatmap threshold (default: chosen on validation).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the oracle's box noise and sampling.")
+@click.option("--cameras", default=None, metavar="LIST",
+              help="Predict with these cameras only (numbers or names; default: the run's training cameras). Other "
+                   "cameras than training's work unless the model knows its cameras by identity (a warning says what differs).")
 @ablation_options
 @click.option("--force", is_flag=True, default=False, help="Overwrite OUT.")
 @click.option("--device", default=None, help="torch device (default: cpu).")
@@ -100,7 +106,44 @@ def predict_cmd(**options):
     from mvbench.fileio import is_stdout
     df = baseline_predict(**options)
     a, out = df.attrs, options["out"]
+    for note in a.get("notes") or ():
+        click.echo(f"warning: {note}", err=True)
     if a.get("trained_on_these_frames"):
         click.echo(f"warning: {a['trained_on_these_frames']} of these frames were used for training", err=True)
     click.echo(f"{len(df)} detections in {a['frames']} frames ({a['frames'] / max(a['seconds'], 1e-9):.1f} frames/s, "
                f"{'score floor' if a.get('all_scores') else 'threshold'} {a['threshold']:.2f}) -> {out}", err=is_stdout(out))
+
+
+@calls("mvbench.baseline.protocol:baseline_protocol")
+@baseline_cmd.command("protocol")
+@click.argument("root", type=click.Path(file_okay=False))
+@click.option("--ckpt", required=True, type=click.Path(dir_okay=False), help="RUN/model.pt from `baseline train`.")
+@click.option("--out", required=True, type=click.Path(file_okay=False),
+              help="Folder for protocol.csv, protocol.json, protocol.png and predictions/.")
+@click.option("--subset", "subsets", multiple=True, metavar="LIST",
+              help="Another camera subset to test (numbers or names, e.g. 2,4,6); repeatable.")
+@click.option("--split", default="test", show_default=True, type=click.Choice(["test", "all"]))
+@click.option("--threshold", type=float, default=None, help="Heatmap threshold (default: the checkpoint's).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the oracle's box noise and sampling.")
+@click.option("--force", is_flag=True, default=False, help="Overwrite the protocol's files in OUT.")
+@click.option("--device", default=None, help="torch device (default: cpu).")
+@click.option("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine).")
+@click.option("--quiet", is_flag=True, default=False, help="No per-subset lines on stderr.")
+def protocol_cmd(**options):
+    """GMVD's varying-camera protocol: predict ROOT's test split with the first k cameras (k = 1..N)
+    and GMVD's fixed subsets, each scored against every annotated person (the field's convention)
+    and with --gt-visible-in 1 (people no test camera sees ignored). docs/protocols.md."""
+    from mvbench.baseline.protocol import baseline_protocol
+    doc = baseline_protocol(**options)
+    if doc["notes"]:   # one line: every subset but the training cameras' differs from training the same way
+        more = f" (and {len(doc['notes']) - 1} more subsets)" if len(doc["notes"]) > 1 else ""
+        click.echo(f"note: {doc['notes'][0]}{more}", err=True)
+    for s in doc["skipped"]:
+        click.echo(f"skipped cameras {s['subset']}: {s['reason']}", err=True)
+    click.echo(f"{'cameras':<16} {'MODA all':>9} {'MODA seen':>10} {'ignored':>8}")
+    rows = {(r["subset"], r["gt"]): r for r in doc["rows"]}
+    for sub in dict.fromkeys(r["subset"] for r in doc["rows"]):
+        a, s = rows[(sub, "all")], rows[(sub, "seen")]
+        fmt = lambda v: "n/a" if v is None else f"{v:.1f}"  # noqa: E731
+        click.echo(f"{sub:<16} {fmt(a['MODA']):>9} {fmt(s['MODA']):>10} {s['n_ignored']:>8}")
+    click.echo(f"wrote {options['out']}/protocol.csv, protocol.json, protocol.png")
