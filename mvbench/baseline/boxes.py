@@ -66,12 +66,15 @@ class DetectionsFile:
     """Boxes from a per-view 2D detection file (CSV / JSON / COCO, see mvbench.views.detections2d),
     keeping those with score >= ``min_score``. truth_xy is unknown (NaN)."""
 
-    def __init__(self, path, n_views: int, min_score: float = 0.3):
+    def __init__(self, path, n_views: int, min_score: float = 0.3, view_ids=None):
         from mvbench.fileio import check_readable
         from mvbench.views.detections2d import read_detections2d
         self.path = check_readable(path, "2D detections file (--boxes)")
         df = read_detections2d(path, n_views=n_views)
         df = df[df["score"] >= min_score]
+        if view_ids is not None:        # a camera subset: the file numbers the rig's views
+            slot = {int(v): i for i, v in enumerate(view_ids)}
+            df = df[df["view"].isin(list(slot))].assign(view=lambda d: d["view"].map(slot).astype(np.int64))
         self._by_frame = {int(f): g for f, g in df.groupby("frame")}
 
     def frame(self, frame: int) -> FrameBoxes:

@@ -42,7 +42,7 @@ def train_source(source, cameras, state=None):
         return source.with_cameras(tuple(t[0])) if t and t[0] != list(range(source.n_views)) else source
     sub = source.with_cameras(cameras)
     if t is not None and list(sub.view_ids) != t[0]:
-        raise UsageError(f"--cameras {cameras}: the run trains with cameras {', '.join(str(i + 1) for i in t[0])}",
+        raise UsageError(f"--cameras {cameras}: the run trains with cameras {','.join(str(i + 1) for i in t[0])}",
                          hint="a resumed run keeps its cameras; drop --cameras")
     return sub
 

@@ -45,7 +45,7 @@ class FramePipeline:
         if src == "classical":
             self._source = BackgroundDetector(ds, detector_frames if detector_frames is not None else ds.frames)
         elif src != "oracle":
-            self._source = DetectionsFile(src, ds.n_views, cfg["min_score"])
+            self._source = DetectionsFile(src, len(ds.rig_names), cfg["min_score"], ds.view_ids)
         if cfg["appearance"] and not ds.has_images:
             raise UsageError("this dataset has no images, so appearance features are impossible", ds.root,
                              hint="pass --no-appearance (geometry only)")
