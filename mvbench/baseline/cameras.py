@@ -23,7 +23,7 @@ def trained_cameras(ckpt: dict) -> tuple[list[int], int] | None:
     if ckpt.get("sequences") is not None:
         return None
     rec = ckpt.get("cameras")
-    if isinstance(rec, dict) and isinstance(rec.get("numbers"), list):
+    if isinstance(rec, dict) and isinstance(rec.get("numbers"), list) and len(rec["numbers"]) == int(ckpt["n_views"]):
         return [int(n) - 1 for n in rec["numbers"]], int(rec.get("of", ckpt["n_views"]))
     return list(range(int(ckpt["n_views"]))), int(ckpt["n_views"])
 
@@ -38,8 +38,8 @@ def train_source(source, cameras, state=None):
                              source.root, hint="train on one sequence folder, or leave --cameras out")
         return source
     t = trained_cameras(state) if state is not None else None
-    if cameras is None:
-        return source.with_cameras(tuple(t[0])) if t and t[0] != list(range(source.n_views)) else source
+    if cameras is None:            # the run's own subset (another rig is refused by the resume's rig check)
+        return source.with_cameras(tuple(t[0])) if t and t[1] == source.n_views and t[0] != list(range(t[1])) else source
     sub = source.with_cameras(cameras)
     if t is not None and list(sub.view_ids) != t[0]:
         raise UsageError(f"--cameras {cameras}: the run trains with cameras {','.join(str(i + 1) for i in t[0])}",

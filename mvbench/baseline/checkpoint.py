@@ -136,7 +136,8 @@ def check_rig(ckpt: dict, ds, hint: str | None = None) -> None:
         raise UsageError(f"dataset grid {ds.grid.to_dict()['shape']} differs from the checkpoint's "
                          f"{ckpt['grid'].get('shape')}", ds.root, hint=hint)
     rec = ckpt.get("cameras")
-    rig = int(rec["of"]) if isinstance(rec, dict) and "of" in rec else int(ckpt["n_views"])
+    subset = isinstance(rec, dict) and "of" in rec and len(rec.get("numbers") or ()) == int(ckpt["n_views"])
+    rig = int(rec["of"]) if subset else int(ckpt["n_views"])
     have = len(getattr(ds, "rig_names", ds.cameras))
     if have != rig:
         raise UsageError(f"dataset has {have} cameras, the checkpoint was trained on a rig of {rig}", ds.root, hint=hint)

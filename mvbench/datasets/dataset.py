@@ -64,9 +64,8 @@ class Dataset:
         from mvbench.datasets.cameras import parse_camera_list
         mine = list(self.view_ids) if self.view_ids is not None else list(range(self.n_views))
         if isinstance(cameras, tuple) and all(isinstance(i, int) for i in cameras):
-            idx = list(cameras)
-        else:
-            idx = list(parse_camera_list(cameras, [c.name for c in self.cameras]))
+            cameras = [i + 1 for i in cameras]          # checked as 1-based numbers, like any list
+        idx = list(parse_camera_list(cameras, [c.name for c in self.cameras]))
         sub = copy.copy(self)
         sub.cameras = [self.cameras[i] for i in idx]
         sub.view_ids = tuple(mine[i] for i in idx)
