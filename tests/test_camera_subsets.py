@@ -12,7 +12,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 from conftest import need_data  # noqa: E402
-from gmvdsets import cli  # noqa: E402
+from gmvdsets import cli, rig_collection  # noqa: E402
 
 
 def _raw_view_counts(root: Path, cams: list[int]) -> np.ndarray:
@@ -255,3 +255,27 @@ def test_a_resumed_subset_run_keeps_its_cameras(subset_run, tmp_path):
     from mvbench.baseline.checkpoint import load_checkpoint
     ck = load_checkpoint(tmp_path / "run" / "last.pt")
     assert ck["epoch"] == 1 and ck["cameras"]["numbers"] == [2, 4, 5, 6]
+
+
+def test_outside_people_of_a_subset_are_those_views(mvx_plus):
+    sub = mvx_plus.with_cameras("4,2")
+    f = mvx_plus.outside_frames[0]
+    full, part = mvx_plus.outside(f), sub.outside(f)
+    assert len(part) == len(full) > 0
+    for a, b in zip(full, part):
+        assert b.boxes == (a.boxes[3], a.boxes[1]) and np.allclose(a.xy, b.xy)
+
+
+def test_a_collection_refuses_cameras(tmp_path, subset_run):
+    root = rig_collection(tmp_path)
+    for args in (["info", root],
+                 ["baseline", "predict", root, "--ckpt", subset_run[1] / "model.pt", "--out", tmp_path / "p.csv"],
+                 ["baseline", "train", root, "--out", tmp_path / "r", "--config", "tiny"]):
+        code, _, err = cli(*args, "--cameras", "1")
+        assert code == 2 and "--cameras applies to one dataset folder" in err, err
+    assert not (tmp_path / "p.csv").exists() and not (tmp_path / "r").exists()
+    pytest.importorskip("torch")
+    from mvbench.datasets.collection import load_collection
+    from mvbench.datasets.torch_adapter import torch_dataset
+    with pytest.raises(Exception, match="cameras= applies to one dataset folder"):
+        torch_dataset(load_collection(root), cameras="1")
