@@ -125,6 +125,8 @@ def test_synth_renders_only_the_listed_cameras(synth_pair):
         a = (sub_root / "Image_subsets" / f"C{v_sub + 1}").iterdir()
         for p in a:
             assert p.read_bytes() == (full_root / "Image_subsets" / f"C{v_full + 1}" / p.name).read_bytes()
+    # a dataset of those cameras: its ground truth is whom they see (the field's rule on its own files)
+    assert len(sub.ground_truth("all")) == int((full.view_counts("all", [0, 2, 4]) > 0).sum())
     for f in full.frames:
         fa, sa = full.annotations(f), sub.annotations(f)
         assert np.array_equal(sa.ids, fa.ids)
