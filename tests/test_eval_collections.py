@@ -289,3 +289,28 @@ def test_a_folder_of_masks_masks_each_sequence_with_its_own(coll, preds, tmp_pat
     (masks / f"{SEQ2}.mask.json").unlink()
     code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll, "--mask", masks, "--bootstrap", 0)
     assert code == 2 and f"no mask for sequence {SEQ2}" in se
+
+
+# ---- camera counts on a collection (issue: camera protocols, item 5) ---------------------------
+def test_gt_visible_in_and_by_views_per_sequence_then_pooled(coll, preds, tmp_path):
+    d, _, _ = preds
+    c = load_collection(coll)
+    expect = {n: c.sequence(n).dataset.view_counts(c.sequence(n).test_frames) for n in (SEQ2, TEST_SEQ)}
+    doc, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0,
+                         "--gt-visible-in", 4, "--by-views")
+    m = doc["methods"][0]
+    for q in m["sequences"]:
+        assert q["counts"]["N_gt"] == int((expect[q["sequence"]] >= 4).sum()), q["sequence"]
+    assert doc["gt"]["n_ignored"] == sum(int((v < 4).sum()) for v in expect.values()) > 0
+    bv = m["by_views"]
+    assert len(bv) == 8                         # 0..7: the larger rig's cameras
+    assert sum(e["n_gt"] for e in bv) == sum(v.size for v in expect.values())
+    assert sum(e["n_gt"] for e in bv if not e["ignored"]) == m["counts"]["N_gt"]
+
+
+def test_camera_numbers_are_refused_across_different_rigs_and_names_must_exist_in_each(coll, preds):
+    d, _, _ = preds
+    code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll, "--cameras", "1,2", "--by-views")
+    assert code == 2 and "different rigs" in se and "names" in se
+    code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll, "--cameras", "CVLab1", "--by-views")
+    assert code == 2 and "no camera named 'CVLab1'" in se and SEQ2 in se

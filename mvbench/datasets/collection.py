@@ -240,15 +240,29 @@ class SequenceTruth:
     grid: object
     columns: dict
     sha256: str
+    views: object = None            # with cameras: per GT row, how many of them have its box
+    cameras: list | None = None     # with cameras: the listed Camera objects
 
 
-def _truth_of(root: Path, frames) -> SequenceTruth:
+def _truth_of(root: Path, frames, cameras=None) -> SequenceTruth:
+    """``cameras``: None, '' (every camera) or a --cameras list of this sequence's."""
+    from mvbench.datasets.cameras import parse_camera_list
     from mvbench.datasets.dataset import load_dataset
+    from mvbench.errors import UsageError
 
     ds = load_dataset(root)
     gt = ds.ground_truth(frames)
-    return SequenceTruth(ds.kind, ds.grid, {k: gt[k].to_numpy() for k in ("frame", "x", "y", "id")},
-                         ds.annotations_sha256)
+    t = SequenceTruth(ds.kind, ds.grid, {k: gt[k].to_numpy() for k in ("frame", "x", "y", "id")},
+                      ds.annotations_sha256)
+    if cameras is not None:
+        names = [c.name for c in ds.cameras]
+        try:
+            idx = parse_camera_list(cameras, names) if cameras else tuple(range(len(names)))
+        except UsageError as e:
+            raise UsageError(e.detail, root, hint=e.hint) from None
+        t = SequenceTruth(t.kind, t.grid, t.columns, t.sha256, ds.view_counts(frames, idx),
+                          [ds.cameras[i] for i in idx])
+    return t
 
 
 def _truth_or_error(args):
@@ -264,15 +278,16 @@ def _truth_or_error(args):
 PARALLEL_FROM = 8
 
 
-def read_truths(c: "Collection", frames: dict[str, object]) -> dict[str, SequenceTruth]:
+def read_truths(c: "Collection", frames: dict[str, object], cameras=None) -> dict[str, SequenceTruth]:
     """Each named sequence's :class:`SequenceTruth` on ``frames[name]`` (a list, or 'all'), in
-    the collection's order. Sequences are independent, so a large collection is read by one
-    forked process per core (what a 53-sequence, 6 000-file collection spends its time on:
-    parsing JSON); errors come back as they were raised."""
+    the collection's order; ``cameras`` ('' = every camera, or a --cameras list) adds each
+    person's count of listed cameras with a box. Sequences are independent, so a large
+    collection is read by one forked process per core (what a 53-sequence, 6 000-file
+    collection spends its time on: parsing JSON); errors come back as they were raised."""
     import multiprocessing
     import os
 
-    jobs = [(c.sequence(n).root, f) for n, f in frames.items()]
+    jobs = [(c.sequence(n).root, f, cameras) for n, f in frames.items()]
     workers = min(os.cpu_count() or 1, len(jobs))
     if workers < 2 or len(jobs) < PARALLEL_FROM or "fork" not in multiprocessing.get_all_start_methods():
         return {n: _truth_of(*j) for n, j in zip(frames, jobs)}
@@ -284,6 +299,19 @@ def read_truths(c: "Collection", frames: dict[str, object]) -> dict[str, Sequenc
             cls, detail, path, line, hint = r
             raise cls(detail, path, line, hint)
     return dict(zip(frames, out))
+
+
+def check_camera_list(c: "Collection", names: list[str], spec) -> None:
+    """--cameras on a collection: numbers only where every sequence has the same cameras (the
+    numbers would name other cameras elsewhere); names must then be in each sequence (checked
+    when each is read)."""
+    if not spec or not all(s.strip().isdigit() for s in str(spec).split(",")):
+        return
+    rigs = {tuple(c.sequence(n).cameras) for n in names}
+    if len(rigs) > 1:
+        raise UsageError(f"--cameras {spec}: the sequences have {len(rigs)} different rigs, so camera numbers "
+                         "name different cameras in each", c.root,
+                         hint="give the cameras by names present in every sequence")
 
 
 def _splits(split: str) -> tuple[str, ...]:

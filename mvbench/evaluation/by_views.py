@@ -119,7 +119,7 @@ def table_lines(report) -> list[str]:
             cells = [f"{e['views']}: {_f(e[key])} ({e[n]}){'*' if key == 'recall' and e['ignored'] else ''}"
                      for e in m.by_views if e[n]]
             lines.append(lbl + "  " + "   ".join(cells))
-        if any(e["ignored"] for e in m.by_views):
+        if any(e["ignored"] and e["n_gt"] for e in m.by_views):
             lines.append("  * ignored people (--gt-visible-in): neither counted nor missed")
     return lines
 

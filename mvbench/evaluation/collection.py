@@ -33,8 +33,7 @@ from mvbench.evaluation.scoring import EvalResult
 
 #: options that describe one dataset's frame or a radius sweep: refused with a collection
 _ONE_DATASET = {"plot": "--plot", "plot_frame": "--plot-frame", "sweep": "--sweep", "gt": "--gt",
-                "frames": "--frames", "plot_curves": "--plot-curves", "cameras": "--cameras",
-                "gt_visible_in": "--gt-visible-in", "by_views": "--by-views", "plot_views": "--plot-views"}
+                "frames": "--frames", "plot_curves": "--plot-curves", "plot_views": "--plot-views"}
 
 
 @dataclass
@@ -68,17 +67,21 @@ def normalise_name(text: str) -> str:
     return "/".join(parts)
 
 
-def load_collection_gt(root, split: str | None, compat: str = "strict") -> CollectionGT:
+def load_collection_gt(root, split: str | None, compat: str = "strict", views: str | None = None) -> CollectionGT:
     """Every sequence of ``split`` (default test) with its ground truth on its frames of the split
-    (compat modes: its whole gt.txt, every annotated frame, as GMVD's evaluator reads it)."""
-    from mvbench.datasets.collection import load_collection, read_truths
+    (compat modes: its whole gt.txt, every annotated frame, as GMVD's evaluator reads it).
+    ``views`` ('' = every camera, or a --cameras list): each sequence's per-person camera
+    counts too (numbers only where every sequence has the same cameras)."""
+    from mvbench.datasets.collection import check_camera_list, load_collection, read_truths
 
     sp = split or "test"
     c = load_collection(root)
     frames = c.split_frames(sp)
     if not frames:
         raise UsageError(f"the collection has no {sp} frames (its split files name no sequence for {sp})", root)
-    truths = read_truths(c, {n: (fr if compat == "strict" else "all") for n, fr in frames.items()})
+    if views is not None:
+        check_camera_list(c, list(frames), views)
+    truths = read_truths(c, {n: (fr if compat == "strict" else "all") for n, fr in frames.items()}, views)
     seqs, h, hs, n_points = [], hashlib.sha256(), hashlib.sha256(), 0
     for name, fr in frames.items():
         t = truths[name]
@@ -87,7 +90,10 @@ def load_collection_gt(root, split: str | None, compat: str = "strict") -> Colle
         hs.update(f"{name} {','.join(str(int(f)) for f in fr)}\n".encode())
         info = {"dataset": t.kind, "root": str(c.sequence(name).root), "sequence": name, "split": sp,
                 "n_points": int(len(t.columns["frame"]))}
-        seqs.append(SequenceGT(name, GroundTruth(t.columns, t.grid, t.kind, list(fr), info)))
+        G = GroundTruth(t.columns, t.grid, t.kind, list(fr), info, t.views, t.cameras)
+        if t.cameras is not None:
+            info["cameras"] = [cam.name for cam in t.cameras]
+        seqs.append(SequenceGT(name, G))
     info = {"collection": str(Path(root)), "root": str(Path(root)), "split": sp,
             "split_files": [str(f) for f in c.split_files], "sequences": len(seqs), "sha256": h.hexdigest(),
             "split_sha256": hs.hexdigest(),

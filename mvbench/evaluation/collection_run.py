@@ -23,10 +23,20 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
     from mvbench.evaluation.files.predfiles import expand_preds
     from mvbench.evaluation.run import EvalReport, _Scoring, _settings, read_inputs, check_eval_outputs, write_outputs
 
+    from mvbench.evaluation.run import _gt_rule
+
     check_collection_options(o, out)
-    cg = load_collection_gt(o.root, o.split, o.compat)
+    views = (o.cameras or "") if (o.cameras is not None or o.gt_visible_in is not None or o.by_views) else None
+    cg = load_collection_gt(o.root, o.split, o.compat, views)
     scs = {s.name: _Scoring(s.G, o.compat, float(o.radius), sequence_mask(o.mask, s.name, s.G.kind, s.G.grid),
-                            o.mask_mode, bool(o.allow_extra_frames), not o.no_check) for s in cg.sequences}
+                            o.mask_mode, bool(o.allow_extra_frames), not o.no_check, _gt_rule(s.G, o.gt_visible_in))
+           for s in cg.sequences}
+    if o.gt_visible_in is not None:
+        cg.info["n_ignored"] = sum(s.G.info.get("n_ignored", 0) for s in cg.sequences)
+        cg.info["rule"] = cg.sequences[0].G.info["rule"]
+    if views is not None:
+        names = {tuple(s.G.info["cameras"]) for s in cg.sequences}
+        cg.info["cameras"] = list(names.pop()) if len(names) == 1 else ["each sequence's " + (o.cameras or "all")]
     known = {s.name for s in cg.collection.sequences}
     methods = []
     for name, path, own_fmt in expand_preds(preds, tree=lambda p: mirrors(p, known)):
@@ -92,7 +102,7 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
     if has_score:
         _check_in_split(tables, cg, scs, path, mw)
         scored, curve, tables = _pooled_scored(name, path, tables, cg, scs, sopts, fmt, layout_opts, mw)
-    results, seq_docs = [], []
+    results, seq_docs, views_sum = [], [], None
     for s in cg.sequences:
         pdf = tables.get(s.name)
         if pdf is None:
@@ -108,14 +118,32 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
         results.append((s.name, res))
         seq_docs.append({"sequence": s.name, "frames": res.n_frames, "metrics": dict(res.metrics),
                          "counts": dict(res.counts)})
+        if o.by_views:
+            from mvbench.evaluation.by_views import views_tables
+            views_sum = _stack_views(views_sum, views_tables(s.G, res, pdf, scs[s.name].mask, o.mask_mode))
     pooled = pooled_result(results, o.compat)
     lay0 = next(iter(lays.values()))[0] if lays else None
+    by_views = None
+    if o.by_views:                      # the buckets of every sequence's people, pooled
+        from mvbench.evaluation.by_views import entries
+        by_views = entries(views_sum, o.gt_visible_in)
     m = MethodResult(name, str(path), tree_sha256(path), lay0.describe() if lay0 else "", pooled,
                      lay0.name if lay0 else fmt, _pooled_columns(tables), warnings=mw, scored=scored, curve=curve)
     m.sequences = seq_docs
+    m.by_views = by_views
     m.macro = macro_metrics(results)
     m.seq_results = results
     return m
+
+
+def _stack_views(acc: dict | None, vt: dict) -> dict:
+    """Bucket tables of one more sequence under those of the others (rigs with fewer cameras
+    padded with empty buckets)."""
+    if acc is None:
+        return vt
+    nb = max(acc["n_gt"].shape[1], vt["n_gt"].shape[1])
+    pad = lambda a: np.pad(a, ((0, 0), (0, nb - a.shape[1])))           # noqa: E731
+    return {k: (np.r_[acc[k], vt[k]] if k == "frames" else np.vstack([pad(acc[k]), pad(vt[k])])) for k in vt}
 
 
 def _pooled_columns(tables: dict) -> dict:
