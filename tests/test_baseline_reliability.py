@@ -115,12 +115,16 @@ def test_checkpoint_with_an_impossible_config_is_refused(trained, tmp_path):
             load_checkpoint(tmp_path / "bad.pt")
 
 
-def test_checkpoint_of_another_camera_rig_is_refused(trained, wildtrack, tmp_path):
+def test_checkpoint_of_another_camera_rig_predicts_saying_what_differs(trained, wildtrack, tmp_path):
     from mvbench.baseline.predict import Predictor
     ckpt = torch.load(trained / "model.pt", weights_only=False)
     torch.save({**ckpt, "n_views": 3}, tmp_path / "three.pt")
-    with pytest.raises(UsageError, match="cameras"):
-        Predictor.from_checkpoint(tmp_path / "three.pt").pipeline(wildtrack)
+    p = Predictor.from_checkpoint(tmp_path / "three.pt")
+    p.pipeline(wildtrack)
+    assert any("another rig" in n and "a rig of 3" in n for n in p.notes), p.notes
+    torch.save({**ckpt, "n_views": 3, "config": {**ckpt["config"], "coverage": True}}, tmp_path / "cov.pt")
+    with pytest.raises((UsageError, MvbenchError), match="coverage"):
+        Predictor.from_checkpoint(tmp_path / "cov.pt").pipeline(wildtrack)
 
 
 def test_fifo_as_checkpoint_does_not_hang(wildtrack_root, tmp_path, capsys):

@@ -54,10 +54,13 @@ def test_a_custom_rig_trains_and_predicts_inside_its_own_area(tmp_path):
     x0, x1, y0, y1 = -2.0, 28.0, -3.0, 17.0
     assert len(p) > 0 and p["x"].between(x0, x1).all() and p["y"].between(y0, y1).all()
     assert (p["x"] < 0).any() and (p["y"] < 0).any()                       # where MultiviewX's own grid has no cell
-    # a one-folder model stays on its rig
-    code, _, err = cli("baseline", "predict", need_data("multiviewx"), "--ckpt", run / "model.pt", "--out",
-                       tmp_path / "q.csv")
-    assert code == 2 and err.count("\n") == 1 and "differs from the checkpoint's" in err and "collection" in err
+    # a one-folder model predicts on another rig too (new-scene generalization), saying what differs
+    code, _, err = cli("baseline", "predict", need_data("multiviewx"), "--ckpt", run / "model.pt", "--split", "all",
+                       "--all-scores", "--out", tmp_path / "q.csv")
+    assert code == 0, err
+    assert "another rig than training's" in err and "differs from the checkpoint's" in err
+    q = pd.read_csv(tmp_path / "q.csv")
+    assert len(q) > 0 and q["x"].between(0, 25).all() and q["y"].between(0, 16).all()   # MultiviewX's own area
 
 
 def test_a_collection_trains_one_model_on_every_train_sequence(coll, coll_run):
@@ -160,3 +163,17 @@ def test_a_collection_without_train_frames_is_refused(tmp_path):
     code, _, err = cli("baseline", "train", root, "--out", tmp_path / "run", *QUICK)
     assert code == 2 and err.count("\n") == 1 and "names no train frames" in err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("extra,ok,needle", [(["--standing-point", "learned"], True, "box bottoms"),
+                                             (["--standing-point", "bottom", "--coverage"], False, "--coverage")])
+def test_a_one_folder_model_on_another_rig_replaces_or_refuses_what_knows_its_cameras(tmp_path, extra, ok, needle):
+    rig = custom_rig(tmp_path, cameras=[0, 2, 4], dst_name="rig3b")
+    run = tmp_path / "run"
+    code, _, err = cli("baseline", "train", rig, "--out", run, *[a for a in QUICK if a not in ("--standing-point", "bottom")],
+                       *extra)
+    assert code == 0, err
+    code, _, err = cli("baseline", "predict", need_data("multiviewx"), "--ckpt", run / "model.pt", "--out",
+                       tmp_path / "q.csv")
+    assert (code == 0) is ok and needle in err, err
+    assert (tmp_path / "q.csv").exists() is ok

@@ -125,6 +125,17 @@ def load_regressor(ckpt: dict, path):
 OTHER_RIG_HINT = "a model trained on one folder predicts on that rig; train on a collection for a model of any rig"
 
 
+def rig_difference(ckpt: dict, ds) -> str | None:
+    """What differs between ``ds``'s rig and a one-folder checkpoint's training rig (its ground
+    grid, its camera count), in words; None when it is the same rig (a camera subset of it
+    included) or the checkpoint is a collection's."""
+    try:
+        check_rig(ckpt, ds)
+    except Exception as e:                  # noqa: BLE001 - check_rig's UsageError: its detail is the difference
+        return getattr(e, "detail", str(e))
+    return None
+
+
 def check_rig(ckpt: dict, ds, hint: str | None = None) -> None:
     """UsageError unless ``ds`` has the ground grid and camera count the checkpoint was trained on
     (the rig's count: a camera subset of the rig passes; which subset, mvbench.baseline.cameras);

@@ -1,8 +1,10 @@
 """Running a trained baseline: checkpoint -> detections in metres -> an mvbench detection file.
 
-A checkpoint of a run on one folder predicts on that rig (its grid and camera count); one of a
-run on a collection is rig-agnostic and predicts on any folder on the folder's own pillar grid
-(:mod:`mvbench.baseline.checkpoint`). ``ROOT`` may be a collection: the sequences of ``--split``
+A checkpoint of a run on a collection is rig-agnostic and predicts on any folder on the folder's
+own pillar grid (:mod:`mvbench.baseline.checkpoint`); one of a run on one folder does too, with
+a warning saying what differs from its training rig (grid, camera count), the box bottoms as
+standing points where its learned regressor knows the training cameras by identity, and a
+refusal only for ``--coverage`` models (a static map of the training cameras). ``ROOT`` may be a collection: the sequences of ``--split``
 by its split files, written as one CSV with a ``sequence`` column.
 """
 from __future__ import annotations
@@ -72,23 +74,47 @@ class Predictor:
 
     def pipeline(self, ds):
         """The frame pipeline of ``ds`` (built once per dataset; its rig checked)."""
-        from mvbench.baseline.checkpoint import OTHER_RIG_HINT, check_rig
+        from mvbench.baseline.checkpoint import rig_difference
         from mvbench.baseline.pipeline import FramePipeline
         pipe = self._pipes.get(id(ds))
         if pipe is None or pipe.ds is not ds:
             from mvbench.baseline.cameras import SlotRegressor, camera_plan, trained_cameras
-            check_rig(self.ckpt, ds, OTHER_RIG_HINT)
-            slots, note = camera_plan(self.ckpt, self.config, ds)
-            if note and note not in self.notes:
-                self.notes.append(note)
-            reg = self.regressor if slots is None else SlotRegressor(self.regressor, slots, len(trained_cameras(self.ckpt)[0]))
+            other = rig_difference(self.ckpt, ds)
+            if other:
+                config, reg = self._other_rig(ds, other)
+            else:
+                config = self.config
+                slots, note = camera_plan(self.ckpt, self.config, ds)
+                if note and note not in self.notes:
+                    self.notes.append(note)
+                reg = self.regressor if slots is None else SlotRegressor(self.regressor, slots,
+                                                                          len(trained_cameras(self.ckpt)[0]))
             # the classical detector's background model comes from the training frames, as in training
-            pipe = FramePipeline(ds, self.config, reg, detector_frames=self.fit_frames(ds) or None)
-            if self.pgrid is not None and pipe.pgrid != self.pgrid:
+            pipe = FramePipeline(ds, config, reg, detector_frames=self.fit_frames(ds) or None)
+            if self.pgrid is not None and not other and pipe.pgrid != self.pgrid:
                 raise DataError("the checkpoint's pillar grid does not match its config and ground grid",
                                 self.path)
             self._pipes = {id(ds): pipe}        # one dataset at a time: a collection's sequences in turn
         return pipe
+
+    def _other_rig(self, ds, other: str):
+        """(config, standing-point regressor) for a folder of another rig than a one-folder
+        training's (new-scene generalization): the cardboards and pillars are computed from the
+        folder's own cameras and the network runs on its own pillar grid at the training pillar
+        size; what cannot follow the rig is replaced or refused, and the warning says so."""
+        if self.config.get("coverage"):
+            raise UsageError(f"{other}: the model has --coverage channels, a static map of its training rig's cameras",
+                             ds.root, hint="train without --coverage (or on a collection) to predict on other rigs")
+        config, reg, swap = self.config, self.regressor, ""
+        if self.config["standing"] == "learned" and int((self.ckpt.get("standing") or {}).get("n_views", 0) or 0) > 0:
+            config, reg = {**self.config, "standing": "bottom"}, None
+            swap = ("; standing points are the box bottoms (the learned regressor knows the training cameras by "
+                    "identity; --standing-point oracle or bottom chooses)")
+        note = (f"predicting on another rig than training's ({other}): the network runs on this folder's pillar grid "
+                f"at the training pillar size{swap}; the threshold was chosen on the training rig's validation frames")
+        if note not in self.notes:
+            self.notes.append(note)
+        return config, reg
 
     def fit_frames(self, ds=None) -> list[int]:
         """The training frames recorded in the checkpoint ([] when absent or damaged); a
