@@ -177,3 +177,24 @@ def test_a_one_folder_model_on_another_rig_replaces_or_refuses_what_knows_its_ca
                        tmp_path / "q.csv")
     assert (code == 0) is ok and needle in err, err
     assert (tmp_path / "q.csv").exists() is ok
+
+
+def test_cameras_on_a_collection_by_names_in_every_sequence(tmp_path):
+    from gmvdsets import RIG_TRAIN, rig_collection
+    root = rig_collection(tmp_path)
+    run = tmp_path / "run"
+    code, _, err = cli("baseline", "train", root, "--out", run, *QUICK, "--standing-point", "bottom", "--cameras", "1,2")
+    assert code == 2 and "different rigs" in err and not run.exists()
+    code, _, err = cli("baseline", "train", root, "--out", run, *QUICK, "--standing-point", "bottom",
+                       "--cameras", "Camera1,Camera2")
+    assert code == 2 and f"sequence {RIG_TRAIN[1]}" in err and "Camera2" in err and not run.exists()
+    code, _, err = cli("baseline", "train", root, "--out", run, *QUICK, "--standing-point", "bottom",
+                       "--cameras", "Camera3,Camera1")
+    assert code == 0, err
+    cfg = json.loads((run / "config.json").read_text())
+    assert [q["cameras"] for q in cfg["sequences"]] == [["Camera3", "Camera1"]] * 2
+    # predicting the two train sequences with those cameras (names present in both)
+    code, _, err = cli("baseline", "predict", root, "--ckpt", run / "model.pt", "--split", "train", "--cameras", "Camera1",
+                       "--out", tmp_path / "p.csv")
+    assert code == 0, err
+    assert set(pd.read_csv(tmp_path / "p.csv")["sequence"]) <= set(RIG_TRAIN)

@@ -33,9 +33,23 @@ def train_source(source, cameras, state=None):
     list spec; None: every camera, or a resumed run's own subset, from ``state``)."""
     from mvbench.datasets.collection import Collection
     if isinstance(source, Collection):
+        names = list(source.split_frames("train"))
+        if state is not None:                   # a resumed run keeps each sequence's cameras
+            rec = {q.get("name"): q.get("cameras") for q in state.get("sequences") or [] if isinstance(q, dict)}
+            for n in names:
+                want = rec.get(n)
+                if not (isinstance(want, list) and want):
+                    continue
+                if cameras is not None:
+                    sequences_with_cameras(source, [n], cameras)
+                if [c.name for c in source.sequence(n).dataset.cameras] != want:
+                    if cameras is not None:
+                        raise UsageError(f"--cameras {cameras}: the run trained sequence {n} with cameras "
+                                         f"{','.join(want)}", hint="a resumed run keeps its cameras; drop --cameras")
+                    sequences_with_cameras(source, [n], ",".join(want))
+            return source
         if cameras is not None:
-            raise UsageError("--cameras applies to one dataset folder: a collection's sequences have rigs of their own",
-                             source.root, hint="train on one sequence folder, or leave --cameras out")
+            sequences_with_cameras(source, names, cameras)
         return source
     t = trained_cameras(state) if state is not None else None
     if cameras is None:            # the run's own subset (another rig is refused by the resume's rig check)
@@ -45,6 +59,26 @@ def train_source(source, cameras, state=None):
         raise UsageError(f"--cameras {cameras}: the run trains with cameras {','.join(str(i + 1) for i in t[0])}",
                          hint="a resumed run keeps its cameras; drop --cameras")
     return sub
+
+
+def sequences_with_cameras(c, names: list[str], cameras) -> list:
+    """The Datasets of a collection's sequences ``names``, each seen by ``cameras`` (set on the
+    sequences, so every later use sees them): as numbers only where the sequences share one rig
+    (elsewhere the numbers would name other cameras), as names present in each sequence (the
+    error names the sequence that lacks one)."""
+    from mvbench.datasets.collection import check_camera_list
+    from mvbench.errors import MvbenchError
+
+    check_camera_list(c, names, cameras)
+    out = []
+    for n in names:
+        s = c.sequence(n)
+        try:
+            s.dataset = s.dataset.with_cameras(cameras)      # the cached Dataset, replaced by its subset
+        except MvbenchError as e:
+            raise UsageError(f"sequence {n}: {e.detail}", s.root, hint=e.hint) from None
+        out.append(s.dataset)
+    return out
 
 
 def default_cameras(ckpt: dict, ds):

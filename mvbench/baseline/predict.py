@@ -249,10 +249,18 @@ def _with_cameras(jobs, ckpt: dict, cameras) -> list[tuple]:
     """The jobs' folder seen by ``cameras`` (default: the run's training cameras)."""
     from mvbench.baseline.cameras import default_cameras
     if jobs[0][0] is not None:
-        if cameras is not None:
-            raise UsageError("--cameras applies to one dataset folder: a collection's sequences have rigs of their own",
-                             hint="predict one sequence folder, or leave --cameras out")
-        return jobs
+        if cameras is None:
+            return jobs
+        from mvbench.datasets.collection import check_numbers_on_one_rig
+        from mvbench.errors import MvbenchError
+        check_numbers_on_one_rig([tuple(c.name for c in ds.cameras) for _, ds, _ in jobs], cameras)
+        out = []
+        for name, ds, fr in jobs:
+            try:
+                out.append((name, ds.with_cameras(cameras), fr))
+            except MvbenchError as e:
+                raise UsageError(f"sequence {name}: {e.detail}", ds.root, hint=e.hint) from None
+        return out
     _, ds, fr = jobs[0]
     return [(None, default_cameras(ckpt, ds) if cameras is None else ds.with_cameras(cameras), fr)]
 

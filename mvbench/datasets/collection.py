@@ -305,12 +305,17 @@ def check_camera_list(c: "Collection", names: list[str], spec) -> None:
     """--cameras on a collection: numbers only where every sequence has the same cameras (the
     numbers would name other cameras elsewhere); names must then be in each sequence (checked
     when each is read)."""
+    check_numbers_on_one_rig([tuple(c.sequence(n).cameras) for n in names], spec, c.root)
+
+
+def check_numbers_on_one_rig(rigs: list[tuple], spec, root=None) -> None:
+    """UsageError when ``spec`` gives cameras by number and ``rigs`` (camera names of each
+    sequence) are not all the same rig."""
     if not spec or not all(s.strip().isdigit() for s in str(spec).split(",")):
         return
-    rigs = {tuple(c.sequence(n).cameras) for n in names}
-    if len(rigs) > 1:
-        raise UsageError(f"--cameras {spec}: the sequences have {len(rigs)} different rigs, so camera numbers "
-                         "name different cameras in each", c.root,
+    if len(set(rigs)) > 1:
+        raise UsageError(f"--cameras {spec}: the sequences have {len(set(rigs))} different rigs, so camera numbers "
+                         "name different cameras in each", root,
                          hint="give the cameras by names present in every sequence")
 
 
