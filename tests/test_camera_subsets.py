@@ -268,13 +268,14 @@ def test_outside_people_of_a_subset_are_those_views(mvx_plus):
         assert b.boxes == (a.boxes[3], a.boxes[1]) and np.allclose(a.xy, b.xy)
 
 
-def test_a_collection_refuses_cameras(tmp_path, subset_run):
+def test_a_collection_refuses_camera_numbers_across_rigs_and_info_on_it(tmp_path, subset_run):
     root = rig_collection(tmp_path)
-    for args in (["info", root],
-                 ["baseline", "predict", root, "--ckpt", subset_run[1] / "model.pt", "--out", tmp_path / "p.csv"],
-                 ["baseline", "train", root, "--out", tmp_path / "r", "--config", "tiny"]):
+    for args, message in ((["info", root], "--cameras applies to one dataset folder"),
+                          (["baseline", "predict", root, "--ckpt", subset_run[1] / "model.pt", "--out", tmp_path / "p.csv"],
+                           "knows the training cameras 2,4,5,6 by identity"),       # one test rig: numbers name its cameras
+                          (["baseline", "train", root, "--out", tmp_path / "r", "--config", "tiny"], "different rigs")):
         code, _, err = cli(*args, "--cameras", "1")
-        assert code == 2 and "--cameras applies to one dataset folder" in err, err
+        assert code == 2 and message in err and err.count("\n") == 1, err
     assert not (tmp_path / "p.csv").exists() and not (tmp_path / "r").exists()
     pytest.importorskip("torch")
     from mvbench.datasets.collection import load_collection
