@@ -6,8 +6,6 @@ from __future__ import annotations
 import copy
 import json
 import shutil
-import subprocess
-import sys
 from itertools import count
 from pathlib import Path
 
@@ -91,11 +89,8 @@ def _write(setup, doc: dict, name: str) -> Path:
 
 
 def _one_line_cli(*args) -> str:
-    r = subprocess.run([sys.executable, "-m", "mvbench", "leaderboard", *map(str, args)], capture_output=True, text=True)
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
-    return lines[0]
+    from clirun import one_line_error
+    return one_line_error("leaderboard", *args)
 
 
 # ---- a result goes on, is checked and is rendered ----------------------------------------------

@@ -10,8 +10,6 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -54,11 +52,8 @@ def _rewrite(p: Path, edit) -> None:
 
 
 def _one_line_cli(*args) -> str:
-    r = subprocess.run([sys.executable, "-m", "mvbench", "leaderboard", *map(str, args)], capture_output=True, text=True)
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
-    return lines[0]
+    from clirun import one_line_error
+    return one_line_error("leaderboard", *args)
 
 
 # ---- shown fields must be what the re-evaluation gives ------------------------------------------

@@ -118,7 +118,7 @@ def camera_plan(ckpt: dict, cfg: dict, ds):
         slots = [train.index(i) for i in used]
     extra = [i for i in used if i not in train]
     note = (f"the model was trained with cameras {have} of {len(names)}; predicting with {want}"
-            + (f" (fewer views: fewer cardboards per person than in training)" if len(used) < len(train) else "")
+            + (" (fewer views: fewer cardboards per person than in training)" if len(used) < len(train) else "")
             + (f" (cameras {', '.join(names[i] for i in extra)} unseen in training)" if extra else "")
             + "; the threshold was chosen on validation with the training cameras")
     return slots, note

@@ -404,7 +404,12 @@ def board_mismatches(board: Board, boards: BoardSet, result: dict, method: dict,
                        f"(sha256 {short_hash(spec.sha256[0])})")
         if not _no_mask(s.get("mask")) and s.get("mask_mode") not in board.mask_modes:
             why.append(f"mask mode is {s.get('mask_mode')!r}, the board accepts {', '.join(board.mask_modes)}")
-    gt_sha = result.get("gt", {}).get("sha256")
+    return why + gt_and_frames_mismatches(board, result.get("gt", {}).get("sha256"), method)
+
+
+def gt_and_frames_mismatches(board: Board, gt_sha, method: dict) -> list[str]:
+    """Why a method's ground truth (its sha256) or number of scored frames is not the board's."""
+    why = []
     if board.gt_sha256 and gt_sha not in board.gt_sha256:
         why.append(f"ground truth sha256 {short_hash(gt_sha)} is not one the board accepts "
                    f"({', '.join(short_hash(h) for h in board.gt_sha256)})")

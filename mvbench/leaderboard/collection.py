@@ -169,8 +169,8 @@ def kind_mismatch(board, result: dict) -> str | None:
 
 def collection_mismatches(board, result: dict, method: dict, frames_seen: dict | None) -> list[str]:
     """Why a collection result's ``method`` does not fit collection ``board`` (empty: it fits)."""
-    from mvbench.leaderboard.boards import short_hash
-    from mvbench.leaderboard.records import MODES, n_frames
+    from mvbench.leaderboard.boards import gt_and_frames_mismatches, short_hash
+    from mvbench.leaderboard.records import MODES
 
     s, gt, spec, why = result["settings"], result.get("gt") or {}, board.collection, []
     if s.get("split") != board.split:
@@ -190,16 +190,10 @@ def collection_mismatches(board, result: dict, method: dict, frames_seen: dict |
         why.append(f"radius is {s.get('radius')} m, the board's is {board.radius_m} m")
     if s.get("mask") not in (None, ""):
         why.append(f"scored with mask {s.get('mask')!r}, the board uses no mask")
-    if gt.get("sha256") not in board.gt_sha256:
-        why.append(f"ground truth sha256 {short_hash(gt.get('sha256'))} is not one the board accepts "
-                   f"({', '.join(short_hash(h) for h in board.gt_sha256)})")
     if gt.get("split_sha256") not in spec.split_sha256:
         why.append(f"split sha256 {short_hash(gt.get('split_sha256'))} (the sequences' {s.get('split')} frames) is "
                    f"not one the board accepts ({', '.join(short_hash(h) for h in spec.split_sha256)})")
-    frames = n_frames(method)
-    if frames != board.frames:
-        why.append(f"{frames} frames scored, the board's split has {board.frames}")
-    return why
+    return why + gt_and_frames_mismatches(board, gt.get("sha256"), method)
 
 
 def collection_frames(result: dict, m: dict, bases: Sequence[Path]) -> dict | None:
