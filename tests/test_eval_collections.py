@@ -249,6 +249,7 @@ def test_a_sequence_column_without_a_collection_is_refused(coll, preds):
 # ---- a synthetic GMVD-like collection: every sequence its own grid and origin -----------------
 @pytest.fixture(scope="module")
 def synth_coll(tmp_path_factory):
+    pytest.importorskip("cv2")               # the images extra (the minimum-versions CI job has none)
     out = tmp_path_factory.mktemp("gmvd") / "coll"
     code, _, se = cli("synth", out, "--layout", "gmvd", "--scenes", 2, "--frames", 6, "--scale", 0.1, "-q")
     assert code == 0, se
@@ -278,7 +279,8 @@ def test_a_folder_of_masks_masks_each_sequence_with_its_own(coll, preds, tmp_pat
     masks = tmp_path / "masks"
     for name in (SEQ2, TEST_SEQ):
         (masks / name).parent.mkdir(parents=True, exist_ok=True)
-        code, _, se = cli("mask", coll / name, "--method", "margin", "--margin", 2, "--out", masks / f"{name}.mask.json")
+        code, _, se = cli("mask", coll / name, "--method", "margin", "--margin", 2, "--no-preview",
+                          "--out", masks / f"{name}.mask.json")
         assert code == 0, se
     doc, so, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--mask", masks, "--bootstrap", 0)
     ref, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 0)

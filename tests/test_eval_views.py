@@ -132,11 +132,15 @@ def test_precision_by_coverage_uses_the_listed_cameras_projection(wild, pred, tm
 
 
 def test_by_views_in_the_terminal_and_a_plot(wild, pred, tmp_path):
-    png = tmp_path / "v.png"
-    code, so, se = cli("eval", pred, "--root", wild, "--cameras", "CVLab1,CVLab3,IDIAP1,IDIAP3", "--by-views",
-                       "--gt-visible-in", 2, "--bootstrap", 0, "--plot-views", png)
+    args = ("eval", pred, "--root", wild, "--cameras", "CVLab1,CVLab3,IDIAP1,IDIAP3", "--by-views",
+            "--gt-visible-in", 2, "--bootstrap", 0)
+    code, so, se = cli(*args)
     assert code == 0, se
     assert "by views" in so and "cameras CVLab1, CVLab3, IDIAP1, IDIAP3" in so and "*" in so
+    pytest.importorskip("matplotlib")        # the images extra (the minimum-versions CI job has none)
+    png = tmp_path / "v.png"
+    code, _, se = cli(*args, "--plot-views", png)
+    assert code == 0, se
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

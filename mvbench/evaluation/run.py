@@ -169,6 +169,11 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     from mvbench.masks.maskfile import resolve_mask
 
     o, out = eval_arguments(options, outputs, kw)
+    if out.plot_views and not o.by_views:
+        raise UsageError("--plot-views draws --by-views: give both")
+    if o.root is not None and o.gt is None and _is_collection(o.root):   # its refusals before the extras' checks
+        from mvbench.evaluation.collection import check_collection_options
+        check_collection_options(o, out)
     check_eval_outputs(out.paths(), out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask,
                                                         threshold_from=o.threshold_from))
     sopts = scored_run.parse_options(o, out.plot_curves)
@@ -222,8 +227,6 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     if out.plot_curves:
         scored_run.plot(report, sopts, out.force)
     if out.plot_views:
-        if not o.by_views:
-            raise UsageError("--plot-views draws --by-views: give both")
         from mvbench.evaluation.by_views import plot_views
         plot_views(report, out.plot_views, out.force)
     return report

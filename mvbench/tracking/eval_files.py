@@ -106,6 +106,9 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     from mvbench.tracking.options import track_arguments
 
     o, out = track_arguments(options, outputs, kw)
+    if o.root is not None and _is_collection(o.root):     # its refusals before the extras' checks
+        from mvbench.evaluation.collection import check_collection_options
+        check_collection_options(o, out)
     paths = {k: v for k, v in out.paths().items() if k != "--plot-curves"}
     check_outputs(paths, out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask))
     warnings: list[str] = []
