@@ -270,7 +270,7 @@ def test_outside_people_of_a_subset_are_those_views(mvx_plus):
 
 def test_a_collection_refuses_camera_numbers_across_rigs_and_info_on_it(tmp_path, subset_run):
     root = rig_collection(tmp_path)
-    for args, message in ((["info", root], "--cameras applies to one dataset folder"),
+    for args, message in ((["info", root], "different rigs"),
                           (["baseline", "predict", root, "--ckpt", subset_run[1] / "model.pt", "--out", tmp_path / "p.csv"],
                            "knows the training cameras 2,4,5,6 by identity"),       # one test rig: numbers name its cameras
                           (["baseline", "train", root, "--out", tmp_path / "r", "--config", "tiny"], "different rigs")):
@@ -282,3 +282,19 @@ def test_a_collection_refuses_camera_numbers_across_rigs_and_info_on_it(tmp_path
     from mvbench.datasets.torch_adapter import torch_dataset
     with pytest.raises(Exception, match="cameras= applies to one dataset folder"):
         torch_dataset(load_collection(root), cameras="1")
+
+
+def test_info_on_a_collection_of_one_rig_describes_each_sequences_subset(tmp_path):
+    from gmvdsets import MULTIVIEWX_CONFIG, copy_set
+    root = tmp_path / "one_rig"
+    names = ["DATASETS/scene1/config1/seq1", "DATASETS/scene1/config1/seq2"]
+    for n in names:
+        copy_set(root, "multiviewx", dict(MULTIVIEWX_CONFIG, num_frames=11), n)
+    (root / "test_datapath.csv").write_text("".join(f"test,{n},0,0\n" for n in names))
+    code, out, err = cli("info", root, "--cameras", "1,3", "--json")
+    assert code == 0, err
+    seqs = json.loads(out)["sequences"]
+    alone = json.loads(cli("info", root / names[0], "--cameras", "1,3", "--json")[1])["subset"]
+    assert [q["subset"] for q in seqs] == [alone, alone]
+    code, out, _ = cli("info", root, "--cameras", "Camera1,Camera3")
+    assert code == 0 and out.count("subset Camera1, Camera3: area seen by >=1") == 2

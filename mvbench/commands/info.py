@@ -75,6 +75,11 @@ def _collection_text(s: dict) -> str:
                 q = seqs[name]
                 lines.append(f"{indent}{name:<32} cameras {q['cameras']}  num_frames {q['num_frames']}  "
                              f"train {q['frames']['train']}  test {q['frames']['test']}")
+                if q.get("subset"):
+                    u = q["subset"]
+                    lines.append(f"{indent}  subset {', '.join(u['cameras'])}: area seen by >=1 "
+                                 f"{100 * u['area']['seen_by_1']:.1f} %, people seen by >=1 "
+                                 f"{100 * u['people']['seen_by_1']:.1f} %, >=2 {100 * u['people']['seen_by_2']:.1f} %")
     return "\n".join(lines)
 
 

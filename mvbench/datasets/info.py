@@ -20,16 +20,31 @@ def info(root, kind=None, split_files=None, cameras=None) -> dict:
     if split_files or coll.looks_like_collection(root):
         if kind:
             raise UsageError("--kind applies to one dataset folder, not to a collection", root)
+        c = coll.load_collection(root, split_files=split_files or None)
+        s = coll.collection_summary(c)
         if cameras is not None:
-            raise UsageError("--cameras applies to one dataset folder: a collection's sequences have rigs of their own",
-                             root, hint="run mvbench info on one sequence folder")
-        return coll.collection_summary(coll.load_collection(root, split_files=split_files or None))
+            _collection_subsets(c, s, cameras)
+        return s
     from mvbench.datasets.dataset import load_dataset
     ds = load_dataset(root, kind=kind)
     s = ds.summary()
     if cameras is not None:
         s["subset"] = subset_coverage(ds, cameras)
     return s
+
+
+def _collection_subsets(c, s: dict, cameras) -> None:
+    """Each sequence's ``subset`` (its dataset read: annotations and calibration): as numbers only
+    where the sequences share one rig, as names present in each (the error names the sequence)."""
+    from mvbench.datasets.collection import check_camera_list
+    from mvbench.errors import MvbenchError
+
+    check_camera_list(c, [q.name for q in c.sequences], cameras)
+    for q, entry in zip(c.sequences, s["sequences"]):
+        try:
+            entry["subset"] = subset_coverage(q.dataset, cameras)
+        except MvbenchError as e:
+            raise UsageError(f"sequence {q.name}: {e.detail}", q.root, hint=e.hint) from None
 
 
 def subset_coverage(ds, cameras) -> dict:
