@@ -316,3 +316,12 @@ def test_camera_numbers_are_refused_across_different_rigs_and_names_must_exist_i
     assert code == 2 and "different rigs" in se and "names" in se
     code, _, se = cli("eval", d / "A_noscore.csv", "--root", coll, "--cameras", "CVLab1", "--by-views")
     assert code == 2 and "no camera named 'CVLab1'" in se and SEQ2 in se
+
+
+def test_the_released_default_mask_is_refused_on_sequences_with_grids_of_their_own(synth_coll, tmp_path):
+    gt = load_collection(synth_coll).ground_truth("test")
+    gt[["sequence", "frame", "x", "y"]].to_csv(tmp_path / "p.csv", index=False)
+    code, _, se = cli("eval", tmp_path / "p.csv", "--root", synth_coll, "--mask", "--bootstrap", 0)
+    assert code == 2 and "grid of its own" in se
+    code, _, se = cli("eval", tmp_path / "p.csv", "--root", synth_coll, "--bootstrap", 0)
+    assert code == 0, se

@@ -288,7 +288,7 @@ def sequence_mask(spec, name: str, kind, grid):
     if spec is None:
         return None
     if spec == "default":
-        return resolve_mask("default", kind, None)
+        return resolve_mask("default", kind, None, grid, name)
     p = Path(spec) / f"{name}.mask.json"
     if not p.is_file():
         raise UsageError(f"no mask for sequence {name}: {p} does not exist", spec,

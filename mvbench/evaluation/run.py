@@ -195,11 +195,7 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn, views)
     _note_gt(G, o.compat, o.split, _warn)
     gt_ignore = _gt_rule(G, o.gt_visible_in)
-    if o.mask == "default" and G.kind and _own_grid(G):
-        raise UsageError("--mask without a file: the default mask is the released dataset's, and this folder has "
-                         "a grid of its own (config.json)", o.root,
-                         hint="write one for it: mvbench mask ROOT --method coverage --out m.mask.json; --mask m.mask.json")
-    mk = resolve_mask(o.mask, G.kind or o.dataset, o.mask_grid)
+    mk = resolve_mask(o.mask, G.kind or o.dataset, o.mask_grid, G.grid, o.root)
     if mk is not None and G.kind and mk.meta.get("dataset") and mk.meta["dataset"].rstrip("+") != G.kind.rstrip("+"):
         _warn(f"mask {mk.path} is for {mk.meta['dataset']}, the data is {G.kind}")
     sc = _Scoring(G, o.compat, float(o.radius), mk, o.mask_mode, bool(o.allow_extra_frames), not o.no_check,
@@ -247,19 +243,6 @@ def _gt_rule(G: GroundTruth, k) -> np.ndarray | None:
     ignored = np.asarray(G.views) < int(k)
     G.info["n_ignored"] = int(ignored.sum())
     return ignored
-
-
-def _own_grid(G: GroundTruth) -> bool:
-    """Whether the dataset's grid is not its kind's standard grid (a config.json of its own)."""
-    from mvbench.datasets.kinds import grid_for
-    try:
-        std = grid_for(G.kind)
-    except Exception:                       # noqa: BLE001 - a kind without a standard grid
-        return True
-    if std is None or G.grid is None:
-        return G.grid is not std
-    same = lambda g: (tuple(map(float, g.origin)), float(g.cell), tuple(g.shape))   # noqa: E731
-    return same(G.grid) != same(std)
 
 
 def _is_collection(root) -> bool:

@@ -291,13 +291,20 @@ def default_mask_path(dataset: str) -> Path:
     return repo if repo.exists() or not wheel.exists() else wheel
 
 
-def resolve_mask(spec: str | None, dataset: str | None, grid=None) -> Mask | None:
-    """``--mask`` value -> Mask: None = no mask, 'default' = the dataset's default, else a file."""
+def resolve_mask(spec: str | None, dataset: str | None, grid=None, data_grid=None, root=None) -> Mask | None:
+    """``--mask`` value -> Mask: None = no mask, 'default' = the dataset's default, else a file.
+    ``data_grid``: the scored dataset's ground grid; a folder with a grid of its own (a
+    config.json) has no default: the released dataset's mask covers another area."""
     if spec is None:
         return None
     if spec == "default":
         if not dataset:
             raise UsageError("--mask without a file needs --dataset (or --root) to pick the default mask")
+        if data_grid is not None and _own_grid(data_grid, dataset):
+            raise UsageError("--mask without a file: the default mask is the released dataset's, and this folder has "
+                             "a grid of its own (config.json)", root,
+                             hint="write one for it: mvbench mask ROOT --method coverage --out m.mask.json; "
+                                  "--mask m.mask.json")
         from mvbench.datasets.kinds import KINDS
         known = KINDS.get(dataset.lower())
         base = known.base if known else dataset.rstrip("+").lower()
@@ -309,3 +316,13 @@ def resolve_mask(spec: str | None, dataset: str | None, grid=None) -> Mask | Non
                          hint="pass --mask FILE (a .mask.json, or a .npy with --mask-grid, e.g. "
                               "MvCHM's n_mask.npy with --mask-grid mvchm-wildtrack)")
     return load_mask(spec, grid)
+
+
+def _own_grid(grid, kind: str) -> bool:
+    """Whether ``grid`` is not the standard grid of dataset kind ``kind`` (same origin, cell, shape)."""
+    from mvbench.datasets.kinds import KINDS, grid_for
+
+    if kind.lower() not in KINDS:
+        return False
+    same = lambda g: (tuple(map(float, g.origin)), float(g.cell), tuple(g.shape))   # noqa: E731
+    return same(grid) != same(grid_for(kind.lower()))

@@ -227,7 +227,7 @@ def _mask(mask, mask_grid, G: TrackGT, mask_mode: str):
     """The mask (None without one); with mode 'both' the GT outside it is dropped here."""
     from mvbench.masks.maskfile import resolve_mask
 
-    mk = resolve_mask(mask, G.kind, mask_grid)
+    mk = resolve_mask(mask, G.kind, mask_grid, G.grid)
     if mk is not None and mask_mode == "both":
         G.tracks = inside_mask(G.tracks, mk)
     return mk
