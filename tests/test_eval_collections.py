@@ -325,3 +325,12 @@ def test_the_released_default_mask_is_refused_on_sequences_with_grids_of_their_o
     assert code == 2 and "grid of its own" in se
     code, _, se = cli("eval", tmp_path / "p.csv", "--root", synth_coll, "--bootstrap", 0)
     assert code == 0, se
+
+
+def test_scores_are_not_used_with_ignored_people_on_a_collection_either(coll, preds, tmp_path):
+    d, _, _ = preds
+    doc, _, _ = run_json(tmp_path, d / "A.csv", "--root", coll, "--bootstrap", 0, "--gt-visible-in", 4)
+    m = doc["methods"][0]
+    assert "AP" not in m["metrics"] and any("know no ignored people" in n for n in m["notes"])
+    code, _, se = cli("eval", d / "A.csv", "--root", coll, "--bootstrap", 0, "--gt-visible-in", 4, "--threshold", 0.5)
+    assert code == 2 and "know no ignored people" in se

@@ -66,7 +66,7 @@ def sequences_with_cameras(c, names: list[str], cameras) -> list:
     sequences, so every later use sees them): as numbers only where the sequences share one rig
     (elsewhere the numbers would name other cameras), as names present in each sequence (the
     error names the sequence that lacks one)."""
-    from mvbench.datasets.collection import check_camera_list
+    from mvbench.datasets.collection import check_camera_list, sequence_error
     from mvbench.errors import MvbenchError
 
     check_camera_list(c, names, cameras)
@@ -76,7 +76,7 @@ def sequences_with_cameras(c, names: list[str], cameras) -> list:
         try:
             s.dataset = s.dataset.with_cameras(cameras)      # the cached Dataset, replaced by its subset
         except MvbenchError as e:
-            raise UsageError(f"sequence {n}: {e.detail}", s.root, hint=e.hint) from None
+            raise sequence_error(e, n, s.root) from None
         out.append(s.dataset)
     return out
 

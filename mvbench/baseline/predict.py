@@ -251,7 +251,7 @@ def _with_cameras(jobs, ckpt: dict, cameras) -> list[tuple]:
     if jobs[0][0] is not None:
         if cameras is None:
             return jobs
-        from mvbench.datasets.collection import check_numbers_on_one_rig
+        from mvbench.datasets.collection import check_numbers_on_one_rig, sequence_error
         from mvbench.errors import MvbenchError
         check_numbers_on_one_rig([tuple(c.name for c in ds.cameras) for _, ds, _ in jobs], cameras)
         out = []
@@ -259,7 +259,7 @@ def _with_cameras(jobs, ckpt: dict, cameras) -> list[tuple]:
             try:
                 out.append((name, ds.with_cameras(cameras), fr))
             except MvbenchError as e:
-                raise UsageError(f"sequence {name}: {e.detail}", ds.root, hint=e.hint) from None
+                raise sequence_error(e, name, ds.root) from None
         return out
     _, ds, fr = jobs[0]
     return [(None, default_cameras(ckpt, ds) if cameras is None else ds.with_cameras(cameras), fr)]

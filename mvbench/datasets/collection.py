@@ -259,7 +259,7 @@ def _truth_of(root: Path, frames, cameras=None) -> SequenceTruth:
         try:
             idx = parse_camera_list(cameras, names) if cameras else tuple(range(len(names)))
         except UsageError as e:
-            raise UsageError(e.detail, root, hint=e.hint) from None
+            raise sequence_error(e, None, root) from None
         t = SequenceTruth(t.kind, t.grid, t.columns, t.sha256, ds.view_counts(frames, idx),
                           [ds.cameras[i] for i in idx])
     return t
@@ -317,6 +317,13 @@ def check_numbers_on_one_rig(rigs: list[tuple], spec, root=None) -> None:
         raise UsageError(f"--cameras {spec}: the sequences have {len(set(rigs))} different rigs, so camera numbers "
                          "name different cameras in each", root,
                          hint="give the cameras by names present in every sequence")
+
+
+def sequence_error(e, name: str | None, root=None):
+    """Error ``e`` raised while handling one sequence, as the same kind of error naming the
+    sequence (``name``; once) and, when given, its folder ``root`` instead of ``e``'s path."""
+    detail = e.detail if not name or f"sequence {name}" in e.detail else f"sequence {name}: {e.detail}"
+    return type(e)(detail, e.path if root is None else root, e.line if root is None else None, e.hint)
 
 
 def _splits(split: str) -> tuple[str, ...]:

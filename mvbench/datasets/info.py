@@ -36,7 +36,7 @@ def info(root, kind=None, split_files=None, cameras=None) -> dict:
 def _collection_subsets(c, s: dict, cameras) -> None:
     """Each sequence's ``subset`` (its dataset read: annotations and calibration): as numbers only
     where the sequences share one rig, as names present in each (the error names the sequence)."""
-    from mvbench.datasets.collection import check_camera_list
+    from mvbench.datasets.collection import check_camera_list, sequence_error
     from mvbench.errors import MvbenchError
 
     check_camera_list(c, [q.name for q in c.sequences], cameras)
@@ -44,7 +44,7 @@ def _collection_subsets(c, s: dict, cameras) -> None:
         try:
             entry["subset"] = subset_coverage(q.dataset, cameras)
         except MvbenchError as e:
-            raise UsageError(f"sequence {q.name}: {e.detail}", q.root, hint=e.hint) from None
+            raise sequence_error(e, q.name, q.root) from None
 
 
 def subset_coverage(ds, cameras) -> dict:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvbench.errors import DataError, FormatError, UsageError
+from mvbench.errors import DataError, UsageError
 from mvbench.evaluation.files.groundtruth import GroundTruth
 from mvbench.evaluation.metrics import METRICS, clear_mod
 from mvbench.evaluation.scoring import EvalResult
@@ -294,10 +294,3 @@ def sequence_mask(spec, name: str, kind, grid):
         raise UsageError(f"no mask for sequence {name}: {p} does not exist", spec,
                          hint="write one with mvbench mask SEQUENCE_FOLDER --out DIR/<sequence>.mask.json")
     return load_mask(p, None)
-
-
-def wrap_sequence_error(e: Exception, name: str) -> Exception:
-    """A reading or checking error of one sequence, its message naming the sequence."""
-    if isinstance(e, (FormatError, DataError, UsageError)) and f"sequence {name}" not in str(e):
-        return type(e)(f"sequence {name}: {e.detail}", e.path, e.line, e.hint)
-    return e

@@ -7,10 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
+from mvbench.datasets.collection import sequence_error
 from mvbench.errors import MvbenchError, UsageError
-from mvbench.evaluation.collection import (CollectionGT, check_collection_options, load_collection_gt,
+from mvbench.evaluation.collection import (CollectionGT, load_collection_gt,
                                            macro_metrics, mirrors, pooled_result, sequence_counts,
-                                           sequence_mask, sequence_tables, tree_sha256, wrap_sequence_error)
+                                           sequence_mask, sequence_tables, tree_sha256)
 from mvbench.evaluation.metrics import CI_METRICS
 
 
@@ -21,12 +22,10 @@ SHOWN_WARNINGS = 5
 def evaluate_collection(preds, o, out, sopts, warn, command):
     """``evaluate_files`` on a collection root (called by it; same arguments, already checked)."""
     from mvbench.evaluation.files.predfiles import expand_preds
-    from mvbench.evaluation.run import EvalReport, _Scoring, _settings, read_inputs, check_eval_outputs, write_outputs
+    from mvbench.evaluation.run import (EvalReport, _gt_rule, _Scoring, _settings, check_eval_outputs, read_inputs,
+                                        write_outputs)
 
-    from mvbench.evaluation.run import _gt_rule
-
-    check_collection_options(o, out)
-    views = (o.cameras or "") if (o.cameras is not None or o.gt_visible_in is not None or o.by_views) else None
+    views = o.camera_counts
     cg = load_collection_gt(o.root, o.split, o.compat, views)
     scs = {s.name: _Scoring(s.G, o.compat, float(o.radius), sequence_mask(o.mask, s.name, s.G.kind, s.G.grid),
                             o.mask_mode, bool(o.allow_extra_frames), not o.no_check, _gt_rule(s.G, o.gt_visible_in))
@@ -94,7 +93,7 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
         try:
             tables[s.name], w = prepare_table(raw, lay, s.G, scs[s.name].check)
         except MvbenchError as e:
-            raise wrap_sequence_error(e, s.name) from None
+            raise sequence_error(e, s.name) from None
         lays[s.name] = (lay, raw)
         mw += w
     has_score = any("score" in t for t in tables.values())
@@ -114,7 +113,7 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
             res, _, _ = score_table(name, f"{path} (sequence {s.name})", pdf, lay, scs[s.name], None, fmt,
                                     layout_opts, mw, lambda raw=raw: raw)
         except MvbenchError as e:
-            raise wrap_sequence_error(e, s.name) from None
+            raise sequence_error(e, s.name) from None
         results.append((s.name, res))
         seq_docs.append({"sequence": s.name, "frames": res.n_frames, "metrics": dict(res.metrics),
                          "counts": dict(res.counts)})
@@ -197,13 +196,13 @@ def _flat(parts: dict, offsets: dict, cols=("frame", "x", "y")) -> dict:
 def _pooled_scored(name, path, tables, cg, scs, sopts, fmt, layout_opts, mw):
     """AP, threshold protocol and curve on every sequence's predictions at once (frames keyed by
     sequence); the tables come back cut at the protocol's threshold, without their scores."""
-    from mvbench.evaluation.scored.run import _apply_mask, _xy
+    from mvbench.evaluation.scored.run import _apply_mask, _xy, scores_unused
     from mvbench.evaluation.scored.threshold_protocol import scored_report_and_curve
 
     s0 = scs[cg.sequences[0].name]
-    if s0.compat != "strict" or (s0.mask is not None and s0.mask_mode == "ignore"):
-        mw.append("scores not used: AP and the threshold curve need --compat strict without --mask-mode ignore; "
-                  "every prediction is kept")
+    unused = next(filter(None, (scores_unused(sc, sopts) for sc in scs.values())), None)
+    if unused:
+        mw.append(unused)
         return None, None, {n: {k: v for k, v in t.items() if k != "score"} for n, t in tables.items()}
     offsets = _keys(cg)
     gts, prs = {}, {}
@@ -282,7 +281,8 @@ def _bootstrap(methods, cg: CollectionGT, o) -> list[dict]:
     for m, ps, ms in zip(methods, pooled, macro):
         m.ci = {k: percentile_ci(ps[k], float(o.ci)) for k in CI_METRICS}
         m.macro_ci = {k: percentile_ci(ms[k], float(o.ci)) for k in CI_METRICS}
-    order = sorted(range(len(methods)), key=lambda i: (-_val(methods[i].result.metrics["MODA"]), methods[i].name))
+    from mvbench.evaluation.run import _sortval
+    order = sorted(range(len(methods)), key=lambda i: (-_sortval(methods[i].result.metrics["MODA"]), methods[i].name))
     out = []
     for a_i, a in enumerate(order):
         for b in order[a_i + 1:]:
@@ -290,8 +290,3 @@ def _bootstrap(methods, cg: CollectionGT, o) -> list[dict]:
                         "p_a_better": p_better(pooled[a]["MODA"], pooled[b]["MODA"]),
                         "p_a_better_macro": p_better(macro[a]["MODA"], macro[b]["MODA"])})
     return out
-
-
-def _val(v) -> float:
-    import math
-    return -math.inf if v is None or (isinstance(v, float) and math.isnan(v)) else v

@@ -337,6 +337,12 @@ class EvalOptions(Options):
         return self._val_frames
 
     @property
+    def camera_counts(self) -> str | None:
+        """The camera list whose per-person counts the run needs ('' = every camera), or None
+        when neither --gt-visible-in nor --by-views asks for them."""
+        return (self.cameras or "") if (self.gt_visible_in is not None or self.by_views) else None
+
+    @property
     def layout(self) -> dict:
         """The keywords of :func:`mvbench.evaluation.files.layouts.resolve_layout` these options give."""
         return dict(axes=self.axes, unit=self.unit, frames=self.frames, origin=self.origin_xy,

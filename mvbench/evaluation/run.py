@@ -13,7 +13,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from mvbench.errors import FormatError, UsageError, plain_numbers
+from mvbench.errors import UsageError, plain_numbers
 from mvbench.evaluation.files.groundtruth import GroundTruth, load_ground_truth  # noqa: F401  (re-export)
 from mvbench.evaluation.metrics import CI_METRICS, METRICS
 from mvbench.evaluation.options import EvalOptions, Outputs
@@ -168,10 +168,13 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     from mvbench.evaluation.options import eval_arguments
     from mvbench.masks.maskfile import resolve_mask
 
+    from mvbench.datasets.collection import looks_like_collection
+
     o, out = eval_arguments(options, outputs, kw)
     if out.plot_views and not o.by_views:
         raise UsageError("--plot-views draws --by-views: give both")
-    if o.root is not None and o.gt is None and _is_collection(o.root):   # its refusals before the extras' checks
+    collection = o.root is not None and o.gt is None and looks_like_collection(o.root)
+    if collection:                                  # its refusals before the extras' checks
         from mvbench.evaluation.collection import check_collection_options
         check_collection_options(o, out)
     check_eval_outputs(out.paths(), out.force, given_inputs(preds, gt=o.gt, root=o.root, mask=o.mask,
@@ -186,13 +189,12 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
         if warn is not None:
             warn(msg)
 
-    if o.root is not None and o.gt is None and _is_collection(o.root):
+    if collection:
         from mvbench.evaluation.collection_run import evaluate_collection
         report = evaluate_collection(preds, o, out, sopts, _warn, command)
         report.warnings = warnings
         return report
-    views = (o.cameras or "") if (o.cameras is not None or o.gt_visible_in is not None or o.by_views) else None
-    G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn, views)
+    G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn, o.camera_counts)
     _note_gt(G, o.compat, o.split, _warn)
     gt_ignore = _gt_rule(G, o.gt_visible_in)
     mk = resolve_mask(o.mask, G.kind or o.dataset, o.mask_grid, G.grid, o.root)
@@ -243,11 +245,6 @@ def _gt_rule(G: GroundTruth, k) -> np.ndarray | None:
     ignored = np.asarray(G.views) < int(k)
     G.info["n_ignored"] = int(ignored.sum())
     return ignored
-
-
-def _is_collection(root) -> bool:
-    from mvbench.datasets.collection import looks_like_collection
-    return Path(root).is_dir() and looks_like_collection(root)
 
 
 def check_eval_outputs(outputs: dict, force: bool, inputs: dict | None = None) -> None:

@@ -31,10 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from mvbench.datasets.collection import sequence_error
 from mvbench.errors import MvbenchError, UsageError
-from mvbench.evaluation.collection import (check_collection_options, drop_unscored, load_collection_gt, mirrors,
+from mvbench.evaluation.collection import (drop_unscored, load_collection_gt, mirrors,
                                            no_sequence_column, normalise_name, sequence_mask, sequence_rows,
-                                           tree_paths, tree_sha256, wrap_sequence_error)
+                                           tree_paths, tree_sha256)
 from mvbench.tracking.eval_files import TrackGT, TrackMethod, TrackReport, jump_warning, score_table
 from mvbench.tracking.metrics import METRIC_KEYS
 
@@ -57,8 +58,7 @@ def evaluate_track_collection(preds, o, out, warn, command) -> TrackReport:
     from mvbench.tracking.eval_report import check_outputs, write_outputs
     from mvbench.tracking.files import FORMATS
 
-    check_collection_options(o, out)
-    if o.compat != "strict":
+    if o.compat != "strict":          # (the options of one dataset were refused by evaluate_tracks)
         raise UsageError("--compat motmetrics reproduces one dataset's mot_bev.py: not with a collection",
                          hint="score a sequence alone with --root SEQUENCE_FOLDER, or leave --compat out")
     cg, gts, masks = load_sequences(o, warn)
@@ -166,7 +166,7 @@ def score_method(name: str, path: Path, fmt: str, cg, gts: dict, masks: dict, o)
             m = score_table(name, label, t, read_as, G, float(o.radius), masks[s], not o.no_check,
                             bool(o.allow_extra_frames), notes.append, "", fmt)
         except MvbenchError as e:
-            raise wrap_sequence_error(e, s) from None
+            raise sequence_error(e, s) from None
         notes += [f"sequence {s}: {n}" for n in m.notes]
         per.append((s, m))
         docs.append({"sequence": s, "frames": m.n_frames, "metrics": dict(m.metrics), "counts": dict(m.counts)})

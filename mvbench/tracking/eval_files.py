@@ -105,8 +105,11 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     from mvbench.tracking.eval_report import check_outputs, write_outputs
     from mvbench.tracking.options import track_arguments
 
+    from mvbench.datasets.collection import looks_like_collection
+
     o, out = track_arguments(options, outputs, kw)
-    if o.root is not None and _is_collection(o.root):     # its refusals before the extras' checks
+    collection = o.root is not None and looks_like_collection(o.root)
+    if collection:                                  # its refusals before the extras' checks
         from mvbench.evaluation.collection import check_collection_options
         check_collection_options(o, out)
     paths = {k: v for k, v in out.paths().items() if k != "--plot-curves"}
@@ -118,7 +121,7 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
         if warn is not None:
             warn(msg)
 
-    if o.root is not None and _is_collection(o.root):        # --gt is refused there, by name
+    if collection:                                  # --gt is refused there, by name
         from mvbench.tracking.collection import evaluate_track_collection
         report = evaluate_track_collection(preds, o, out, _warn, command)
         report.warnings = warnings
@@ -140,11 +143,6 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, plot=out.plot,
                   force=out.force)
     return report
-
-
-def _is_collection(root) -> bool:
-    from mvbench.datasets.collection import looks_like_collection
-    return Path(root).is_dir() and looks_like_collection(root)
 
 
 def jump_warning(c: dict) -> str:

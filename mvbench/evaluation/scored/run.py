@@ -143,6 +143,21 @@ def _apply_mask(gt: dict, pr: dict, sc):
     return gt, sel(pr, sc.mask.contains(_xy(pr)))
 
 
+def scores_unused(sc, opts: ScoredOptions) -> str | None:
+    """Why a scored file's scores cannot be used with the scoring ``sc`` (the note said, every
+    prediction then kept), or None: AP and the threshold curve need strict matching, no
+    don't-care region and no ignored people; asking for a threshold there is an error."""
+    if getattr(sc, "gt_ignore", None) is not None:
+        if opts.declared:
+            raise UsageError("--threshold/--threshold-from/--plot-curves with --gt-visible-in: AP and the threshold "
+                             "curve know no ignored people", hint="score the thresholded file without scores")
+        return "scores not used: AP and the threshold curve know no ignored people (--gt-visible-in); every prediction is kept"
+    if sc.compat != "strict" or (sc.mask is not None and sc.mask_mode == "ignore"):
+        return ("scores not used: AP and the threshold curve need --compat strict without --mask-mode ignore; "
+                "every prediction is kept")
+    return None
+
+
 def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout_opts: dict, notes: list):
     """(EvalResult at the protocol threshold, the scored report or None, its curve or None)."""
     if "score" not in pdf:
@@ -150,16 +165,9 @@ def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout
             raise UsageError(f"method {name!r} has no score column, needed by --threshold/--threshold-from/--plot-curves",
                              hint="CSV/JSON 'score', or --score-column N for text")
         return sc.evaluate(pdf), None, None
-    if getattr(sc, "gt_ignore", None) is not None:
-        if opts.declared:
-            raise UsageError("--threshold/--threshold-from/--plot-curves with --gt-visible-in: AP and the threshold "
-                             "curve know no ignored people", hint="score the thresholded file without scores")
-        notes.append("scores not used: AP and the threshold curve know no ignored people (--gt-visible-in); "
-                     "every prediction is kept")
-        return sc.evaluate(pdf), None, None
-    if sc.compat != "strict" or (sc.mask is not None and sc.mask_mode == "ignore"):
-        notes.append("scores not used: AP and the threshold curve need --compat strict without --mask-mode ignore; "
-                     "every prediction is kept")
+    unused = scores_unused(sc, opts)
+    if unused:
+        notes.append(unused)
         return sc.evaluate(pdf), None, None
     from mvbench.evaluation.scored.threshold_protocol import scored_report_and_curve
 
