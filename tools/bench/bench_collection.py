@@ -19,17 +19,14 @@ Usage: python tools/bench/bench_collection.py [--sequences 53] [--frames 113] [-
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from benchlib import arguments, best, best_command, work_dir
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("MVBENCH_TEST_DATA", REPO / "tests" / "data"))
@@ -95,34 +92,31 @@ def predictions(root: Path, out: Path, seed: int = 0) -> int:
     return len(p)
 
 
-def best(fn, repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
+def phases(root: Path, pred: Path, repeat: int) -> None:
+    """Where the eval command's time goes, in process: JSON parsing alone, the ground truth read
+    (one forked process per core, as eval reads it), the prediction file read and split, and
+    the whole evaluation."""
+    from mvbench.datasets.collection import load_collection, read_truths
+    from mvbench.evaluation.collection import load_collection_gt, sequence_tables
+    from mvbench.evaluation.run import evaluate_files
 
-
-def command(args: list[str]):
-    def run():
-        r = subprocess.run([sys.executable, "-m", "mvbench", *args], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"mvbench {' '.join(args)} failed:\n{r.stderr}")
-        run.out = r.stdout
-    return run
+    files = sorted(root.glob("DATASETS/*/*/*/annotations_positions/*.json"))
+    texts = [f.read_bytes() for f in files]
+    t_json = best(lambda: [json.loads(b) for b in texts], repeat)
+    print(f"  json.loads of the {len(files)} annotation files' bytes: {t_json:.3f} s (one process)")
+    c = load_collection(root)
+    frames = c.split_frames("all")
+    print(f"  ground truth of every sequence (read_truths): {best(lambda: read_truths(c, frames), repeat):.3f} s")
+    cg = load_collection_gt(root, "all")
+    t_csv = best(lambda: sequence_tables(pred, "auto", {}, cg, False), repeat)
+    print(f"  prediction CSV read and split by sequence: {t_csv:.3f} s")
+    t_all = best(lambda: evaluate_files([str(pred)], root=str(root), split="all", bootstrap=0), repeat)
+    print(f"  the whole evaluation (evaluate_files): {t_all:.3f} s")
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sequences", type=int, default=53)
-    ap.add_argument("--frames", type=int, default=113)
-    ap.add_argument("--people", type=int, default=25)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--keep", type=Path, default=None, help="build here and keep it (reused if there)")
-    a = ap.parse_args(argv)
-    tmp = None if a.keep else tempfile.TemporaryDirectory()
-    top = a.keep or Path(tmp.name)
+    a = arguments(__doc__, argv, sequences=53, frames=113, people=25)
+    top, tmp = work_dir(a.keep)
     root, pred = top / "collection", top / "pred.csv"
     if not root.is_dir():
         t = time.perf_counter()
@@ -136,17 +130,18 @@ def main(argv=None) -> None:
     from mvbench.datasets.collection import load_collection
     load = best(lambda: load_collection(root).ground_truth("all"), a.repeat)
     gt = load_collection(root).ground_truth("all")
-    print(f"in process, every annotation read into the GT table ({len(gt)} points): best {load:.3f} s")
-    info = best(command(["info", str(root)]), a.repeat)
+    print(f"in process, every annotation read into the GT table, one process ({len(gt)} points): best {load:.3f} s")
+    info, _ = best_command(["info", root], a.repeat)
     print(f"whole command, mvbench info ROOT: best {info:.3f} s")
-    ev = command(["eval", str(pred), "--root", str(root), "--split", "all", "--bootstrap", "0"])
-    t0 = best(ev, a.repeat)
-    line = next(ln for ln in ev.out.splitlines() if "(pooled)" in ln)
+    t0, out = best_command(["eval", pred, "--root", root, "--split", "all", "--bootstrap", "0"], a.repeat)
+    line = next(ln for ln in out.splitlines() if "(pooled)" in ln)
     print(f"whole command, mvbench eval PRED --root ROOT --split all, no bootstrap: best {t0:.3f} s   "
           "[target < 2 s]")
     print(f"  {' '.join(line.split())}")
-    t1 = best(command(["eval", str(pred), "--root", str(root), "--split", "all"]), a.repeat)
+    t1, _ = best_command(["eval", pred, "--root", root, "--split", "all"], a.repeat)
     print(f"whole command, the same with the two-level bootstrap (1000 resamples): best {t1:.3f} s")
+    print("where the time goes (best of each, in process):")
+    phases(root, pred, a.repeat)
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     if tmp is not None:
         tmp.cleanup()

@@ -9,23 +9,21 @@ metres). Measures, best of ``--repeat``, the whole command:
 
 - plain: `mvbench eval PRED --root ROOT --split all`
 - with `--cameras 1,3,5,7 --gt-visible-in 2 --by-views`
-each without and with the bootstrap (1 000 resamples), and prints the ratio.
+each without and with the bootstrap (1 000 resamples). The two commands run in alternating
+pairs (the machine's speed drifts by tens of percent between minutes), and the figure is the
+median over the pairs of the CPU-time ratio; the best wall times are printed beside it.
 
 Usage: python tools/bench/bench_views.py [--frames 5000] [--people 30] [--repeat 3] [--keep DIR]
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
-import subprocess
-import sys
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from benchlib import arguments, timed_command, work_dir
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("MVBENCH_TEST_DATA", REPO / "tests" / "data"))
@@ -64,26 +62,9 @@ def predictions(root: Path, out: Path, seed: int = 0) -> int:
     return len(p)
 
 
-def best(args: list[str], repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "mvbench", *args], capture_output=True, text=True)
-        ts.append(time.perf_counter() - t)
-        if r.returncode != 0:
-            raise SystemExit(f"mvbench {' '.join(args)} failed:\n{r.stderr}")
-    return min(ts)
-
-
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--frames", type=int, default=5000)
-    ap.add_argument("--people", type=int, default=30)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--keep", type=Path, default=None, help="build here and keep it (reused if there)")
-    a = ap.parse_args(argv)
-    tmp = None if a.keep else tempfile.TemporaryDirectory()
-    top = a.keep or Path(tmp.name)
+    a = arguments(__doc__, argv, frames=5000, people=30)
+    top, tmp = work_dir(a.keep)
     root, pred = top / "wildtrack_like", top / "pred.csv"
     if not root.is_dir():
         build(root, a.frames, a.people)
@@ -93,10 +74,16 @@ def main(argv=None) -> None:
     base = ["eval", str(pred), "--root", str(root), "--split", "all", "--quiet"]
     views = ["--cameras", "1,3,5,7", "--gt-visible-in", "2", "--by-views"]
     for boot in ("0", "1000"):
-        t0 = best(base + ["--bootstrap", boot], a.repeat)
-        t1 = best(base + ["--bootstrap", boot] + views, a.repeat)
-        print(f"bootstrap {boot:>4}: plain {t0:.3f} s, with {' '.join(views)} {t1:.3f} s: "
-              f"+{100 * (t1 / t0 - 1):.0f} %   [target < 20 %]")
+        ratios, walls = [], []
+        for _ in range(a.repeat):                  # A and B alternate: the machine's drift hits both
+            w0, c0, _ = timed_command(base + ["--bootstrap", boot], 1)
+            w1, c1, _ = timed_command(base + ["--bootstrap", boot] + views, 1)
+            ratios.append(c1 / c0)
+            walls.append((w0, w1))
+        r = sorted(ratios)[len(ratios) // 2]
+        w0, w1 = min(w for w, _ in walls), min(w for _, w in walls)
+        print(f"bootstrap {boot:>4}: plain {w0:.3f} s wall (best), with {' '.join(views)} {w1:.3f} s; "
+              f"CPU time of the pair, median over {a.repeat} alternating pairs: +{100 * (r - 1):.0f} %   [target < 20 %]")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     if tmp is not None:
         tmp.cleanup()

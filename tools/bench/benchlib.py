@@ -1,0 +1,60 @@
+"""What the newer benchmark scripts share: their common arguments, a work folder, best-of timing."""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def arguments(doc: str, argv=None, **sizes: int) -> argparse.Namespace:
+    """``--NAME N`` for each of ``sizes`` (its default), ``--repeat`` (3) and ``--keep DIR``."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for name, default in sizes.items():
+        ap.add_argument(f"--{name}", type=int, default=default)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--keep", type=Path, default=None, help="build here and keep it (reused if there)")
+    return ap.parse_args(argv)
+
+
+def work_dir(keep: Path | None):
+    """(the folder to build in, its TemporaryDirectory or None): ``keep`` itself when given."""
+    tmp = None if keep else tempfile.TemporaryDirectory()
+    return (keep or Path(tmp.name)), tmp
+
+
+def best(fn, repeat: int) -> float:
+    """The shortest wall time of ``repeat`` calls of ``fn()``."""
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts)
+
+
+def best_command(args: list[str], repeat: int) -> tuple[float, str]:
+    """(the shortest wall time of ``repeat`` runs of ``mvbench ARGS``, the last run's stdout)."""
+    t, _, out = timed_command(args, repeat)
+    return t, out
+
+
+def timed_command(args: list[str], repeat: int) -> tuple[float, float, str]:
+    """(shortest wall time, shortest CPU time (user + sys) of ``repeat`` runs of ``mvbench ARGS``,
+    the last run's stdout). On a shared machine the CPU time varies much less than the wall time."""
+    import resource
+
+    walls, cpus, out = [], [], ""
+    for _ in range(repeat):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "mvbench", *map(str, args)], capture_output=True, text=True)
+        walls.append(time.perf_counter() - t)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+        if r.returncode != 0:
+            raise SystemExit(f"mvbench {' '.join(map(str, args))} failed:\n{r.stderr}")
+        out = r.stdout
+    return min(walls), min(cpus), out
