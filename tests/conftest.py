@@ -17,6 +17,14 @@ def _data_root() -> Path:
 
 
 DATA = _data_root()
+# mvbench's cache of parsed files (mvbench.datasets.cache): one of the test run's own, never the user's
+if "MVBENCH_CACHE" not in os.environ:
+    import atexit
+    import shutil
+    import tempfile
+
+    os.environ["MVBENCH_CACHE"] = tempfile.mkdtemp(prefix="mvbench-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["MVBENCH_CACHE"], True)
 # recorded leaderboard paths read $MVBENCH_DATA/...: the same data folder
 os.environ.setdefault("MVBENCH_DATA", str(DATA))
 

@@ -56,16 +56,76 @@ def _integer(value, what: str, path: Path, where: str) -> int:
 def read_frame(path: Path, n_views: int, n_positions: int | None = None) -> FrameAnnotations:
     """Parse one annotations_positions/<frame>.json; validates every record against ``n_views``
     and, when given, the grid's ``n_positions`` (positionID in 0..n_positions-1)."""
-    from mvbench.fileio import parse_json
+    return parse_frame(_bytes(path), path, n_views, n_positions)
 
+
+#: the cache's kind of parsed annotation files (its number changes with what they parse to)
+CACHE_KIND = "annotations-1"
+
+
+def read_frames(paths: list[Path], n_views: int, n_positions: int | None = None) -> list[FrameAnnotations]:
+    """:func:`read_frame` of each of ``paths``, through mvbench's cache (:mod:`mvbench.datasets.cache`):
+    the files' bytes are hashed, and the arrays parsed from the same bytes before are read
+    back instead of parsing the JSON again (a 6 000-file collection: seconds). The result is
+    the parse's, and so are the errors: an entry is used only when it checks out, and a file
+    that changed while it was read is parsed and not cached."""
+    from mvbench.datasets import cache
+
+    digests = [hashlib.sha256(_bytes(p)).hexdigest() for p in paths]
+    key = hashlib.sha256(f"{CACHE_KIND} {n_views}\n{''.join(digests)}".encode()).hexdigest()
+    kept = cache.load(CACHE_KIND, key)
+    if kept is not None:
+        frames = _from_arrays(kept, digests, n_views, n_positions)
+        if frames is not None:
+            return frames
+    frames = [read_frame(p, n_views, n_positions) for p in paths]
+    if [a.sha256 for a in frames] == digests:
+        cache.store(CACHE_KIND, key, {
+            "counts": np.array([len(a.ids) for a in frames], dtype=np.int64),
+            "ids": np.concatenate([a.ids for a in frames]) if frames else np.zeros(0, np.int64),
+            "pids": np.concatenate([a.pids for a in frames]) if frames else np.zeros(0, np.int64),
+            "boxes": np.concatenate([a.boxes for a in frames]) if frames else np.zeros((0, n_views, 4))})
+    return frames
+
+
+def _from_arrays(kept: dict, digests: list[str], n_views: int, n_positions: int | None):
+    """The frames of a cache entry, or None where it does not fit (then the files are parsed,
+    which also raises their errors: a positionID beyond this grid, say)."""
     try:
-        text = read_bytes(path, "dataset file")
+        counts, ids, pids, boxes = kept["counts"], kept["ids"], kept["pids"], kept["boxes"]
+        ok = (counts.shape == (len(digests),) and counts.dtype == np.int64 and (counts >= 0).all()
+              and ids.dtype == pids.dtype == np.int64 and boxes.dtype == np.float64
+              and ids.shape == pids.shape == (int(counts.sum()),) and boxes.shape == (len(ids), n_views, 4))
+    except (KeyError, AttributeError):
+        return None
+    if not ok or (len(pids) and (pids.min() < 0 or (n_positions is not None and pids.max() >= n_positions))):
+        return None
+    ends = np.cumsum(counts).tolist()
+    return [FrameAnnotations(ids[a:b], pids[a:b], boxes[a:b], d) for a, b, d in zip([0] + ends, ends, digests)]
+
+
+def _bytes(path: Path) -> bytes:
+    try:
+        return read_bytes(path, "dataset file")
     except UsageError as e:
         raise DataError(e.detail, path) from None
+
+
+def parse_frame(text: bytes, path: Path, n_views: int, n_positions: int | None = None) -> FrameAnnotations:
+    """:func:`read_frame` of a file's bytes ``text`` (``path`` names it in errors)."""
+    from mvbench.fileio import parse_json
+
     data = parse_json(text, path, DataError)
     digest = hashlib.sha256(text).hexdigest()
     if not isinstance(data, list):
         raise DataError("expected a JSON list of person records", path)
+    ids, pids, boxes = _records(data, path, n_views, n_positions)
+    return FrameAnnotations(ids, pids, boxes, digest)
+
+
+def _records(data: list, path: Path, n_views: int, n_positions: int | None):
+    """(ids, pids, boxes) of any list of records, record by record: the first irregular one
+    is a DataError naming it."""
     n = len(data)
     ids, pids = [0] * n, [0] * n
     shown: dict[tuple[int, int], tuple] = {}          # (person, view) -> box; a view given twice: the last
@@ -107,7 +167,7 @@ def read_frame(path: Path, n_views: int, n_positions: int | None = None) -> Fram
     if shown:
         at = np.array(list(shown), dtype=np.int64)
         boxes[at[:, 0], at[:, 1]] = np.array(list(shown.values()), dtype=np.float64)
-    return FrameAnnotations(np.array(ids, dtype=np.int64), np.array(pids, dtype=np.int64), boxes, digest)
+    return np.array(ids, dtype=np.int64), np.array(pids, dtype=np.int64), boxes
 
 
 def read_outside(path: Path, n_views: int, unit: float, merge_radius: float = 0.05) -> list[dict]:

@@ -251,9 +251,7 @@ def _truth_of(root: Path, frames, cameras=None) -> SequenceTruth:
     from mvbench.errors import UsageError
 
     ds = load_dataset(root)
-    gt = ds.ground_truth(frames)
-    t = SequenceTruth(ds.kind, ds.grid, {k: gt[k].to_numpy() for k in ("frame", "x", "y", "id")},
-                      ds.annotations_sha256)
+    t = SequenceTruth(ds.kind, ds.grid, ds.ground_truth_columns(frames), ds.annotations_sha256)
     if cameras is not None:
         names = [c.name for c in ds.cameras]
         try:

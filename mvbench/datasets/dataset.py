@@ -11,7 +11,7 @@ import numpy as np
 from mvbench.errors import DataError, UsageError
 from mvbench.geometry import Camera
 from mvbench.grid import GroundGrid
-from mvbench.datasets.annotations import FrameAnnotations, load_json, read_frame, read_outside
+from mvbench.datasets.annotations import FrameAnnotations, load_json, read_frames, read_outside
 from mvbench.datasets import config as rig_config
 from mvbench.datasets.kinds import ANNOTATIONS_DIR, KINDS, OUTSIDE_DIR, OUTSIDE_SUFFIXES, get_kind, outside_suffix_of
 from mvbench.datasets.layout import (PARTIAL_MARKER, SYNTH_MARKER, detect_kind, image_size_of, load_cameras,
@@ -162,18 +162,18 @@ class Dataset:
         """DataFrame[frame, x, y, id] in metres, as the field builds gt.txt: a person counts when at
         least one view has a box. ``split``: 'train', 'test', 'all' or a list of frames."""
         import pandas as pd
-        frames, pids, ids = [], [], []
-        for f in self._frames_of(split):
-            a = self.annotations(f)
-            keep = a.visible
-            frames.append(np.full(int(keep.sum()), f, dtype=np.int64))
-            pids.append(a.pids[keep])
-            ids.append(a.ids[keep])
-        fr = np.concatenate(frames) if frames else np.zeros(0, np.int64)
-        pid = np.concatenate(pids) if pids else np.zeros(0, np.int64)
+        return pd.DataFrame(self.ground_truth_columns(split))
+
+    def ground_truth_columns(self, split="all") -> dict[str, np.ndarray]:
+        """:meth:`ground_truth` as its columns (frame, x, y, id), without pandas."""
+        frames = self._frames_of(split)
+        people = [self.annotations(f) for f in frames]
+        keep = [a.visible for a in people]
+        fr = np.repeat(np.array(frames, dtype=np.int64), [int(k.sum()) for k in keep])
+        pid = np.concatenate([a.pids[k] for a, k in zip(people, keep)]) if people else np.zeros(0, np.int64)
+        ids = np.concatenate([a.ids[k] for a, k in zip(people, keep)]) if people else np.zeros(0, np.int64)
         xy = self.grid.pid_to_xy(pid).reshape(-1, 2)
-        return pd.DataFrame({"frame": fr, "x": xy[:, 0], "y": xy[:, 1],
-                             "id": np.concatenate(ids) if ids else np.zeros(0, np.int64)})
+        return {"frame": fr, "x": xy[:, 0], "y": xy[:, 1], "id": ids}
 
     def view_counts(self, split="all", cameras=None) -> np.ndarray:
         """(n,) int: for each row of :meth:`ground_truth` of ``split`` (same order), how many of
@@ -278,13 +278,16 @@ def load_dataset(root, kind: str | None = None, intrinsics: str | None = None,
     cameras = load_cameras(root, kind, grid, intrinsics, distortion, _image_sizes(root, synthetic, cfg))
     if cfg:
         cfg = rig_config.check_scale(cfg, [c.center for c in cameras])
-    annotations, files = {}, {}
+    files = {}
     for p in ann_files:
         f = _frame_number(p)
         if f is None:
             raise DataError("annotation file name is not a frame number", p)
-        # with a config.json, a positionID beyond its grid is the config's error (checked below)
-        annotations[f], files[f] = read_frame(p, len(cameras), None if cfg else grid.size), p
+        if f in files:
+            raise DataError(f"two annotation files for frame {f}: {files[f].name} and {p.name}", p.parent)
+        files[f] = p
+    # with a config.json, a positionID beyond its grid is the config's error (checked below)
+    annotations = dict(zip(files, read_frames(list(files.values()), len(cameras), None if cfg else grid.size)))
     if cfg:
         rig_config.check_annotations(cfg, annotations, files)
     ds = Dataset(root, kind, cameras, grid, annotations, _outside_files(root, kind, annotations), 0, synthetic, cfg)

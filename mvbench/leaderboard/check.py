@@ -48,8 +48,16 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
     (listed).
 
     README.md and index.html must equal a fresh rendering byte for byte; the chart must carry the
-    fresh data hash (its pixels depend on the matplotlib build, so they are not compared).
+    fresh data hash (its pixels depend on the matplotlib build, so they are not compared). Every
+    dataset file is parsed afresh (mvbench's cache of parsed files is not used).
     """
+    from mvbench.datasets import cache
+
+    with cache.disabled():
+        return _check(Path(board_dir))
+
+
+def _check(d: Path) -> list[str]:
     from mvbench.fileio import read_bytes
     from mvbench.leaderboard.chart import HASH_KEY, png_text
     from mvbench.leaderboard.publish import texts
@@ -57,7 +65,6 @@ def check(board_dir: str | Path = DEFAULT_DIR) -> list[str]:
 
     from mvbench.leaderboard.tracking import collect_tracking, track_problems
 
-    d = Path(board_dir)
     boards, entries = collect(d)
     tracking = collect_tracking(d)                       # (boards, runs)
     runs = [e.run for e in entries if e.run is not None] + list(tracking[1])

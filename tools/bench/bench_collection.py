@@ -9,10 +9,14 @@ prediction file is the ground truth of every frame (``--split all``: ~150 000 po
 noise, 5 % missed and 5 % false positives, as CSV ``sequence,frame,x,y``. Measures, best of
 ``--repeat``:
 
-- in process: reading every sequence's annotations into the ground-truth table
-  (``load_collection(root).ground_truth('all')``), and ``mvbench info ROOT`` as a command;
-- the whole ``mvbench eval PRED --root ROOT --split all`` command, without and with the
-  two-level bootstrap (1 000 resamples)  [target < 2 s whole command].
+- in process: parsing every sequence's annotations into the ground-truth table
+  (``load_collection(root).ground_truth('all')``, no cache), and ``mvbench info ROOT`` as a command;
+- the whole ``mvbench eval PRED --root ROOT --split all`` command: its first run (an empty
+  cache: every file parsed, mvbench's cache of parsed annotations filled), later runs (the
+  parsed arrays read back; the target, < 2 s whole command), with the two-level bootstrap
+  (1 000 resamples), and with the cache off.
+
+The runs use caches of their own under the work folder, never the user's.
 
 Usage: python tools/bench/bench_collection.py [--sequences 53] [--frames 113] [--people 25] [--repeat 3]
        [--keep DIR]
@@ -30,6 +34,7 @@ from benchlib import arguments, best, best_command, work_dir
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("MVBENCH_TEST_DATA", REPO / "tests" / "data"))
+CACHE = "MVBENCH_CACHE"       # mvbench's cache of parsed annotation files (mvbench.datasets.cache)
 GRID = (640, 1000)            # MultiviewX's [R, C] as GMVD's config.json writes it (cells of 2.5 cm)
 
 
@@ -94,8 +99,9 @@ def predictions(root: Path, out: Path, seed: int = 0) -> int:
 
 def phases(root: Path, pred: Path, repeat: int) -> None:
     """Where the eval command's time goes, in process: JSON parsing alone, the ground truth read
-    (one forked process per core, as eval reads it), the prediction file read and split, and
-    the whole evaluation."""
+    (one forked process per core, as eval reads it) parsed and from the cache, the prediction
+    file read and split, and the whole evaluation (from the cache)."""
+    cached = os.environ[CACHE]
     from mvbench.datasets.collection import load_collection, read_truths
     from mvbench.evaluation.collection import load_collection_gt, sequence_tables
     from mvbench.evaluation.run import evaluate_files
@@ -106,7 +112,11 @@ def phases(root: Path, pred: Path, repeat: int) -> None:
     print(f"  json.loads of the {len(files)} annotation files' bytes: {t_json:.3f} s (one process)")
     c = load_collection(root)
     frames = c.split_frames("all")
-    print(f"  ground truth of every sequence (read_truths): {best(lambda: read_truths(c, frames), repeat):.3f} s")
+    os.environ[CACHE] = "off"
+    print(f"  ground truth of every sequence (read_truths), parsed: {best(lambda: read_truths(c, frames), repeat):.3f} s")
+    os.environ[CACHE] = cached
+    print(f"  ground truth of every sequence (read_truths), from the cache: "
+          f"{best(lambda: read_truths(c, frames), repeat):.3f} s")
     cg = load_collection_gt(root, "all")
     t_csv = best(lambda: sequence_tables(pred, "auto", {}, cg, False), repeat)
     print(f"  prediction CSV read and split by sequence: {t_csv:.3f} s")
@@ -118,6 +128,7 @@ def main(argv=None) -> None:
     a = arguments(__doc__, argv, sequences=53, frames=113, people=25)
     top, tmp = work_dir(a.keep)
     root, pred = top / "collection", top / "pred.csv"
+    os.environ[CACHE] = str(top / "caches" / "warm")       # the benchmark's own cache, never the user's
     if not root.is_dir():
         t = time.perf_counter()
         build(root, a.sequences, a.frames, a.people)
@@ -128,18 +139,34 @@ def main(argv=None) -> None:
     print(f"collection: {a.sequences} sequences, {n_files} annotation files; {n_pred} predictions ({top})")
 
     from mvbench.datasets.collection import load_collection
+    caches = top / "caches"
+    fresh = iter(range(10 ** 6))
+
+    def empty_cache() -> dict:                     # a run that finds nothing parsed before it
+        return {CACHE: str(caches / f"empty-{next(fresh)}")}
+    warm = {CACHE: os.environ[CACHE]}
+    os.environ[CACHE] = "off"
     load = best(lambda: load_collection(root).ground_truth("all"), a.repeat)
     gt = load_collection(root).ground_truth("all")
-    print(f"in process, every annotation read into the GT table, one process ({len(gt)} points): best {load:.3f} s")
-    info, _ = best_command(["info", root], a.repeat)
+    print(f"in process, every annotation parsed into the GT table, one process, no cache ({len(gt)} points): "
+          f"best {load:.3f} s")
+    info, _ = best_command(["info", root], a.repeat, warm)
     print(f"whole command, mvbench info ROOT: best {info:.3f} s")
-    t0, out = best_command(["eval", pred, "--root", root, "--split", "all", "--bootstrap", "0"], a.repeat)
+    args = ["eval", pred, "--root", root, "--split", "all", "--bootstrap", "0"]
+    cold, _ = best_command(args, a.repeat, empty_cache)
+    print(f"whole command, mvbench eval PRED --root ROOT --split all, no bootstrap, first run (empty cache: "
+          f"every file parsed, the cache filled): best {cold:.3f} s")
+    best_command(args, 1, warm)
+    t0, out = best_command(args, a.repeat, warm)
     line = next(ln for ln in out.splitlines() if "(pooled)" in ln)
-    print(f"whole command, mvbench eval PRED --root ROOT --split all, no bootstrap: best {t0:.3f} s   "
+    print(f"whole command, the same again (the files' parsed arrays from the cache): best {t0:.3f} s   "
           "[target < 2 s]")
     print(f"  {' '.join(line.split())}")
-    t1, _ = best_command(["eval", pred, "--root", root, "--split", "all"], a.repeat)
-    print(f"whole command, the same with the two-level bootstrap (1000 resamples): best {t1:.3f} s")
+    t1, _ = best_command(["eval", pred, "--root", root, "--split", "all"], a.repeat, warm)
+    print(f"whole command, the same with the two-level bootstrap (1000 resamples), cache filled: best {t1:.3f} s")
+    off, _ = best_command(args, a.repeat, {CACHE: "off"})
+    print(f"whole command, no bootstrap, MVBENCH_CACHE=off: best {off:.3f} s")
+    os.environ[CACHE] = warm[CACHE]
     print("where the time goes (best of each, in process):")
     phases(root, pred, a.repeat)
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")

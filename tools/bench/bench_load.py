@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Benchmark the foundation: `import mvbench`, and loading all 400 Wildtrack annotation files +
-building the ground-truth table. Targets: import < 0.5 s without torch/cv2/matplotlib;
-load + ground truth < 1 s. Prints the best of N runs, each in a fresh interpreter.
+building the ground-truth table, parsing every file (mvbench's cache of parsed annotations
+off) and with the parsed arrays read from the cache (a cache of the benchmark's own). Targets:
+import < 0.5 s without torch/cv2/matplotlib; load + ground truth < 1 s. Prints the best of N
+runs, each in a fresh interpreter.
 
     python tools/bench/bench_load.py [--data tests/data] [--repeat 5]
 """
@@ -9,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 IMPORT = ("import time; t = time.perf_counter(); import mvbench, sys; "
@@ -21,8 +25,9 @@ LOAD = ("import time, json; t = time.perf_counter(); import mvbench; "
         "t2 = time.perf_counter(); print(json.dumps({{'load': t1 - t, 'gt': t2 - t1, 'total': t2 - t, 'rows': len(gt)}}))")
 
 
-def run(code: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+def run(code: str, cache: str = "off") -> dict:
+    env = {**os.environ, "MVBENCH_CACHE": cache}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
     return json.loads(out)
 
 
@@ -35,10 +40,14 @@ def main() -> None:
     best = min(imports, key=lambda r: r["s"])
     print(f"import mvbench: best {best['s'] * 1000:.0f} ms of {a.repeat}; heavy modules loaded: {best['heavy'] or 'none'}")
     root = str(Path(a.data) / "wildtrack")
-    loads = [run(LOAD.format(root=root)) for _ in range(a.repeat)]
-    b = min(loads, key=lambda r: r["total"])
-    print(f"Wildtrack, 400 annotation files -> ground truth ({b['rows']} rows), including import: "
-          f"best {b['total'] * 1000:.0f} ms (load {b['load'] * 1000:.0f} ms, table {b['gt'] * 1000:.0f} ms) of {a.repeat}")
+    with tempfile.TemporaryDirectory() as cache:
+        run(LOAD.format(root=root), cache)                 # fills the benchmark's cache
+        for what, where in (("parsed", "off"), ("from the cache", cache)):
+            loads = [run(LOAD.format(root=root), where) for _ in range(a.repeat)]
+            b = min(loads, key=lambda r: r["total"])
+            print(f"Wildtrack, 400 annotation files -> ground truth ({b['rows']} rows), {what}, including import: "
+                  f"best {b['total'] * 1000:.0f} ms (load {b['load'] * 1000:.0f} ms, table {b['gt'] * 1000:.0f} ms) "
+                  f"of {a.repeat}")
 
 
 if __name__ == "__main__":

@@ -2,11 +2,16 @@
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+if "MVBENCH_CACHE" not in os.environ:      # mvbench's cache of parsed files: the benchmark's own, never the user's
+    _CACHE = tempfile.TemporaryDirectory(prefix="mvbench-bench-cache-")
+    os.environ["MVBENCH_CACHE"] = _CACHE.name
 
 
 def arguments(doc: str, argv=None, **sizes: int) -> argparse.Namespace:
@@ -35,22 +40,25 @@ def best(fn, repeat: int) -> float:
     return min(ts)
 
 
-def best_command(args: list[str], repeat: int) -> tuple[float, str]:
+def best_command(args: list[str], repeat: int, env=None) -> tuple[float, str]:
     """(the shortest wall time of ``repeat`` runs of ``mvbench ARGS``, the last run's stdout)."""
-    t, _, out = timed_command(args, repeat)
+    t, _, out = timed_command(args, repeat, env)
     return t, out
 
 
-def timed_command(args: list[str], repeat: int) -> tuple[float, float, str]:
+def timed_command(args: list[str], repeat: int, env=None) -> tuple[float, float, str]:
     """(shortest wall time, shortest CPU time (user + sys) of ``repeat`` runs of ``mvbench ARGS``,
-    the last run's stdout). On a shared machine the CPU time varies much less than the wall time."""
+    the last run's stdout). On a shared machine the CPU time varies much less than the wall time.
+    ``env``: variables to set for the runs (a callable: called before each run for them)."""
     import resource
 
     walls, cpus, out = [], [], ""
     for _ in range(repeat):
+        extra = env() if callable(env) else (env or {})
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "mvbench", *map(str, args)], capture_output=True, text=True)
+        r = subprocess.run([sys.executable, "-m", "mvbench", *map(str, args)], capture_output=True, text=True,
+                           env={**os.environ, **extra} if extra else None)
         walls.append(time.perf_counter() - t)
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)

@@ -1,0 +1,188 @@
+"""mvbench's cache of parsed annotation files (mvbench.datasets.cache, datasets.annotations.read_frames):
+what comes back through it is exactly what parsing gives, and a damaged, foreign, stale or
+unwritable cache only ever costs the speed-up."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import need_data
+from mvbench.datasets import cache
+from mvbench.datasets import load_dataset
+from mvbench.datasets.annotations import CACHE_KIND, read_frames
+from mvbench.errors import DataError
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    d = tmp_path / "cache"
+    monkeypatch.setenv(cache.ENV, str(d))
+    return d
+
+
+def _entries(d):
+    return sorted((d / CACHE_KIND).glob("*.npz")) if (d / CACHE_KIND).is_dir() else []
+
+
+def _same(a, b):
+    assert a.frames == b.frames
+    for f in a.frames:
+        x, y = a.annotations(f), b.annotations(f)
+        assert np.array_equal(x.ids, y.ids) and np.array_equal(x.pids, y.pids)
+        assert np.array_equal(x.boxes, y.boxes, equal_nan=True) and x.sha256 == y.sha256
+    assert a.annotations_sha256 == b.annotations_sha256
+    assert a.ground_truth("all").equals(b.ground_truth("all"))
+
+
+@pytest.mark.parametrize("name", ["wildtrack", "multiviewx"])
+def test_a_cached_load_is_the_parse(name, cache_dir, monkeypatch):
+    root = need_data(name)
+    first = load_dataset(root)                     # parses and fills the cache
+    (entry,) = _entries(cache_dir)
+    os.utime(entry, (1, 1))
+    again = load_dataset(root)                     # reads the entry back
+    assert entry.stat().st_mtime > 1               # used: marked recently used
+    monkeypatch.setenv(cache.ENV, "off")
+    parsed = load_dataset(root)
+    _same(first, parsed)
+    _same(again, parsed)
+
+
+def test_off_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.ENV, "off")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    load_dataset(need_data("multiviewx"))
+    assert cache.directory() is None and not (tmp_path / "xdg").exists()
+
+
+def test_default_folder(tmp_path, monkeypatch):
+    monkeypatch.delenv(cache.ENV)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.directory() == tmp_path / "xdg" / "mvbench"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache.directory() == tmp_path / "home" / ".cache" / "mvbench"
+
+
+def _copy(tmp_path, name="multiviewx"):
+    dst = tmp_path / name
+    shutil.copytree(need_data(name), dst, ignore=shutil.ignore_patterns("Image_subsets"))
+    return dst
+
+
+def test_a_changed_file_is_read_again(tmp_path, cache_dir):
+    root = _copy(tmp_path)
+    before = load_dataset(root)
+    f = before.frames[0]
+    path = before.annotation_files[f]
+    recs = json.loads(path.read_text())
+    recs[0]["positionID"] += 1
+    path.write_text(json.dumps(recs))
+    after = load_dataset(root)
+    assert after.annotations(f).pids[0] == before.annotations(f).pids[0] + 1
+    assert after.annotations_sha256 != before.annotations_sha256
+    assert len(_entries(cache_dir)) == 2
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "other key", "wrong shapes", "fifo"])
+def test_a_damaged_entry_is_a_miss(damage, tmp_path, cache_dir, monkeypatch):
+    root = need_data("multiviewx")
+    good = load_dataset(root)
+    (entry,) = _entries(cache_dir)
+    if damage == "truncate":
+        entry.write_bytes(entry.read_bytes()[:200])
+    elif damage == "garbage":
+        entry.write_bytes(b"not a zip file\n" * 10)
+    elif damage == "other key":
+        with np.load(entry) as z:
+            arrays = {k: z[k] for k in z.files}
+        arrays["_key"] = np.array("0" * 64)
+        np.savez(entry, **arrays)
+    elif damage == "wrong shapes":
+        with np.load(entry) as z:
+            arrays = {k: z[k] for k in z.files}
+        arrays["ids"] = arrays["ids"][:-1]
+        np.savez(entry, **arrays)
+    else:
+        if not hasattr(os, "mkfifo"):
+            pytest.skip("no FIFOs here")
+        entry.unlink()
+        os.mkfifo(entry)                           # opening it would block forever
+    _same(load_dataset(root), good)
+    if damage != "fifo":                           # replaced by a sound one
+        assert cache.load(CACHE_KIND, entry.stem) is not None
+
+
+def test_an_unwritable_cache_is_skipped(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv(cache.ENV, str(blocker))
+    ds = load_dataset(need_data("multiviewx"))
+    assert len(ds.frames) > 0 and blocker.read_text() == "not a folder"
+
+
+def test_an_entry_is_checked_against_the_grid(tmp_path, cache_dir):
+    """An entry parsed without a grid bound is not taken where a positionID lies beyond the
+    grid: the files are parsed, and the error names the file."""
+    root = need_data("multiviewx")
+    files = sorted((root / "annotations_positions").glob("*.json"))
+    frames = read_frames(files, 6, None)
+    top = int(max(a.pids.max() for a in frames))
+    assert len(_entries(cache_dir)) == 1
+    with pytest.raises(DataError, match=r"positionID \d+ is outside the grid") as e:
+        read_frames(files, 6, top)
+    assert Path(e.value.path) in files
+
+
+def test_a_file_changed_while_read_is_not_cached(tmp_path, cache_dir, monkeypatch):
+    from mvbench.datasets import annotations
+
+    root = _copy(tmp_path)
+    path = sorted((root / "annotations_positions").glob("*.json"))[0]
+    real, calls = annotations._bytes, []
+
+    def first_empty(p):                            # the file's first read sees it empty
+        calls.append(p)
+        return b"[]" if p == path and calls.count(p) == 1 else real(p)
+    monkeypatch.setattr(annotations, "_bytes", first_empty)
+    files = sorted((root / "annotations_positions").glob("*.json"))
+    out = read_frames(files, 6, None)              # hashed as [], then parsed from the file
+    assert len(out[0].ids) > 0 and _entries(cache_dir) == []
+
+
+def test_trim_drops_the_least_recently_used(tmp_path, cache_dir, monkeypatch):
+    folder = cache_dir / "k"
+    foreign = folder / "notes.txt"
+    for i in range(4):
+        cache.store("k", f"{i:064x}", {"a": np.zeros(1000)})
+        os.utime(folder / f"{i:064x}.npz", (100 + i, 100 + i))
+    foreign.write_text("mine")
+    size = (folder / f"{0:064x}.npz").stat().st_size
+    monkeypatch.setattr(cache, "LIMIT_BYTES", 3 * size)
+    cache.store("k", f"{9:064x}", {"a": np.zeros(1000)})
+    left = sorted(p.name for p in folder.iterdir())
+    assert left == [f"{i:064x}.npz" for i in (2, 3, 9)] + ["notes.txt"]
+
+
+def test_leaderboard_check_parses_afresh(cache_dir, monkeypatch):
+    seen = []
+    real = cache.load
+    monkeypatch.setattr(cache, "load", lambda *a: seen.append(cache.directory()) or real(*a))
+    with cache.disabled():
+        load_dataset(need_data("multiviewx"))
+        assert cache.directory() is None
+    assert seen == [None] and _entries(cache_dir) == [] and cache.directory() == cache_dir
+
+
+def test_two_files_of_one_frame_are_refused(tmp_path):
+    root = _copy(tmp_path)
+    first = sorted((root / "annotations_positions").glob("*.json"))[0]
+    shutil.copy(first, first.with_name("0" + first.name))
+    with pytest.raises(DataError, match="two annotation files for frame"):
+        load_dataset(root)
