@@ -255,13 +255,18 @@ def camera_problem(cam: "Camera") -> str | None:
 def detect_depth_sign(K, R, t, image_size, grid) -> int:
     """+1 or -1: the sign under which the detection area's visible points lie in front.
 
-    Samples the grid's area; counts sample points that project inside the image under each sign.
+    Samples the grid's area; counts sample points that project inside the image under each sign
+    (one projection serves both: flipping the sign negates the camera frame, so the pixels stay
+    and only which side is in front changes).
     """
     x0, x1, y0, y1 = grid.extent
     gx, gy = np.meshgrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41))
     pts = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
-    counts = {}
-    for s in (1, -1):
-        cam = Camera(K=K, R=R, t=t, image_size=image_size, depth_sign=s)
-        counts[s] = int(cam.in_image(cam.project(pts, distort=False)).sum())
+    cam = Camera(K=K, R=R, t=t, image_size=image_size, depth_sign=1)
+    xc = cam.to_camera(pts)
+    z = xc[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xn = xc[:, :2] / xc[:, 2:3]
+    inside = cam.in_image(xn @ cam.K[:2, :2].T + cam.K[:2, 2])
+    counts = {s: int((inside & (s * z > 1e-9)).sum()) for s in (1, -1)}
     return 1 if counts[1] >= counts[-1] else -1

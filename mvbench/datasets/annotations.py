@@ -19,7 +19,8 @@ class FrameAnnotations:
     pids: np.ndarray
     boxes: np.ndarray
     sha256: str = ""            # of the file's bytes (read_frame), for the dataset's one annotations hash
-    #: a camera subset's frame (Dataset.with_cameras): who the whole rig sees (the GT stays the rig's)
+    #: who the whole rig sees, when known beforehand (read from the cache: computed for every frame at
+    #: once; a camera subset's frame, Dataset.with_cameras: the rig's, as the GT stays the rig's)
     seen: np.ndarray | None = None
 
     @property
@@ -101,7 +102,9 @@ def _from_arrays(kept: dict, digests: list[str], n_views: int, n_positions: int 
     if not ok or (len(pids) and (pids.min() < 0 or (n_positions is not None and pids.max() >= n_positions))):
         return None
     ends = np.cumsum(counts).tolist()
-    return [FrameAnnotations(ids[a:b], pids[a:b], boxes[a:b], d) for a, b, d in zip([0] + ends, ends, digests)]
+    seen = ~np.all(np.isnan(boxes[:, :, 0]), axis=1)           # ``visible`` of every frame at once
+    return [FrameAnnotations(ids[a:b], pids[a:b], boxes[a:b], d, seen[a:b])
+            for a, b, d in zip([0] + ends, ends, digests)]
 
 
 def _bytes(path: Path) -> bytes:

@@ -270,7 +270,7 @@ def load_dataset(root, kind: str | None = None, intrinsics: str | None = None,
                         "config.json", root, hint="write config.json with grid_shape, grid_cell and origin "
                                                   "(docs/datasets.md, \"Your own rig\")")
     grid = _grid_of(root, kind, synthetic, cfg)
-    ann_files = sorted((root / ANNOTATIONS_DIR).glob("*.json"))
+    ann_files = sorted((root / ANNOTATIONS_DIR).glob("*.json"), key=lambda p: p.name)   # one folder: by name
     if not ann_files:
         raise DataError("no annotation files (*.json)", root / ANNOTATIONS_DIR)
     if cfg:
