@@ -21,9 +21,7 @@ Usage: python tools/bench/bench_eval.py [--frames 5000] [--people 30] [--repeat 
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchlib import compile_each_run, conditions, run_timed, time_cmd
 
 MODES = ("strict", "pyeval", "matlab")
 
@@ -78,36 +77,9 @@ def whole_command(args, repeat):
     """Wall time of each run and the peak RSS (MiB) of the largest child so far."""
     import resource
 
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        r = subprocess.run(args, capture_output=True, text=True)
-        ts.append(time.perf_counter() - t)
-        if r.returncode != 0:
-            raise SystemExit(f"command failed: {' '.join(args)}\n{r.stderr}")
+    ts, _, out = run_timed(args, repeat)
     rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0     # kB on Linux
-    return ts, rss, r.stdout
-
-
-def best(ts):
-    return min(ts), statistics.median(ts)
-
-
-def time_cmd(args, repeat):
-    """Best and median wall time, and best CPU time (user + sys) of a subprocess."""
-    import resource
-
-    ts, cs = [], []
-    for _ in range(repeat):
-        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t = time.perf_counter()
-        r = subprocess.run(args, capture_output=True, text=True)
-        ts.append(time.perf_counter() - t)
-        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cs.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
-        if r.returncode != 0:
-            raise SystemExit(f"command failed: {' '.join(args)}\n{r.stderr}")
-    return (*best(ts), min(cs))
+    return ts, rss, out
 
 
 def main(argv=None):
@@ -117,7 +89,9 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--keep", type=Path, default=None, help="write the files here and keep them (reused if there)")
     ap.add_argument("--whole", action="store_true", help="only the whole command: wall time and peak memory")
+    ap.add_argument("--compile", action="store_true", help="time the commands without a bytecode cache (benchlib)")
     a = ap.parse_args(argv)
+    compile_each_run(a.compile)
     tmp = None
     if a.keep:
         a.keep.mkdir(parents=True, exist_ok=True)
@@ -137,7 +111,7 @@ def main(argv=None):
         print(out.splitlines()[-2] if out.count("\n") > 2 else out)
         print(f"whole command (1000 resamples): wall {', '.join(f'{t:.1f}' for t in ts)} s (best {min(ts):.1f} s), "
               f"peak RSS {rss:.0f} MiB   [target < 20 s, < 1.5 GB for 10 M rows]")
-        print(f"(load average {', '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} cores)")
+        print(conditions())
         if tmp is not None:
             tmp.cleanup()
         return
@@ -160,7 +134,7 @@ def main(argv=None):
             r = mvbench.evaluate(g, p, compat=mode, frames=frames if mode == "strict" else None, grid=WILDTRACK_GRID)
             ts.append(time.perf_counter() - t)
             cs.append(time.process_time() - c)
-        res[mode] = (best(ts), min(cs), r)
+        res[mode] = ((min(ts), statistics.median(ts)), min(cs), r)
     exe = [sys.executable, "-m", "mvbench"]
     base = exe + ["eval", str(pred), "--gt", str(gt), "--quiet"]
     whole = {mode: time_cmd(base + ["--bootstrap", "0", "--compat", mode], a.repeat) for mode in MODES}
@@ -177,7 +151,7 @@ def main(argv=None):
         paired_bootstrap([counts], 1000, 0)
         ts.append(time.perf_counter() - t)
         cs.append(time.process_time() - c)
-    b, m = best(ts)
+    b, m = min(ts), statistics.median(ts)
     print(f"in-process 1000 bootstrap resamples: best {b:.3f} s, median {m:.3f} s, cpu {min(cs):.3f} s")
     b0, m0, c0 = whole["strict"]
     b1, m1, c1 = time_cmd(base + ["--bootstrap", "1000"], a.repeat)
@@ -194,8 +168,7 @@ def main(argv=None):
     print(f"whole command, scored, --threshold 0.5: best {bt:.3f} s, median {mt:.3f} s, cpu {ct:.3f} s   [target < 1.0 s]")
     bh, mh, ch = time_cmd(exe + ["eval", "--help"], a.repeat)
     print(f"mvbench eval --help: best {bh:.3f} s, median {mh:.3f} s, cpu {ch:.3f} s   [target < 0.5 s]")
-    print(f"(load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: wall times inflate with load, "
-          "cpu times much less)")
+    print(conditions() + ": wall times inflate with load, cpu times much less")
     if tmp is not None:
         tmp.cleanup()
 

@@ -19,9 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_eval import time_cmd  # noqa: E402  (one subprocess timer for the benchmarks)
+from benchlib import compile_each_run, conditions, time_cmd
 
 from mvbench.evaluation.matching.strict import RADIUS_TOL
 from mvbench.tracking.metrics import track_metrics
@@ -89,7 +87,9 @@ def main() -> None:
     ap.add_argument("--tracks", type=int, default=30)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-oracle", action="store_true")
+    ap.add_argument("--compile", action="store_true", help="time the commands without a bytecode cache (benchlib)")
     a = ap.parse_args()
+    compile_each_run(a.compile)
     gt, pred = make(a.frames, a.tracks)
     print(f"data: {a.frames} frames x {a.tracks} tracks: {len(gt)} GT rows, {len(pred)} predictions")
     t_best, t_med, cpu = whole_command(gt, pred, a.repeat)

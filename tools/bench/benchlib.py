@@ -1,12 +1,53 @@
-"""What the newer benchmark scripts share: their common arguments, a work folder, best-of timing."""
+"""What the benchmark scripts share: their common arguments, a work folder, best-of timing, and
+the environment their timed ``mvbench`` commands run in.
+
+Importing this module puts the checkout it lies in first on ``sys.path``, and every timed
+command gets that checkout first on ``PYTHONPATH``: the code measured, in process and as a
+command, is the code beside the script, whatever the working directory or an installed copy of
+mvbench (an editable install points at another checkout). The commands run with a bytecode
+cache (``PYTHONPYCACHEPREFIX``, under the system's temporary folder), as an installed package
+has its ``.pyc`` files, and one untimed run of each command line before its first timed ones writes it: a shell that sets
+``PYTHONDONTWRITEBYTECODE`` would otherwise recompile every module of mvbench on each run
+(0.1-0.25 s here). ``compile_each_run(True)`` (the scripts' ``--compile``) times them as the
+environment has it instead.
+"""
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+if sys.path[:1] != [str(REPO)]:
+    sys.path[:] = [str(REPO)] + [p for p in sys.path if p != str(REPO)]
+_SETTINGS = {"cache": True, "warmed": set()}
+
+
+def compile_each_run(on: bool) -> None:
+    """Time the commands without the bytecode cache (as the environment has it) when ``on``."""
+    _SETTINGS["cache"] = not on
+
+
+def child_env() -> dict:
+    """The environment of a timed command (see the module docstring)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    if _SETTINGS["cache"]:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(Path(tempfile.gettempdir()) / "mvbench-bench-pycache")
+    return env
+
+
+def conditions() -> str:
+    """One line saying how the commands were timed and how loaded the machine was."""
+    how = "bytecode cached" if _SETTINGS["cache"] else "compiled on each run (--compile)"
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return f"(commands: {how}; load average {load} on {os.cpu_count()} cores)"
 
 
 def arguments(doc: str, argv=None, **sizes: int) -> argparse.Namespace:
@@ -44,17 +85,35 @@ def best_command(args: list[str], repeat: int) -> tuple[float, str]:
 def timed_command(args: list[str], repeat: int) -> tuple[float, float, str]:
     """(shortest wall time, shortest CPU time (user + sys) of ``repeat`` runs of ``mvbench ARGS``,
     the last run's stdout). On a shared machine the CPU time varies much less than the wall time."""
+    walls, cpus, out = run_timed([sys.executable, "-m", "mvbench", *map(str, args)], repeat)
+    return min(walls), min(cpus), out
+
+
+def time_cmd(args: list[str], repeat: int) -> tuple[float, float, float]:
+    """(best wall, median wall, best CPU time) of ``repeat`` runs of the command line ``args``."""
+    walls, cpus, _ = run_timed(args, repeat)
+    return min(walls), statistics.median(walls), min(cpus)
+
+
+def run_timed(args: list[str], repeat: int) -> tuple[list, list, str]:
+    """(wall times, CPU times (user + sys), the last run's stdout) of ``repeat`` runs of the
+    command line ``args`` in :func:`child_env`, after one untimed run the first time it is timed."""
     import resource
 
-    walls, cpus, out = [], [], ""
-    for _ in range(repeat):
+    walls, cpus, out, env = [], [], "", child_env()
+    warm = tuple(map(str, args)) not in _SETTINGS["warmed"]
+    _SETTINGS["warmed"].add(tuple(map(str, args)))
+    for k in range(repeat + (1 if warm else 0)):
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "mvbench", *map(str, args)], capture_output=True, text=True)
-        walls.append(time.perf_counter() - t)
+        r = subprocess.run(args, capture_output=True, text=True, env=env)
+        wall = time.perf_counter() - t
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
         if r.returncode != 0:
-            raise SystemExit(f"mvbench {' '.join(map(str, args))} failed:\n{r.stderr}")
+            raise SystemExit(f"command failed: {' '.join(map(str, args))}\n{r.stderr}")
+        if warm and k == 0:
+            continue
+        walls.append(wall)
+        cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
         out = r.stdout
-    return min(walls), min(cpus), out
+    return walls, cpus, out
