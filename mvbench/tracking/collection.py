@@ -88,20 +88,20 @@ def load_sequences(o, warn) -> tuple:
     from mvbench.datasets.kinds import get_kind
     from mvbench.tracking.eval_files import inside_mask
     from mvbench.tracking.gt import split_jumps
-    from mvbench.tracking.tracks import as_tracks
+    from mvbench.tracking.tracks import track_table
 
     cg = load_collection_gt(o.root, o.split, "strict")
     gts, masks = {}, {}
     for s in cg.sequences:
-        g = as_tracks({k: s.G.df[k] for k in ("frame", "id", "x", "y")})
-        g, rep = split_jumps(g, get_kind(s.G.kind).frame_rate)
+        g, rep = split_jumps({k: s.G.df[k] for k in ("frame", "id", "x", "y")}, get_kind(s.G.kind).frame_rate)
+        g = track_table(g)
         changes = rep.to_dict("records")
         for c in changes:
             warn(f"sequence {s.name}: {jump_warning(c)}")
         mk = sequence_mask(o.mask, s.name, s.G.kind, s.G.grid)
         if mk is not None and o.mask_mode == "both":
             g = inside_mask(g, mk)
-        info = {**s.G.info, "n_points": int(len(g)), "n_ids": int(g["id"].nunique()), "changes": len(changes)}
+        info = {**s.G.info, "n_points": int(len(g)), "n_ids": int(np.unique(g["id"]).size), "changes": len(changes)}
         gts[s.name] = TrackGT(g, s.G.grid, s.G.kind, np.asarray(s.G.split_frames, np.int64), info, changes)
         masks[s.name] = mk
     return cg, gts, masks
@@ -112,7 +112,7 @@ def sequence_tracks(path: Path, fmt: str, cg, gts: dict, allow_extra: bool) -> t
     ``sequence`` column or of a folder mirroring the collection; rows of sequences without split
     frames are an error, or dropped with a warning each under ``allow_extra``."""
     from mvbench.tracking.files import RowSubset, read_track_columns, track_format
-    from mvbench.tracking.tracks import as_tracks
+    from mvbench.tracking.tracks import track_table
 
     known = {s.name for s in cg.collection.sequences}
     parts = {}
@@ -126,7 +126,7 @@ def sequence_tracks(path: Path, fmt: str, cg, gts: dict, allow_extra: bool) -> t
             raise no_sequence_column(path)
         read_as = track_format(path, fmt)
         for u, rows in sequence_rows(seq, known, path, lambda r: lines[r]).items():
-            t = as_tracks({k: v[rows] for k, v in table.items()}, path, RowSubset(lines, rows))
+            t = track_table({k: v[rows] for k, v in table.items()}, path, RowSubset(lines, rows))
             parts[u] = (t, read_as, f"{path} (sequence {u})")
     warnings = drop_unscored(parts, set(gts), cg.split, path, allow_extra, lambda v: len(v[0]), "track rows")
     return parts, warnings
@@ -135,31 +135,31 @@ def sequence_tracks(path: Path, fmt: str, cg, gts: dict, allow_extra: bool) -> t
 def _tree_file(p: Path, fmt: str, grid, name: str):
     """One sequence's file of a mirrored folder; a ``sequence`` column in it must name that sequence."""
     from mvbench.errors import DataError
-    from mvbench.tracking.files import RowSubset, read_track_columns, read_tracks
-    from mvbench.tracking.tracks import as_tracks
+    from mvbench.tracking.files import RowSubset, read_track_columns, read_track_table
+    from mvbench.tracking.tracks import track_table
 
     seq, table, lines = read_track_columns(p, fmt)
     if table is None:
-        return read_tracks(p, fmt, grid=grid)
+        return read_track_table(p, fmt, grid=grid)
     if seq is not None:
         other = [v for v in np.unique(seq) if normalise_name(v) != name]
         if other:
             raise DataError(f"its 'sequence' column names another sequence ({other[0]}) than its path ({name})", p)
-    return as_tracks(table, p, RowSubset(lines, np.arange(len(table["frame"]))))
+    return track_table(table, p, RowSubset(lines, np.arange(len(table["frame"]))))
 
 
 def score_method(name: str, path: Path, fmt: str, cg, gts: dict, masks: dict, o) -> TrackMethod:
     """One method: every sequence scored on its own, then pooled (``metrics``, ``counts``) with
     the per-sequence figures and their mean in ``collection``."""
     from mvbench.tracking.metrics import combine_sequences
-    from mvbench.tracking.tracks import as_tracks
+    from mvbench.tracking.tracks import track_table
 
     parts, notes = sequence_tracks(path, fmt, cg, gts, bool(o.allow_extra_frames))
     per, docs = [], []
     for s, G in gts.items():
         t, read_as, label = parts.get(s, (None, "csv", f"{path} (sequence {s})"))
         if t is None:
-            t = as_tracks({"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64), "x": np.zeros(0),
+            t = track_table({"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64), "x": np.zeros(0),
                            "y": np.zeros(0)})
             notes.append(f"no tracks for sequence {s}: its {len(G.tracks)} GT rows count as missed")
         try:

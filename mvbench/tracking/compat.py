@@ -16,7 +16,7 @@ from mvbench.evaluation.matching.strict import candidate_pairs
 from mvbench.grid import GroundGrid
 from mvbench.tracking.clear import clear_counts, clear_events
 from mvbench.tracking.metrics import identity, prepare
-from mvbench.tracking.tracks import as_tracks
+from mvbench.tracking.tracks import track_table
 
 #: py-motmetrics' ``motchallenge_metrics``, in its order.
 MOTCHALLENGE_METRICS = ("idf1", "idp", "idr", "recall", "precision", "num_unique_objects", "mostly_tracked",
@@ -49,7 +49,7 @@ def _q(a, b) -> float:
 
 def _partial(gt, pred, grid: GroundGrid, scale: float | None, frames) -> dict:
     """One accumulator's summary plus the totals py-motmetrics combines sequences with."""
-    gt, pred = as_tracks(gt, keep_order=True), as_tracks(pred, keep_order=True)
+    gt, pred = track_table(gt, keep_order=True), track_table(pred, keep_order=True)
     scale = grid.cell if scale is None else float(scale)
     if frames is None:
         frames = np.unique(np.asarray(gt["frame"], np.int64))
@@ -96,7 +96,7 @@ def tracktacular_compat(gt_seqs: dict, pred_seqs: dict, grid: GroundGrid, scale:
     Returns {sequence: summary, ..., "OVERALL": summary}."""
     frames = np.unique(np.concatenate([np.asarray(g["frame"], np.int64) for g in gt_seqs.values()]
                                       or [np.zeros(0, np.int64)]))
-    empty = next(iter(gt_seqs.values())).iloc[:0] if gt_seqs else None
+    empty = track_table(next(iter(gt_seqs.values())), keep_order=True).take(slice(0, 0)) if gt_seqs else None
     parts = {s: _partial(g, pred_seqs.get(s, empty), grid, scale, frames) for s, g in sorted(gt_seqs.items())}
     tot = {k: sum(p[k] for p in parts.values()) for k in _SUMMED}
     motp = sum(p["motp"] * p["num_detections"] for p in parts.values())

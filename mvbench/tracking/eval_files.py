@@ -29,7 +29,7 @@ from mvbench.tracking.options import DEFAULT_SPLIT, TrackOptions, gt_track_forma
 class TrackGT:
     """The ground-truth tracks and what scoring them needs."""
 
-    tracks: object                  # track DataFrame, metres
+    tracks: object                  # TrackTable (mvbench.tracking.tracks), metres
     grid: object
     kind: str | None
     frames: object                  # evaluated frames (None: every frame with GT or predictions)
@@ -45,7 +45,7 @@ class TrackMethod:
     file: str
     sha256: str
     format: str
-    pred: object                    # the track table as scored (metres; mask applied)
+    pred: object                    # the TrackTable as scored (metres; mask applied)
     metrics: dict
     counts: dict
     n_frames: int
@@ -164,6 +164,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     from mvbench.fileio import sha256_file
     from mvbench.tracking.gt import split_jumps
     from mvbench.tracking.run import kind_grid_rate
+    from mvbench.tracking.tracks import track_table
 
     keep = compat == "motmetrics"
     kind, grid, rate = kind_grid_rate(dataset, root)
@@ -195,22 +196,23 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     if not keep and kind is not None:
         g, rep = split_jumps(g, rate)
         changes = rep.to_dict("records")
+    g = track_table(g, keep_order=keep)
     if keep:                                     # mot_bev.py: the GT frames (of every sequence)
-        frames = every if every is not None else np.unique(np.asarray(g["frame"], np.int64))
-    info.update({"n_points": int(len(g)), "n_ids": int(g["id"].nunique()), "changes": len(changes)})
+        frames = every if every is not None else np.unique(g["frame"])
+    info.update({"n_points": len(g), "n_ids": int(np.unique(g["id"]).size), "changes": len(changes)})
     return TrackGT(g, grid, kind, frames, info, changes)
 
 
 def _gt_file(gt, fmt, grid, keep):
     """(tracks, frames) of a GT track file; a TrackTacular file in compat mode: its first
     sequence and the frames of all sequences (what their loop feeds every accumulator)."""
-    from mvbench.tracking.files import is_tracktacular, read_sequences, read_tracks
+    from mvbench.tracking.files import is_tracktacular, read_sequences, read_track_table
 
     if keep and grid is not None and is_tracktacular(gt, fmt):
         seqs = read_sequences(gt, grid)
-        frames = np.unique(np.concatenate([np.asarray(t["frame"], np.int64) for t in seqs.values()]))
+        frames = np.unique(np.concatenate([t["frame"] for t in seqs.values()]))
         return next(iter(seqs.values())), frames
-    return read_tracks(gt, fmt, grid=grid, keep_order=keep), None
+    return read_track_table(gt, fmt, grid=grid, keep_order=keep), None
 
 
 def _split_frames(dataset, root, kind, split):
@@ -232,9 +234,9 @@ def _mask(mask, mask_grid, G: TrackGT, mask_mode: str):
 
 
 def inside_mask(t, mk):
-    """The rows of track table ``t`` inside mask ``mk``."""
-    keep = np.asarray(mk.contains(t[["x", "y"]].to_numpy()), bool)
-    return t[keep].reset_index(drop=True)
+    """The rows of track table ``t`` (a TrackTable) inside mask ``mk``."""
+    keep = np.asarray(mk.contains(np.column_stack([t["x"], t["y"]])), bool)
+    return t.take(keep)
 
 
 def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, check: bool = True,
@@ -242,14 +244,14 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, chec
     """Read, check and score one track file (rows of other frames than the scored ones are
     noted; most rows there is an error, see :mod:`mvbench.tracking.checks`)."""
     from mvbench.fileio import sha256_file
-    from mvbench.tracking.files import is_tracktacular, read_tracks, track_format
+    from mvbench.tracking.files import is_tracktacular, read_track_table, track_format
 
     keep = compat == "motmetrics"
     if keep and G.grid is None:
         raise UsageError("--compat motmetrics works on grid cells: pass --dataset or --root")
     if keep and "path" in G.info and is_tracktacular(path, fmt) and mk is None:
         return _tracktacular(name, path, G)
-    p = read_tracks(path, fmt, grid=G.grid, keep_order=keep)
+    p = read_track_table(path, fmt, grid=G.grid, keep_order=keep)
     if not keep:
         return score_table(name, path, p, track_format(path, fmt), G, radius, mk, check, allow_extra_frames, warn,
                            sha256_file(path), fmt)

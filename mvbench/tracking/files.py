@@ -30,7 +30,7 @@ import numpy as np
 from mvbench.errors import FormatError, UsageError
 from mvbench.fileio import atomic_open, read_text
 from mvbench.grid import GroundGrid
-from mvbench.tracking.tracks import as_tracks, exact_integers
+from mvbench.tracking.tracks import TrackTable, exact_integers, track_table
 
 FORMATS = ("auto", "csv", "json", "earlybird", "tracktacular")
 #: Columns of the BEV MOT text after the optional sequence column: frame, id, x, y, score.
@@ -154,7 +154,7 @@ def _read_csv(path, text: str, keep_order: bool):
     seq, table, lines = _csv_columns(path, text)
     if seq is not None:
         raise _has_sequences(path)
-    return as_tracks(table, path, lines, keep_order)
+    return track_table(table, path, lines, keep_order)
 
 
 def _has_sequences(path) -> UsageError:
@@ -205,7 +205,7 @@ def _sequence_field(body: str, path, first_line: int) -> tuple[np.ndarray, str]:
 
 def read_track_columns(path, format: str = "auto"):
     """(sequence column or None, {column: values}, row -> line or record) of a CSV or JSON track
-    file as written (frames and ids exact), before the per-table checks of ``as_tracks`` (a
+    file as written (frames and ids exact), before the per-table checks of ``track_table`` (a
     collection's file holds one table per sequence, each checked on its own)."""
     fmt = _format_name(format)
     text = read_text(path, "track file")
@@ -234,7 +234,7 @@ def _read_json(path, text: str, keep_order: bool):
     seq, table, names = _json_columns(path, text)
     if seq is not None:
         raise _has_sequences(path)
-    return as_tracks(table, path, names, keep_order)
+    return track_table(table, path, names, keep_order)
 
 
 def _json_columns(path, text: str):
@@ -305,21 +305,19 @@ def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence,
     xy = grid.cell_to_xy(a[:, [_MOT["x"] + off, _MOT["y"] + off]])
     cols = {"frame": ints["frame"][rows], "id": ints["id"][rows], "x": xy[:, 0], "y": xy[:, 1],
             "score": a[:, 6 + off]}
-    return as_tracks(cols, path, RowSubset(lines, rows), keep_order=keep_order)
+    return track_table(cols, path, RowSubset(lines, rows), keep_order=keep_order)
 
 
 def read_sequences(path, grid: GroundGrid | None, keep_order: bool = True) -> dict:
-    """Every sequence of a TrackTacular file: {sequence number: track table} (file order)."""
-    import pandas as pd
-
+    """Every sequence of a TrackTacular file: {sequence number: TrackTable} (file order)."""
     text = read_text(path, "track file")
     a = _numeric(text, path, 1, _MOT_COLS + 1)
     seqs = np.unique(a[:, 0]) if a.shape[0] else np.zeros(0)
     out = {}
     for s in seqs.tolist():
         out[int(s) if float(s).is_integer() else s] = _read_mot(path, text, grid, True, s, keep_order)
-    return out or {0: pd.DataFrame({"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64),
-                                    "x": np.zeros(0), "y": np.zeros(0), "score": np.zeros(0)})}
+    return out or {0: track_table({"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64),
+                                   "x": np.zeros(0), "y": np.zeros(0), "score": np.zeros(0)}, keep_order=keep_order)}
 
 
 class RowSubset:
@@ -352,6 +350,12 @@ def read_tracks(path, format: str = "auto", grid: GroundGrid | None = None, sequ
     ``grid`` converts the BEV MOT text's cells to metres; ``sequence`` picks one sequence of a
     TrackTacular file; ``keep_order`` keeps the file's row order within each frame.
     """
+    return read_track_table(path, format, grid, sequence, keep_order).dataframe()
+
+
+def read_track_table(path, format: str = "auto", grid: GroundGrid | None = None, sequence=None,
+                     keep_order: bool = False) -> TrackTable:
+    """:func:`read_tracks` as the :class:`~mvbench.tracking.tracks.TrackTable` scoring takes (no pandas)."""
     fmt = _format_name(format)
     text = read_text(path, "track file")
     if fmt == "auto":
@@ -369,7 +373,7 @@ def _fmt(v) -> str:
 
 def tracks_text(df, format: str = "csv", grid: GroundGrid | None = None, sequence: int = 0) -> str:
     """The text of a track file (``csv``, ``json``, ``earlybird`` or ``tracktacular``)."""
-    t = as_tracks(df)
+    t = track_table(df)
     has_score = "score" in t.columns
     fmt = format.lower()
     if fmt == "csv":
@@ -383,8 +387,8 @@ def tracks_text(df, format: str = "csv", grid: GroundGrid | None = None, sequenc
     if fmt in ("earlybird", "tracktacular"):
         if grid is None:
             raise UsageError("the BEV MOT text is in grid cells: name the dataset (--dataset/--root)")
-        c = grid.xy_to_cell(t[["x", "y"]].to_numpy(), rounding=False)
-        score = t["score"].to_numpy() if has_score else np.ones(len(t))
+        c = grid.xy_to_cell(np.column_stack([t["x"], t["y"]]), rounding=False)
+        score = t["score"] if has_score else np.ones(len(t))
         lead = f"{float(sequence):f}," if fmt == "tracktacular" else ""
         return "".join(f"{lead}{f}.000000,{i}.000000,-1.000000,-1.000000,-1.000000,-1.000000,{s:f},{x:f},{y:f},-1.000000\n"
                        for f, i, s, x, y in zip(t["frame"].tolist(), t["id"].tolist(), score.tolist(),

@@ -18,7 +18,7 @@ from mvbench.evaluation.matching.strict import candidate_pairs, max_matching_min
 from mvbench.evaluation.metrics import TRACK_METRICS, tracking_metrics
 from mvbench.tracking.clear import FrameData, clear_counts, clear_events, per_frame_counts
 from mvbench.tracking.hota import hota
-from mvbench.tracking.tracks import as_tracks
+from mvbench.tracking.tracks import track_table
 
 #: The field's tracking radius (EarlyBird, TrackTacular: a 1 m gate), metres.
 DEFAULT_RADIUS = 1.0
@@ -49,7 +49,7 @@ def _cut(df, frames: np.ndarray, keep_order: bool):
     xy = np.stack([np.asarray(df["x"], np.float64)[ok], np.asarray(df["y"], np.float64)[ok]], -1)
     step = np.diff(fi)
     if (step >= 0).all() and (keep_order or ((step > 0) | (np.diff(ids) > 0)).all()):
-        return fi, ids, xy                      # already in order (as_tracks sorts)
+        return fi, ids, xy                      # already in order (track_table sorts)
     order = np.argsort(fi, kind="stable") if keep_order else np.lexsort((ids, fi))
     return fi[order], ids[order], xy[order]
 
@@ -170,7 +170,7 @@ def _check_radius(radius) -> float:
 def score_tracks(gt, pred, radius: float = DEFAULT_RADIUS, frames=None) -> TrackScore:
     """Every tracking metric of ``pred`` against ``gt`` (track tables in metres)."""
     radius = _check_radius(radius)
-    gt, pred = as_tracks(gt), as_tracks(pred)
+    gt, pred = track_table(gt), track_table(pred)
     fd = prepare(gt, pred, radius, frames)
     ev = clear_events(fd)
     c = clear_counts(fd, ev)

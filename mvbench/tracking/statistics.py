@@ -75,9 +75,9 @@ def prepare_method(gt, pred, radius: float, frames, score=None) -> Prepared:
     from mvbench.tracking.clear import clear_events, per_frame_counts
     from mvbench.tracking.hota import matches
     from mvbench.tracking.metrics import id_pairs, identity, prepare, score_tracks
-    from mvbench.tracking.tracks import as_tracks
+    from mvbench.tracking.tracks import track_table
 
-    gt, pred = as_tracks(gt), as_tracks(pred)
+    gt, pred = track_table(gt), track_table(pred)
     score = score_tracks(gt, pred, radius, frames) if score is None else score
     fd = prepare(gt, pred, score.radius, frames)
     n = fd.frames.size
@@ -210,10 +210,10 @@ def track_report(gt_tracks, preds: dict, radius: float = 1.0, bootstrap: int = 1
     docs/tracking.md (Statistics). ``frames``: the evaluated frames (default: every frame with GT
     or any method's prediction, the same for all methods so that resamples are paired)."""
     bootstrap, block, ci, seed = _check(bootstrap, block, ci, seed)
-    from mvbench.tracking.tracks import as_tracks
+    from mvbench.tracking.tracks import track_table
 
-    gt_tracks = as_tracks(gt_tracks)
-    preds = {str(k): as_tracks(v) for k, v in preds.items()}
+    gt_tracks = track_table(gt_tracks)
+    preds = {str(k): track_table(v) for k, v in preds.items()}
     if frames is None:
         frames = np.unique(np.concatenate([np.asarray(gt_tracks["frame"], np.int64)]
                                           + [np.asarray(v["frame"], np.int64) for v in preds.values()]))

@@ -1,8 +1,11 @@
 """The track table: ``frame:int64, id:int64, x, y`` (metres) + optional ``score``; one row per
 id per frame.
 
-:func:`as_tracks` is the one validation every reader and API entry goes through: integer
+:func:`track_table` is the one validation every reader and API entry goes through: integer
 frames and ids, finite coordinates, no id twice in one frame (the error names the row's line).
+It gives a :class:`TrackTable`, the numpy columns the readers, the checks and the scoring pass
+around (no pandas: importing it would cost more than scoring 150 000 rows);
+:func:`as_tracks` gives the same table as the pandas DataFrame the public functions return.
 """
 from __future__ import annotations
 
@@ -98,8 +101,48 @@ def _floats(v: np.ndarray, name: str, path, lines) -> np.ndarray:
     return f
 
 
+class TrackTable:
+    """A validated track table (made by :func:`track_table`): its columns (``columns``: frame,
+    id, x, y[, score]) as numpy arrays, ``t["x"]``, ``len(t)`` rows, sorted by frame then id or,
+    ``keep_order``, by frame in file order. ``take(rows)`` is a selection of its rows (still
+    valid, in the same order); ``dataframe()`` the pandas DataFrame of :func:`as_tracks`. Its arrays
+    are read-only: tables are shared, never changed in place."""
+
+    __slots__ = ("_cols", "keep_order")
+
+    def __init__(self, cols: dict, keep_order: bool):
+        for v in cols.values():
+            v.flags.writeable = False
+        self._cols, self.keep_order = cols, keep_order
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self._cols)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._cols[name]
+
+    def __len__(self) -> int:
+        return int(self._cols["frame"].size)
+
+    def take(self, rows) -> "TrackTable":
+        return TrackTable({c: v[rows] for c, v in self._cols.items()}, self.keep_order)
+
+    def dataframe(self):
+        import pandas as pd
+
+        return pd.DataFrame(dict(self._cols))
+
+
 def as_tracks(table, path=None, lines: Sequence | None = None, keep_order: bool = False):
-    """A validated track DataFrame, sorted by frame then id, from any table with the columns.
+    """:func:`track_table` as a pandas DataFrame (a fresh one, index 0 .. n - 1)."""
+    return track_table(table, path, lines, keep_order).dataframe()
+
+
+def track_table(table, path=None, lines: Sequence | None = None, keep_order: bool = False) -> TrackTable:
+    """A validated :class:`TrackTable`, sorted by frame then id, from any table with the columns
+    (a DataFrame, a dict of columns, a TrackTable: one already in the order asked for is
+    returned as it is).
 
     ``keep_order``: sort by frame only, keeping the file's row order within a frame (what the
     field's scripts see; the compatibility mode needs it).
@@ -108,8 +151,8 @@ def as_tracks(table, path=None, lines: Sequence | None = None, keep_order: bool 
     Raises FormatError for a missing column, non-integer frame/id, NaN/inf, booleans, or the
     same id twice in one frame.
     """
-    import pandas as pd
-
+    if isinstance(table, TrackTable) and table.keep_order == keep_order:
+        return table
     cols = list(getattr(table, "columns", table.keys() if hasattr(table, "keys") else ()))
     missing = [c for c in COLUMNS if c not in cols]
     if missing:
@@ -137,5 +180,5 @@ def as_tracks(table, path=None, lines: Sequence | None = None, keep_order: bool 
                           path, _where(lines, b), hint="a track has one position per frame")
     if keep_order:
         order = np.argsort(out["frame"], kind="stable")
-    return pd.DataFrame({c: v[order] for c, v in out.items()}).reset_index(drop=True)
+    return TrackTable({c: v[order] for c, v in out.items()}, keep_order)
 
