@@ -5,9 +5,9 @@ Per frame: (1) a GT id whose last matched hypothesis is present and within the g
 minimum-cost solve over the gated pairs (the same matrix, the same large constant for
 forbidden pairs and the same scipy solver as motmetrics, so ties resolve the same way); a pair
 whose GT id was last matched to another hypothesis is an ID switch; (3) unmatched GT rows are
-misses, unmatched predictions false positives. The frame loop is sequential by nature; each
-frame's work is a handful of numpy operations and the solver runs only on frames where a new
-association is needed.
+misses, unmatched predictions false positives. The frames are sequential by nature, but only
+the solver changes what the next frames' step 1 reads: step 1 runs on many frames at once, up to
+the next frame with a pair left for the solver, and only that frame's solve runs on its own.
 """
 from __future__ import annotations
 
@@ -100,43 +100,74 @@ class _State:
 
 
 def clear_events(fd: FrameData) -> ClearEvents:
-    """Run motmetrics' per-frame algorithm over all frames of ``fd``."""
+    """Run motmetrics' per-frame algorithm over all frames of ``fd``.
+
+    Only a frame with a pair left after the carry forward changes the state the next frames'
+    carry forward reads (``m``: the solver alone sets it), so the carry forward of the frames up
+    to the next such frame is done at once (:func:`_window`, a window of frames at a time) and
+    only that frame's solve runs on its own (:func:`_solve_frame`): the events of a
+    frame-by-frame loop."""
     n_g, n_p = fd.g_id.size, fd.p_id.size
     ev = ClearEvents(np.full(n_g, MISS, np.int8), np.full(n_g, -1, np.int64), np.zeros(n_g),
                      np.zeros(n_p, bool))
     st = _State(fd.n_gid, fd.n_pid)
-    gs_all, ps_all, cs_all = fd.g_start.tolist(), fd.p_start.tolist(), fd.c_start
-    busy = np.flatnonzero(cs_all[1:] > cs_all[:-1])          # frames with at least one gated pair
-    pairs = (fd.gi, fd.pj, fd.d, fd.g_id[fd.gi], fd.p_id[fd.pj])
-    cs_all = cs_all.tolist()
-    for t in busy.tolist():
-        cs, ce = cs_all[t], cs_all[t + 1]
-        _frame(fd, ev, st, gs_all[t], gs_all[t + 1], ps_all[t], ps_all[t + 1],
-               *(a[cs:ce] for a in pairs))
+    ids = (fd.g_id[fd.gi], fd.p_id[fd.pj])
+    t, width, n = 0, _WINDOW, fd.frames.size
+    while t < n:
+        u = min(t + width, n)
+        carry, solve_at = _window(fd, st, ids, t, u)
+        if solve_at == u:
+            _carry(fd, ev, st, carry)
+            t, width = u, min(2 * width, _MAX_WINDOW)
+            continue
+        _carry(fd, ev, st, carry[carry < fd.c_start[solve_at + 1]])
+        _solve_frame(fd, ev, st, solve_at)
+        t, width = solve_at + 1, _WINDOW
     return ev
 
 
-def _frame(fd: FrameData, ev: ClearEvents, st: _State, gs: int, ge: int, ps: int, pe: int,
-           gi: np.ndarray, pj: np.ndarray, d: np.ndarray, oid: np.ndarray, hid: np.ndarray) -> None:
-    """One frame's ``update``: ``gi, pj, d`` its gated pairs, ``oid, hid`` their dense ids."""
-    # 1. carry forward: the pair (o, m[o]) if gated; a contested hypothesis goes to the first row
-    carry = np.flatnonzero(st.m[oid] == hid)
-    if carry.size:
-        pc = np.sort(pj[carry])
-        if carry.size > 1 and (pc[1:] == pc[:-1]).any():
-            _, first = np.unique(pj[carry], return_index=True)
-            carry = carry[first]
-        g, p = gi[carry], pj[carry]
-        ev.status[g] = MATCH
-        ev.match[g] = p
-        ev.dist[g] = d[carry]
-        ev.pred_matched[p] = True
-        st.last_match[fd.g_id[g]] = True
-        st.hyp_seen[fd.p_id[p]] = True
-    # 2. the remaining pairs go through the solver
+#: frames :func:`clear_events` looks at first after a solve, doubling while none comes, up to the maximum
+_WINDOW, _MAX_WINDOW = 16, 4096
+
+
+def _window(fd: FrameData, st: _State, ids, t: int, u: int):
+    """Step 1 of motmetrics' ``update`` for frames t .. u - 1 under the state as it is: (the pairs
+    carried forward, the first of those frames with a pair left for the solver, or u). A GT id
+    keeps its last matched hypothesis if gated to it; a contested hypothesis goes to the first
+    GT row. ``ids``: each pair's dense GT and prediction id."""
+    gi, pj, (oid, hid) = fd.gi, fd.pj, ids
+    a, b = int(fd.c_start[t]), int(fd.c_start[u])
+    carry = np.flatnonzero(st.m[oid[a:b]] == hid[a:b]) + a
+    if carry.size > 1:
+        _, first = np.unique(pj[carry], return_index=True)
+        carry = carry[np.sort(first)]
+    g0, p0 = int(fd.g_start[t]), int(fd.p_start[t])
+    g_done = np.zeros(int(fd.g_start[u]) - g0, bool)
+    p_done = np.zeros(int(fd.p_start[u]) - p0, bool)
+    g_done[gi[carry] - g0] = True
+    p_done[pj[carry] - p0] = True
+    left = np.flatnonzero(~g_done[gi[a:b] - g0] & ~p_done[pj[a:b] - p0])
+    return carry, (int(fd.g_fi[gi[a + left[0]]]) if left.size else u)
+
+
+def _carry(fd: FrameData, ev: ClearEvents, st: _State, carry: np.ndarray) -> None:
+    """The matches of the pairs ``carry`` (indices into ``fd``'s pairs) carried forward."""
+    g, p = fd.gi[carry], fd.pj[carry]
+    ev.status[g] = MATCH
+    ev.match[g] = p
+    ev.dist[g] = fd.d[carry]
+    ev.pred_matched[p] = True
+    st.last_match[fd.g_id[g]] = True
+    st.hyp_seen[fd.p_id[p]] = True
+
+
+def _solve_frame(fd: FrameData, ev: ClearEvents, st: _State, t: int) -> None:
+    """Step 2 of frame ``t``'s ``update``, after its carry forward: the pairs left go through the
+    solver; a pair whose GT id was last matched to another hypothesis is a switch."""
+    cs, ce = fd.c_start[t], fd.c_start[t + 1]
+    gs, ge, ps, pe = int(fd.g_start[t]), int(fd.g_start[t + 1]), int(fd.p_start[t]), int(fd.p_start[t + 1])
+    gi, pj, d = fd.gi[cs:ce], fd.pj[cs:ce], fd.d[cs:ce]
     free = (ev.match[gi] < 0) & ~ev.pred_matched[pj]
-    if not free.any():
-        return
     cost = np.full((ge - gs, pe - ps), np.nan)
     cost[gi[free] - gs, pj[free] - ps] = d[free]
     r, c = assign_gated(cost)

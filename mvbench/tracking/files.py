@@ -92,6 +92,28 @@ def _numeric(body: str, path, first_line: int, ncols: int) -> np.ndarray:
     return a
 
 
+def _plain_columns(body: str, ncols: int):
+    """(frame and id as int64, the other columns as floats) of a comma-separated body whose rows
+    all hold ``ncols`` plain numbers with integer frames and ids, each column parsed once (the
+    float parse of 17-digit coordinates is most of the reading); None for anything else, which
+    :func:`_numeric` and :func:`_integer_columns` then read, naming the line at fault."""
+    raw = body.encode()
+    if not body.strip() or raw.translate(None, _ALLOWED) != raw:
+        return None
+    try:
+        with warnings.catch_warnings():       # numpy < 2 parses "1.5" or 2^64 through a float
+            warnings.simplefilter("error", DeprecationWarning)
+            ints = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
+                              usecols=[0, 1])
+        floats = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, usecols=list(range(2, ncols)))
+    except (ValueError, OverflowError, DeprecationWarning):
+        return None
+    # every row has the last column (the float parse needs it) and no more (the commas count)
+    if ints.shape[0] != floats.shape[0] or raw.count(b",") != floats.shape[0] * (ncols - 1):
+        return None
+    return ints, floats
+
+
 def _integer_columns(body: str, a: np.ndarray, cols: dict, path, lines) -> dict:
     """{name: int64 column} of the frame / id columns ``cols`` (name -> column index) of the
     numeric body ``a`` was parsed from, read exactly: through numpy's integer parser when every
@@ -178,8 +200,12 @@ def _csv_columns(path, text: str):
     seqs = None
     if seq_col:
         seqs, body = _sequence_field(body, path, hl + 2)
-    a = _numeric(body, path, hl + 2, len(cols))
     lines = _Lines(text, hl + 1)
+    plain = _plain_columns(body, len(cols))
+    if plain is not None:
+        return seqs, {"frame": plain[0][:, 0], "id": plain[0][:, 1],
+                      **{c: plain[1][:, k] for k, c in enumerate(cols[2:])}}, lines
+    a = _numeric(body, path, hl + 2, len(cols))
     table = {c: a[:, k] for k, c in enumerate(cols)}
     table.update(_integer_columns(body, a, {"frame": 0, "id": 1}, path, lines))
     return seqs, table, lines

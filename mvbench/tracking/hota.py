@@ -67,30 +67,57 @@ def _alignment(fd: FrameData, gi, pj, s, gw=None, pw=None) -> np.ndarray:
 
 def _matches(fd: FrameData, gi, pj, score, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-frame maximum-score matching: (GT rows, prediction rows, similarities) of the pairs."""
-    from mvbench.evaluation.matching.lsap import solve
-
     ng = np.bincount(gi, minlength=fd.g_id.size)
     npr = np.bincount(pj, minlength=fd.p_id.size)
     lone = (ng[gi] == 1) & (npr[pj] == 1)
     contested = np.unique(fd.g_fi[gi[~lone]])
     in_contested = np.isin(fd.g_fi[gi], contested)
     out = [(gi[~in_contested], pj[~in_contested], s[~in_contested])]
-    if contested.size:
-        gs, ps = fd.g_start, fd.p_start
-        sel = np.flatnonzero(in_contested)
-        cut = np.searchsorted(fd.g_fi[gi[sel]], contested)
-        cut = np.r_[cut, sel.size]
-        for a, t in enumerate(contested.tolist()):
-            q = sel[cut[a]:cut[a + 1]]
-            g0, p0 = gs[t], ps[t]
-            mat = np.zeros((gs[t + 1] - g0, ps[t + 1] - p0))
-            sim = np.zeros_like(mat)
-            mat[gi[q] - g0, pj[q] - p0] = score[q]
-            sim[gi[q] - g0, pj[q] - p0] = s[q]
-            r, c = solve(-mat)
-            ok = sim[r, c] > 0
-            out.append((r[ok] + g0, c[ok] + p0, sim[r[ok], c[ok]]))
+    sel = np.flatnonzero(in_contested)
+    k = np.searchsorted(contested, fd.g_fi[gi[sel]])             # each pair's contested frame
+    gs, ps = fd.g_start, fd.p_start
+    rows, cols = gs[contested + 1] - gs[contested], ps[contested + 1] - ps[contested]
+    size = rows * cols
+    first = np.searchsorted(k, np.arange(contested.size + 1))      # frame a: pairs first[a]:first[a + 1]
+    a = 0
+    while a < contested.size:                   # frames in batches of about _BATCH matrix entries
+        b = a + max(1, int(np.searchsorted(np.cumsum(size[a:]), _BATCH, side="right")))
+        out.append(_solve_frames(gi, pj, score, s, sel[first[a]:first[b]], k[first[a]:first[b]] - a,
+                                 gs[contested[a:b]], ps[contested[a:b]], rows[a:b], cols[a:b]))
+        a = b
     return tuple(np.concatenate(x) for x in zip(*out))
+
+
+#: matrix entries of the frames :func:`_solve_frames` fills at once (bounded temporaries)
+_BATCH = 1 << 20
+
+
+def _solve_frames(gi, pj, score, s, q, fk, g0, p0, rows, cols):
+    """TrackEval's Hungarian solve of each of some contested frames: ``q`` their pairs, ``fk``
+    each pair's frame among them, ``g0``/``p0`` the frames' first GT / prediction rows,
+    ``rows``/``cols`` their sizes. Each frame's dense matrix is ``-(alignment x similarity)``
+    with -0.0 where no pair is (the very matrix ``linear_sum_assignment(-score_mat)`` gets); the
+    matrices are filled at once in one buffer, the solver reads a view of each. Returns the
+    matched pairs with a positive similarity, frame after frame in the solver's order."""
+    from mvbench.evaluation.matching.lsap import solve
+
+    off = np.zeros(rows.size + 1, np.int64)
+    np.cumsum(rows * cols, out=off[1:])
+    at = off[fk] + (gi[q] - g0[fk]) * cols[fk] + (pj[q] - p0[fk])
+    neg = np.full(int(off[-1]), -0.0)
+    neg[at] = -score[q]
+    sim = np.zeros(int(off[-1]))
+    sim[at] = s[q]
+    rs, cs = [], []
+    for a in range(rows.size):
+        r, c = solve(neg[off[a]:off[a + 1]].reshape(int(rows[a]), int(cols[a])))
+        rs.append(r)
+        cs.append(c)
+    r, c = np.concatenate(rs), np.concatenate(cs)
+    fa = np.repeat(np.arange(rows.size), [x.size for x in rs])
+    flat = off[fa] + r * cols[fa] + c
+    ok = sim[flat] > 0
+    return r[ok] + g0[fa[ok]], c[ok] + p0[fa[ok]], sim[flat[ok]]
 
 
 def _association(fd: FrameData, mg, mp, tp, n_tp, gw=None, pw=None) -> np.ndarray:
