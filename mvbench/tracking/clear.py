@@ -138,14 +138,14 @@ def _window(fd: FrameData, st: _State, ids, t: int, u: int):
     gi, pj, (oid, hid) = fd.gi, fd.pj, ids
     a, b = int(fd.c_start[t]), int(fd.c_start[u])
     carry = np.flatnonzero(st.m[oid[a:b]] == hid[a:b]) + a
-    if carry.size > 1:
+    g0, p0 = int(fd.g_start[t]), int(fd.p_start[t])
+    p_done = np.zeros(int(fd.p_start[u]) - p0, bool)
+    p_done[pj[carry] - p0] = True
+    if np.count_nonzero(p_done) < carry.size:           # a hypothesis carried by two GT rows
         _, first = np.unique(pj[carry], return_index=True)
         carry = carry[np.sort(first)]
-    g0, p0 = int(fd.g_start[t]), int(fd.p_start[t])
     g_done = np.zeros(int(fd.g_start[u]) - g0, bool)
-    p_done = np.zeros(int(fd.p_start[u]) - p0, bool)
     g_done[gi[carry] - g0] = True
-    p_done[pj[carry] - p0] = True
     left = np.flatnonzero(~g_done[gi[a:b] - g0] & ~p_done[pj[a:b] - p0])
     return carry, (int(fd.g_fi[gi[a + left[0]]]) if left.size else u)
 

@@ -97,15 +97,15 @@ def _plain_columns(body: str, ncols: int):
     all hold ``ncols`` plain numbers with integer frames and ids, each column parsed once (the
     float parse of 17-digit coordinates is most of the reading); None for anything else, which
     :func:`_numeric` and :func:`_integer_columns` then read, naming the line at fault."""
-    raw = body.encode()
-    if not body.strip() or raw.translate(None, _ALLOWED) != raw:
+    raw = body.encode()                       # ASCII once checked: parsed as bytes (no 4-byte-wide copy)
+    if not raw or raw.isspace() or raw.translate(None, _ALLOWED) != raw:
         return None
     try:
         with warnings.catch_warnings():       # numpy < 2 parses "1.5" or 2^64 through a float
             warnings.simplefilter("error", DeprecationWarning)
-            ints = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
+            ints = np.loadtxt(io.BytesIO(raw), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
                               usecols=[0, 1])
-        floats = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None, usecols=list(range(2, ncols)))
+        floats = np.loadtxt(io.BytesIO(raw), delimiter=",", ndmin=2, comments=None, usecols=list(range(2, ncols)))
     except (ValueError, OverflowError, DeprecationWarning):
         return None
     # every row has the last column (the float parse needs it) and no more (the commas count)
