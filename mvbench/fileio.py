@@ -14,7 +14,6 @@ import json
 import os
 import stat
 import sys
-import tempfile
 import threading
 from contextlib import contextmanager
 from pathlib import Path
@@ -168,6 +167,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", force: bool = False, p
     p = check_writable(path, force, parents)
     if parents:
         p.parent.mkdir(parents=True, exist_ok=True)
+    import tempfile
+
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8", "newline": "\n"})) as f:

@@ -46,10 +46,10 @@ def check_tracks(t, path, fmt: str, grid, gt=None, radius: float = 1.0, what: st
     or, given ``gt``, under half of the rows within ``radius`` of a GT point of their frame
     while another axis/unit reading puts most of them, and twice as many, there (a tracker
     follows people: a well-read file has most rows near one). A few rows outside: ``warn``."""
-    from mvbench.evaluation.files.checks import check_area, check_fit, check_spread, gt_hit_fraction
-
     if grid is None or len(t) == 0:
         return
+    from mvbench.evaluation.files.checks import check_area, check_fit, check_spread, gt_hit_fraction
+
     fmt = "csv" if fmt == "auto" else fmt
     raw, lay = _as_read(t, path, fmt, grid)
     check_spread(t, raw, lay, grid, what, advice=_advice)

@@ -105,10 +105,8 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     from mvbench.tracking.eval_report import check_outputs, write_outputs
     from mvbench.tracking.options import track_arguments
 
-    from mvbench.datasets.collection import looks_like_collection
-
     o, out = track_arguments(options, outputs, kw)
-    collection = o.root is not None and looks_like_collection(o.root)
+    collection = o.root is not None and _is_collection(o.root)
     if collection:                                  # its refusals before the extras' checks
         from mvbench.evaluation.collection import check_collection_options
         check_collection_options(o, out)
@@ -145,6 +143,12 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     return report
 
 
+def _is_collection(root) -> bool:
+    from mvbench.datasets.collection import looks_like_collection
+
+    return looks_like_collection(root)
+
+
 def jump_warning(c: dict) -> str:
     """The warning of one GT id split at a jump (:func:`mvbench.tracking.gt.split_jumps`)."""
     return (f"ground truth id {c['id']} jumps {c['distance']:.2f} m in frames {c['frame_from']} -> "
@@ -160,9 +164,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     the frames of all its sequences, as their loop does). A GT file without rows is an error;
     with a grid (``check``) one that looks misread too (:func:`mvbench.tracking.checks.check_tracks`).
     """
-    from mvbench.datasets import find_dataset_root, load_dataset
     from mvbench.fileio import sha256_file
-    from mvbench.tracking.gt import split_jumps
     from mvbench.tracking.run import kind_grid_rate
     from mvbench.tracking.tracks import track_table
 
@@ -185,6 +187,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
     elif dataset is None and root is None:
         raise UsageError("no ground truth: pass --dataset NAME, --root PATH or --gt FILE")
     else:
+        from mvbench.datasets import find_dataset_root, load_dataset
         every = None
         r = find_dataset_root(dataset, root) if dataset else Path(root)
         ds = load_dataset(r, kind=kind if dataset else None)
@@ -194,6 +197,7 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
         info = {"dataset": ds.kind, "root": str(r), "split": split}
     changes = []
     if not keep and kind is not None:
+        from mvbench.tracking.gt import split_jumps
         g, rep = split_jumps(g, rate)
         changes = rep.to_dict("records")
     g = track_table(g, keep_order=keep)

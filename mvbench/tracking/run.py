@@ -11,6 +11,8 @@ OUT_FORMATS = ("csv", "json", "earlybird", "tracktacular")
 def kind_grid_rate(dataset, root):
     """(kind, grid, frame rate) from --root (a dataset folder: its own grid and rate, from its
     config.json where it has one) or --dataset (a kind name, no folder: the kind's); Nones without."""
+    if root is None and dataset is None:
+        return None, None, None
     from mvbench.datasets.kinds import KINDS, get_kind, grid_for
 
     if root is not None:
@@ -18,9 +20,7 @@ def kind_grid_rate(dataset, root):
         kind = dataset.lower() if dataset and dataset.lower() in KINDS else None
         ds = load_dataset(Path(root), kind=kind)
         return ds.kind, ds.grid, ds.frame_rate
-    if dataset is not None:
-        return dataset.lower(), grid_for(dataset), get_kind(dataset).frame_rate
-    return None, None, None
+    return dataset.lower(), grid_for(dataset), get_kind(dataset).frame_rate
 
 
 def _out_format(out, out_format):
