@@ -168,12 +168,10 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     from mvbench.evaluation.options import eval_arguments
     from mvbench.masks.maskfile import resolve_mask
 
-    from mvbench.datasets.collection import looks_like_collection
-
     o, out = eval_arguments(options, outputs, kw)
     if out.plot_views and not o.by_views:
         raise UsageError("--plot-views draws --by-views: give both")
-    collection = o.root is not None and o.gt is None and looks_like_collection(o.root)
+    collection = o.gt is None and is_collection(o.root)
     if collection:                                  # its refusals before the extras' checks
         from mvbench.evaluation.collection import check_collection_options
         check_collection_options(o, out)
@@ -228,6 +226,16 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
         from mvbench.evaluation.by_views import plot_views
         plot_views(report, out.plot_views, out.force)
     return report
+
+
+def is_collection(root) -> bool:
+    """Whether ``--root`` names a collection of sequences (``eval --root COLLECTION``); False
+    without a root, before the datasets package is imported."""
+    if root is None:
+        return False
+    from mvbench.datasets.collection import looks_like_collection
+
+    return looks_like_collection(root)
 
 
 def _gt_rule(G: GroundTruth, k) -> np.ndarray | None:

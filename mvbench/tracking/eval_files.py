@@ -101,12 +101,12 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     defaults to the tracking statistics' own. Options that exist only for detection files
     (``axes``, ``unit``, ``frames``, ``origin``, ``sweep``, ...) are refused when set.
     """
-    from mvbench.evaluation.run import given_inputs, read_inputs
+    from mvbench.evaluation.run import given_inputs, is_collection, read_inputs
     from mvbench.tracking.eval_report import check_outputs, write_outputs
     from mvbench.tracking.options import track_arguments
 
     o, out = track_arguments(options, outputs, kw)
-    collection = o.root is not None and _is_collection(o.root)
+    collection = is_collection(o.root)
     if collection:                                  # its refusals before the extras' checks
         from mvbench.evaluation.collection import check_collection_options
         check_collection_options(o, out)
@@ -141,12 +141,6 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
     write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, plot=out.plot,
                   force=out.force)
     return report
-
-
-def _is_collection(root) -> bool:
-    from mvbench.datasets.collection import looks_like_collection
-
-    return looks_like_collection(root)
 
 
 def jump_warning(c: dict) -> str:

@@ -61,20 +61,19 @@ def _from_dataset(dataset, root, split: str, compat: str, views: str | None = No
 
 
 def _from_file(dataset, root, gt, split, gt_format, warn) -> GroundTruth:
-    from mvbench.datasets import load_dataset, standard_split
-    from mvbench.evaluation.files.checks import check_area, check_spread
     from mvbench.evaluation.files.layouts import resolve_layout
     from mvbench.evaluation.files.readers import read_raw, to_table
     from mvbench.fileio import sha256_file
-    from mvbench.datasets.kinds import grid_for
 
     split_given = split is not None
     split = split or "test"
     ds = None
-    if root is not None:
+    if root is not None:                # the datasets package only when a dataset is named
+        from mvbench.datasets import load_dataset
         ds = load_dataset(Path(root), kind=_kind_arg(dataset))
         kind, grid = ds.kind, ds.grid
     elif dataset is not None:
+        from mvbench.datasets.kinds import grid_for
         kind = dataset.lower()
         grid = grid_for(kind)
     else:
@@ -85,6 +84,7 @@ def _from_file(dataset, root, gt, split, gt_format, warn) -> GroundTruth:
         raise FormatError("the ground-truth file holds no points", gt,
                           hint="an empty GT cannot score anything; check the path (or use --dataset's annotations)")
     if kind is not None:
+        from mvbench.datasets import standard_split
         sf = ds.split(split) if ds is not None else standard_split(kind, None, split)
     else:
         if split_given and split != "all":
@@ -93,6 +93,7 @@ def _from_file(dataset, root, gt, split, gt_format, warn) -> GroundTruth:
         sf = None
     df = to_table(raw, lay, grid, sf)
     if grid is not None:
+        from mvbench.evaluation.files.checks import check_area, check_spread
         check_spread(df, raw, lay, grid, "GT points", sf)
         check_area(df, raw, lay, grid, "GT points", sf, warn)
     if sf is None:

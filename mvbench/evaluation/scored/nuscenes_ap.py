@@ -151,14 +151,17 @@ def ap_from_matches(tp: np.ndarray, n_gt: int) -> float:
     return 100.0 * float(np.mean(p)) / (1.0 - MIN_PRECISION)
 
 
-def nuscenes_of(inp: ScoredInput, unit: float = 1.0) -> dict[str, float]:
-    """AP at each of :data:`THRESHOLDS` (times ``unit`` metres) and their mean, percent (module doc)."""
+def nuscenes_of(inp: ScoredInput, unit: float = 1.0, pairs=None) -> dict[str, float]:
+    """AP at each of :data:`THRESHOLDS` (times ``unit`` metres) and their mean, percent (module
+    doc); ``pairs``: the candidate (gi, pj, d) within the largest threshold, if already known
+    (``scored.ap.pairs_by_radius``)."""
     ths = [t * unit for t in THRESHOLDS]
     order = devkit_order(inp)
     rank = np.empty(order.size, np.int64)
     rank[order] = np.arange(order.size)
     frame_rank = position_in_group(inp.pr_fi, rank, inp.frames.size)
-    gi, pj, _ = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, max(ths))
+    gi, pj, _ = pairs if pairs is not None else candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy,
+                                                                max(ths))
     g = greedy_groups(pj, frame_rank)                    # one grouping serves every threshold
     gi, pj = gi[g], pj[g]
     d = devkit_distance(inp.pr_xy[pj, 0] - inp.gt_xy[gi, 0], inp.pr_xy[pj, 1] - inp.gt_xy[gi, 1])

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.scored.nuscenes_ap import nuscenes_of, unit_scale
+from mvbench.evaluation.scored.nuscenes_ap import THRESHOLDS, nuscenes_of, unit_scale
 from mvbench.evaluation.scored.ap import (MAP_RADII, ScoredInput, ThresholdCurve, ap_bootstrap_ci, ap_of,
                                        check_radius, choose_threshold, curve_of, oracle_threshold,
                                        pairs_by_radius, prepare, threshold_curve)
@@ -92,8 +92,10 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     unit = unit_scale(nuscenes_unit)
     inp = prepare(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, frames, extra_frames)
     record = _record(threshold, validation, inp)
-    pairs = pairs_by_radius(inp, sorted({radius, *MAP_RADII}))
-    aps = {r: ap_of(inp, r, p) for r, p in pairs.items()}
+    ap_radii = sorted({radius, *MAP_RADII})
+    nu_radius = max(THRESHOLDS) * unit                   # one candidate query serves AP, mAP and nuScenes
+    pairs = pairs_by_radius(inp, [*ap_radii, nu_radius])
+    aps = {r: ap_of(inp, r, pairs[r]) for r in ap_radii}
     curve = curve_of(inp, radius, pairs[radius])
     out = {"AP": aps[radius].AP}
     if n_boot > 0:
@@ -105,7 +107,7 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     out["at_threshold"] = kept if record["value"] is None else curve.at(record["value"])
     out["oracle"] = oracle_threshold(curve)
     out["curve"] = curve.to_dict()
-    out["nuscenes"] = nuscenes_of(inp, unit)
+    out["nuscenes"] = nuscenes_of(inp, unit, pairs[nu_radius])
     out["notes"] = list(inp.notes)
     return out, curve
 
