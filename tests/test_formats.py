@@ -262,7 +262,10 @@ def test_split_index_beyond_split_is_an_error(tmp_path):
 # ---- the two fast parsers (numpy when pandas is not loaded, pandas when it is) agree ------------
 PARSE_CASES = [b"1 2 3\n4 5 6\n", b"1 2 3\n4 5\n", b"1 2 3\n4 5 6 7\n", b"1 2 x\n", b"1 2 nan\n", b"", b"\n\n",
                b"1e3 2.5 -3\n", b"1 2 3", b"1\t2\t3\r\n", b"-1 -20 3\n", b"1 2-3 4\n", b"1 - 3\n", b"+4 5 6\n",
-               b"1 2 3 \n4 5 6\n", b" 1 2 3\n", b"1  2 3\n", b"1 2 3\r\n4 5 6\r\n", b"1 2 3\n\n4 5 6\n"]
+               b"1 2 3 \n4 5 6\n", b" 1 2 3\n", b"1  2 3\n", b"1 2 3\r\n4 5 6\r\n", b"1 2 3\n\n4 5 6\n",
+               # plain decimals (a score column): read from the bytes, exactly as the parsers round them
+               b"1 2 0.637\n3 4 0.5\n", b"1.5 -2.25 .5\n", b"5. -0 -0.0\n", b"-.5 7 8\n", b"0.1 2.675 1e-3\n",
+               b"123456789012345. .123456789012345 1\n", b"1234567890123456 1 2.5\n", b"1..2 3 4\n", b"1.2.3 4 5\n"]
 
 
 @pytest.mark.parametrize("data", PARSE_CASES)
@@ -295,3 +298,26 @@ def test_cli_path_imports_neither_pandas_nor_scipy(tmp_path):
             "assert 'pandas' not in sys.modules and 'scipy' not in sys.modules\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_decimal_fast_path_rounds_as_numpy(monkeypatch):
+    """Random plain decimals (up to 15 digits, the point anywhere, signs): the byte-level parser
+    gives numpy's correctly rounded floats, bit for bit (signed zeros included)."""
+    import warnings
+
+    from mvbench.evaluation.files import textparse
+    rng = np.random.default_rng(0)
+    toks = []
+    for _ in range(20000):
+        digits = "".join(rng.choice(list("0123456789"), int(rng.integers(1, 16))))
+        k = int(rng.integers(-1, len(digits) + 1))
+        t = digits if k < 0 else digits[:k] + "." + digits[k:]
+        toks.append(("-" if rng.random() < 0.3 else "") + t)
+    data = ("\n".join(" ".join(toks[i:i + 4]) for i in range(0, len(toks), 4)) + "\n").encode()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        want = np.fromstring(data.decode(), dtype=np.float64, sep=" ")
+    monkeypatch.setattr(textparse.np, "fromstring", None)        # the byte-level parser itself answers
+    got = textparse._parse_fast(data)
+    assert got is not None and np.array_equal(got.ravel(), want)
+    assert np.array_equal(np.signbit(got.ravel()), np.signbit(want))

@@ -61,7 +61,7 @@ def _parse_fast(data: bytes) -> np.ndarray | None:
     nc = int(per_line[0])
     if (per_line != nc).any():
         return None
-    vals = _parse_ints(b, delim, start, starts)
+    vals = _parse_decimals(b, delim, start, starts)
     if vals is None:
         import warnings
         with warnings.catch_warnings():
@@ -75,15 +75,19 @@ def _parse_fast(data: bytes) -> np.ndarray | None:
     return vals.reshape(-1, nc)
 
 
-def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
-    """Values of an all-integer table straight from the bytes (the field's '%d' files); None if
-    any token is not a plain (optionally negative) integer of at most 15 digits.
+def _parse_decimals(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
+    """Values of a table of plain decimals straight from the bytes (the field's '%d' files, a
+    '%.3f' score column); None if any token is not ``[-]digits[.digits]`` of at most 15 digits.
 
-    Tokens are grouped by digit count and each group is accumulated digit by digit.
+    Exactly what a correctly rounded parser (numpy, Python) gives: a token is its digits m (an
+    integer below 10^15 < 2^53, so exact as a float) over 10^f (f digits after the point; exact
+    up to 10^22), and one IEEE division rounds m / 10^f correctly. Tokens are grouped by digit
+    count and point position, and each group is accumulated digit by digit.
     """
     digit = (b >= 48) & (b <= 57)
     minus = b == 45
-    if not (digit | delim | minus).all():
+    point = b == 46
+    if not (digit | delim | minus | point).all():
         return None
     neg = minus[starts]
     if int(neg.sum()) != int(minus.sum()):        # a '-' inside a token
@@ -91,21 +95,33 @@ def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.
     end = np.flatnonzero(~delim & np.r_[delim[1:], True])   # last byte of every token
     if end.size != starts.size:
         return None
-    ds = starts + neg                             # first digit
-    dl = end - ds + 1                             # digit count
-    if dl.min(initial=1) < 1 or dl.max(initial=1) > 15:
+    ds = starts + neg                             # first digit (or point)
+    dl = end - ds + 1                             # bytes after the sign
+    n_points = np.zeros(starts.size, np.int64)
+    at = np.flatnonzero(point)
+    if at.size:
+        tok = np.searchsorted(starts, at, side="right") - 1        # the token of each point
+        n_points = np.bincount(tok, minlength=starts.size)
+        if n_points.max() > 1 or (dl[tok] == 1).any():          # two points; a lone '.'
+            return None
+    pos = np.full(starts.size, -1, np.int64)      # the point's offset after the sign, -1 for none
+    if at.size:
+        pos[tok] = at - ds[tok]
+    if dl.min(initial=1) < 1 or (dl - n_points).max(initial=1) > 15:
         return None
-    vals = np.zeros(starts.size, np.int64)
-    for n in np.unique(dl).tolist():
-        idx = np.flatnonzero(dl == n) if n != dl[0] or (dl != n).any() else slice(None)
+    vals = np.zeros(starts.size, np.float64)
+    key = dl * 64 + (pos + 1)
+    for kv in np.unique(key).tolist():
+        n, pt = kv // 64, kv % 64 - 1
+        idx = np.flatnonzero(key == kv) if kv != key[0] or (key != kv).any() else slice(None)
         base = ds[idx]
         v = np.zeros(base.shape[0], np.int64)
         for k in range(n):
-            v = v * 10 + (b[base + k] - 48)
-        vals[idx] = v
-    out = vals.astype(np.float64)
-    out[neg] *= -1.0
-    return out
+            if k != pt:
+                v = v * 10 + (b[base + k] - 48)
+        vals[idx] = v / float(10 ** (n - 1 - pt)) if pt >= 0 else v
+    vals[neg] *= -1.0
+    return vals
 
 
 def pandas_float_options() -> dict:
