@@ -79,10 +79,10 @@ def _parse_decimals(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts:
     """Values of a table of plain decimals straight from the bytes (the field's '%d' files, a
     '%.3f' score column); None if any token is not ``[-]digits[.digits]`` of at most 15 digits.
 
-    Exactly what a correctly rounded parser (numpy, Python) gives: a token is its digits m (an
-    integer below 10^15 < 2^53, so exact as a float) over 10^f (f digits after the point; exact
-    up to 10^22), and one IEEE division rounds m / 10^f correctly. Tokens are grouped by digit
-    count and point position, and each group is accumulated digit by digit.
+    Exactly what a correctly rounded parser (numpy, Python) gives: a token is its digits m over
+    10^f (f digits after the point). m < 10^15 < 2^53 is summed exactly from its digits' values
+    (every partial sum an integer below 2^53), 10^f is exact, and one IEEE division rounds
+    m / 10^f correctly. All tokens at once: each digit times its power of ten, summed per token.
     """
     digit = (b >= 48) & (b <= 57)
     minus = b == 45
@@ -95,33 +95,26 @@ def _parse_decimals(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts:
     end = np.flatnonzero(~delim & np.r_[delim[1:], True])   # last byte of every token
     if end.size != starts.size:
         return None
-    ds = starts + neg                             # first digit (or point)
-    dl = end - ds + 1                             # bytes after the sign
-    n_points = np.zeros(starts.size, np.int64)
     at = np.flatnonzero(point)
-    if at.size:
-        tok = np.searchsorted(starts, at, side="right") - 1        # the token of each point
-        n_points = np.bincount(tok, minlength=starts.size)
-        if n_points.max() > 1 or (dl[tok] == 1).any():          # two points; a lone '.'
-            return None
-    pos = np.full(starts.size, -1, np.int64)      # the point's offset after the sign, -1 for none
-    if at.size:
-        pos[tok] = at - ds[tok]
-    if dl.min(initial=1) < 1 or (dl - n_points).max(initial=1) > 15:
+    tp = np.searchsorted(starts, at, side="right") - 1        # the token of each point
+    if tp.size > 1 and (tp[1:] == tp[:-1]).any():             # two points in a token
         return None
-    vals = np.zeros(starts.size, np.float64)
-    key = dl * 64 + (pos + 1)
-    for kv in np.unique(key).tolist():
-        n, pt = kv // 64, kv % 64 - 1
-        idx = np.flatnonzero(key == kv) if kv != key[0] or (key != kv).any() else slice(None)
-        base = ds[idx]
-        v = np.zeros(base.shape[0], np.int64)
-        for k in range(n):
-            if k != pt:
-                v = v * 10 + (b[base + k] - 48)
-        vals[idx] = v / float(10 ** (n - 1 - pt)) if pt >= 0 else v
+    f = np.zeros(starts.size, np.int64)           # digits after the point
+    f[tp] = end[tp] - at
+    n_digits = end - starts + 1 - neg
+    n_digits[tp] -= 1
+    if n_digits.min(initial=1) < 1 or n_digits.max(initial=1) > 15:
+        return None
+    first = np.zeros(starts.size, np.int64)       # each token's first digit among all digits
+    np.cumsum(n_digits[:-1], out=first[1:])
+    value = (b[digit] - 48) * _POW10[np.repeat(first + n_digits - 1, n_digits) - np.arange(int(n_digits.sum()))]
+    vals = np.add.reduceat(value, first) / _POW10[f] if starts.size else np.zeros(0)
     vals[neg] *= -1.0
     return vals
+
+
+#: 10^0 .. 10^15, exact floats
+_POW10 = 10.0 ** np.arange(16)
 
 
 def pandas_float_options() -> dict:
