@@ -194,11 +194,13 @@ def pairs_by_radius(inp: ScoredInput, radii) -> dict[float, tuple]:
     radii = [float(r) for r in radii]
     if not radii:
         return {}
-    gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, max(radii))
-    out = {}
+    top = max(radii)
+    gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, top)
+    out = {top: (gi, pj, d)}
     for r in radii:
-        keep = d <= r + RADIUS_TOL
-        out[r] = (gi[keep], pj[keep], d[keep])
+        if r != top:
+            keep = d <= r + RADIUS_TOL
+            out[r] = (gi[keep], pj[keep], d[keep])
     return out
 
 
