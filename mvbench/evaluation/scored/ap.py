@@ -196,11 +196,10 @@ def pairs_by_radius(inp: ScoredInput, radii) -> dict[float, tuple]:
         return {}
     top = max(radii)
     gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, top)
-    out = {top: (gi, pj, d)}
-    for r in radii:
-        if r != top:
-            keep = d <= r + RADIUS_TOL
-            out[r] = (gi[keep], pj[keep], d[keep])
+    out = {}
+    for r in radii:                               # in the order given (mean_ap averages them so)
+        keep = slice(None) if r == top else d <= r + RADIUS_TOL
+        out[r] = (gi[keep], pj[keep], d[keep])
     return out
 
 
