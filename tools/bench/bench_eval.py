@@ -16,7 +16,12 @@ With ``--whole`` only the whole command runs (once per ``--repeat``, bootstrap 1
 would) and its wall time and peak memory (the child's maximum resident set) are printed: the
 scale check is ``--frames 333334 --whole`` (10 M predictions; target < 20 s, < 1.5 GB).
 
+The commands run as tools/bench/benchlib.py says: this checkout's code, bytecode cached after one
+untimed run (``--compile``: as the environment has it, e.g. recompiled on each run where
+PYTHONDONTWRITEBYTECODE is set); the last line gives the machine's load.
+
 Usage: python tools/bench/bench_eval.py [--frames 5000] [--people 30] [--repeat 5] [--keep DIR] [--whole]
+       [--compile]
 """
 from __future__ import annotations
 

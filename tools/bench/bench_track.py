@@ -1,13 +1,16 @@
 """Tracking speed: 5 000 frames x 30 tracks (seeded random walks, noisy predictions with misses,
 false positives and identity changes).
 
-    python tools/bench/bench_track.py [--frames 5000] [--tracks 30] [--repeat 3] [--no-oracle]
+    python tools/bench/bench_track.py [--frames 5000] [--tracks 30] [--repeat 3] [--no-oracle] [--compile]
 
 Prints: the whole ``mvbench eval PRED --track --gt GT --bootstrap 0`` command on CSV track files,
-interpreter start and file reading included (best and median of --repeat; target < 1.5 s),
-mvbench's tracking metrics in process (best of --repeat), the same data through
-py-motmetrics (CLEAR MOT + identity, as EarlyBird feeds it: one update per frame) when it is
-installed, the ratio and whether the numbers agree; and the reference tracker's frames/s.
+interpreter start and file reading included (best and median of --repeat, and the best CPU
+time; target < 1.0 s; the commands run as tools/bench/benchlib.py says: this checkout, bytecode
+cached unless --compile), where its time goes (interpreter and the command's imports, reading
+both files in process), mvbench's tracking metrics in process (best of --repeat), the same data
+through py-motmetrics (CLEAR MOT + identity, as EarlyBird feeds it: one update per frame) when it
+is installed, the ratio (target >= 20x) and whether the numbers agree; and the reference
+tracker's frames/s.
 """
 from __future__ import annotations
 
@@ -95,13 +98,14 @@ def main() -> None:
     t_best, t_med, cpu = whole_command(gt, pred, a.repeat)
     print(f"whole `mvbench eval PRED --track --gt GT --bootstrap 0` (CSV files, interpreter included): "
           f"{t_best:.3f} s wall best, {t_med:.3f} s median of {a.repeat}, {cpu:.3f} s CPU best (target < 1.0 s)")
-    imp = time_cmd([sys.executable, "-c", "import mvbench.cli, mvbench.tracking.eval_files, pandas"], a.repeat)
+    imp = time_cmd([sys.executable, "-c", "import mvbench.cli, mvbench.commands.eval, mvbench.tracking.eval_files"],
+                   a.repeat)
     with tempfile.TemporaryDirectory() as d:
-        from mvbench.tracking.files import read_tracks, write_tracks
+        from mvbench.tracking.files import read_track_table, write_tracks
         write_tracks(gt, Path(d) / "gt.csv")
         write_tracks(pred, Path(d) / "pred.csv")
-        _, t_read = best(lambda: [read_tracks(Path(d) / n) for n in ("gt.csv", "pred.csv")], a.repeat)
-    print(f"  of which: interpreter + imports (numpy, pandas, click, mvbench) {imp[0]:.3f} s wall best; "
+        _, t_read = best(lambda: [read_track_table(Path(d) / n) for n in ("gt.csv", "pred.csv")], a.repeat)
+    print(f"  of which: interpreter + the command's imports (numpy, click, mvbench) {imp[0]:.3f} s wall best; "
           f"reading both CSV files in process {t_read:.3f} s; the rest is scoring and the report")
     ours, t_ours = best(lambda: track_metrics(gt, pred, 1.0), a.repeat)
     print(f"mvbench tracking metrics (CLEAR, identity, HOTA, MODA) in process: {t_ours:.3f} s")
@@ -119,6 +123,7 @@ def main() -> None:
     det = pred[["frame", "x", "y"]]
     tr, t_tr = best(lambda: track(det, fps=10), a.repeat)
     print(f"reference tracker: {a.frames / t_tr:.0f} frames/s ({t_tr:.3f} s, {tr['id'].nunique()} tracks)")
+    print(conditions())
 
 
 if __name__ == "__main__":
