@@ -92,7 +92,8 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=5000)
     ap.add_argument("--people", type=int, default=30)
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--keep", type=Path, default=None, help="write the files here and keep them (reused if there)")
+    ap.add_argument("--keep", type=lambda v: Path(v).resolve(), default=None,
+                    help="write the files here and keep them (reused if there)")
     ap.add_argument("--whole", action="store_true", help="only the whole command: wall time and peak memory")
     ap.add_argument("--compile", action="store_true", help="time the commands without a bytecode cache (benchlib)")
     a = ap.parse_args(argv)

@@ -2,9 +2,11 @@
 the environment their timed ``mvbench`` commands run in.
 
 Importing this module puts the checkout it lies in first on ``sys.path``, and every timed
-command gets that checkout first on ``PYTHONPATH``: the code measured, in process and as a
-command, is the code beside the script, whatever the working directory or an installed copy of
-mvbench (an editable install points at another checkout). The commands run with a bytecode
+command runs in that checkout's folder with it first on ``PYTHONPATH`` (``python -m`` puts the
+working directory before ``PYTHONPATH``): the code measured, in process and as a command, is the
+code beside the script, whatever the working directory or an installed copy of mvbench (an
+editable install points at another checkout). Paths given to the commands must therefore be
+absolute (``--keep`` is made so). The commands run with a bytecode
 cache (``PYTHONPYCACHEPREFIX``, under the system's temporary folder), as an installed package
 has its ``.pyc`` files, and one untimed run of each command line before its first timed ones writes it: a shell that sets
 ``PYTHONDONTWRITEBYTECODE`` would otherwise recompile every module of mvbench on each run
@@ -33,10 +35,10 @@ def compile_each_run(on: bool) -> None:
     _SETTINGS["cache"] = not on
 
 
-def child_env() -> dict:
-    """The environment of a timed command (see the module docstring)."""
+def child_env(repo: Path = REPO) -> dict:
+    """The environment of a timed command (see the module docstring): ``repo``'s code first."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    env["PYTHONPATH"] = os.pathsep.join([str(repo)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     if _SETTINGS["cache"]:
         env.pop("PYTHONDONTWRITEBYTECODE", None)
         env["PYTHONPYCACHEPREFIX"] = str(Path(tempfile.gettempdir()) / "mvbench-bench-pycache")
@@ -56,7 +58,8 @@ def arguments(doc: str, argv=None, **sizes: int) -> argparse.Namespace:
     for name, default in sizes.items():
         ap.add_argument(f"--{name}", type=int, default=default)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--keep", type=Path, default=None, help="build here and keep it (reused if there)")
+    ap.add_argument("--keep", type=lambda v: Path(v).resolve(), default=None,
+                    help="build here and keep it (reused if there)")
     return ap.parse_args(argv)
 
 
@@ -95,18 +98,20 @@ def time_cmd(args: list[str], repeat: int) -> tuple[float, float, float]:
     return min(walls), statistics.median(walls), min(cpus)
 
 
-def run_timed(args: list[str], repeat: int) -> tuple[list, list, str]:
+def run_timed(args: list[str], repeat: int, repo: Path = REPO) -> tuple[list, list, str]:
     """(wall times, CPU times (user + sys), the last run's stdout) of ``repeat`` runs of the
-    command line ``args`` in :func:`child_env`, after one untimed run the first time it is timed."""
+    command line ``args`` in :func:`child_env` (``repo``'s code), after one untimed run the
+    first time it is timed."""
     import resource
 
-    walls, cpus, out, env = [], [], "", child_env()
-    warm = tuple(map(str, args)) not in _SETTINGS["warmed"]
-    _SETTINGS["warmed"].add(tuple(map(str, args)))
+    walls, cpus, out, env = [], [], "", child_env(repo)
+    key = (str(repo), *map(str, args))
+    warm = key not in _SETTINGS["warmed"]
+    _SETTINGS["warmed"].add(key)
     for k in range(repeat + (1 if warm else 0)):
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        r = subprocess.run(args, capture_output=True, text=True, env=env)
+        r = subprocess.run(args, capture_output=True, text=True, env=env, cwd=repo)
         wall = time.perf_counter() - t
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if r.returncode != 0:
