@@ -30,7 +30,7 @@ import numpy as np
 from mvbench.errors import FormatError, UsageError
 from mvbench.fileio import atomic_open, read_text
 from mvbench.grid import GroundGrid
-from mvbench.tracking.tracks import as_tracks, exact_integers
+from mvbench.tracking.tracks import TrackTable, exact_integers, track_table
 
 FORMATS = ("auto", "csv", "json", "earlybird", "tracktacular")
 #: Columns of the BEV MOT text after the optional sequence column: frame, id, x, y, score.
@@ -90,6 +90,28 @@ def _numeric(body: str, path, first_line: int, ncols: int) -> np.ndarray:
     if a.shape[1] != ncols:
         _scan(body, path, first_line, ncols)
     return a
+
+
+def _plain_columns(body: str, ncols: int):
+    """(frame and id as int64, the other columns as floats) of a comma-separated body whose rows
+    all hold ``ncols`` plain numbers with integer frames and ids, each column parsed once (the
+    float parse of 17-digit coordinates is most of the reading); None for anything else, which
+    :func:`_numeric` and :func:`_integer_columns` then read, naming the line at fault."""
+    raw = body.encode()                       # ASCII once checked: parsed as bytes (no 4-byte-wide copy)
+    if not raw or raw.isspace() or raw.translate(None, _ALLOWED) != raw:
+        return None
+    try:
+        with warnings.catch_warnings():       # numpy < 2 parses "1.5" or 2^64 through a float
+            warnings.simplefilter("error", DeprecationWarning)
+            ints = np.loadtxt(io.BytesIO(raw), delimiter=",", ndmin=2, comments=None, dtype=np.int64,
+                              usecols=[0, 1])
+        floats = np.loadtxt(io.BytesIO(raw), delimiter=",", ndmin=2, comments=None, usecols=list(range(2, ncols)))
+    except (ValueError, OverflowError, DeprecationWarning):
+        return None
+    # every row has the last column (the float parse needs it) and no more (the commas count)
+    if ints.shape[0] != floats.shape[0] or raw.count(b",") != floats.shape[0] * (ncols - 1):
+        return None
+    return ints, floats
 
 
 def _integer_columns(body: str, a: np.ndarray, cols: dict, path, lines) -> dict:
@@ -154,7 +176,7 @@ def _read_csv(path, text: str, keep_order: bool):
     seq, table, lines = _csv_columns(path, text)
     if seq is not None:
         raise _has_sequences(path)
-    return as_tracks(table, path, lines, keep_order)
+    return track_table(table, path, lines, keep_order)
 
 
 def _has_sequences(path) -> UsageError:
@@ -178,8 +200,12 @@ def _csv_columns(path, text: str):
     seqs = None
     if seq_col:
         seqs, body = _sequence_field(body, path, hl + 2)
-    a = _numeric(body, path, hl + 2, len(cols))
     lines = _Lines(text, hl + 1)
+    plain = _plain_columns(body, len(cols))
+    if plain is not None:
+        return seqs, {"frame": plain[0][:, 0], "id": plain[0][:, 1],
+                      **{c: plain[1][:, k] for k, c in enumerate(cols[2:])}}, lines
+    a = _numeric(body, path, hl + 2, len(cols))
     table = {c: a[:, k] for k, c in enumerate(cols)}
     table.update(_integer_columns(body, a, {"frame": 0, "id": 1}, path, lines))
     return seqs, table, lines
@@ -205,7 +231,7 @@ def _sequence_field(body: str, path, first_line: int) -> tuple[np.ndarray, str]:
 
 def read_track_columns(path, format: str = "auto"):
     """(sequence column or None, {column: values}, row -> line or record) of a CSV or JSON track
-    file as written (frames and ids exact), before the per-table checks of ``as_tracks`` (a
+    file as written (frames and ids exact), before the per-table checks of ``track_table`` (a
     collection's file holds one table per sequence, each checked on its own)."""
     fmt = _format_name(format)
     text = read_text(path, "track file")
@@ -234,7 +260,7 @@ def _read_json(path, text: str, keep_order: bool):
     seq, table, names = _json_columns(path, text)
     if seq is not None:
         raise _has_sequences(path)
-    return as_tracks(table, path, names, keep_order)
+    return track_table(table, path, names, keep_order)
 
 
 def _json_columns(path, text: str):
@@ -305,21 +331,19 @@ def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence,
     xy = grid.cell_to_xy(a[:, [_MOT["x"] + off, _MOT["y"] + off]])
     cols = {"frame": ints["frame"][rows], "id": ints["id"][rows], "x": xy[:, 0], "y": xy[:, 1],
             "score": a[:, 6 + off]}
-    return as_tracks(cols, path, RowSubset(lines, rows), keep_order=keep_order)
+    return track_table(cols, path, RowSubset(lines, rows), keep_order=keep_order)
 
 
 def read_sequences(path, grid: GroundGrid | None, keep_order: bool = True) -> dict:
-    """Every sequence of a TrackTacular file: {sequence number: track table} (file order)."""
-    import pandas as pd
-
+    """Every sequence of a TrackTacular file: {sequence number: TrackTable} (file order)."""
     text = read_text(path, "track file")
     a = _numeric(text, path, 1, _MOT_COLS + 1)
     seqs = np.unique(a[:, 0]) if a.shape[0] else np.zeros(0)
     out = {}
     for s in seqs.tolist():
         out[int(s) if float(s).is_integer() else s] = _read_mot(path, text, grid, True, s, keep_order)
-    return out or {0: pd.DataFrame({"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64),
-                                    "x": np.zeros(0), "y": np.zeros(0), "score": np.zeros(0)})}
+    return out or {0: track_table({"frame": np.zeros(0, np.int64), "id": np.zeros(0, np.int64),
+                                   "x": np.zeros(0), "y": np.zeros(0), "score": np.zeros(0)}, keep_order=keep_order)}
 
 
 class RowSubset:
@@ -352,6 +376,12 @@ def read_tracks(path, format: str = "auto", grid: GroundGrid | None = None, sequ
     ``grid`` converts the BEV MOT text's cells to metres; ``sequence`` picks one sequence of a
     TrackTacular file; ``keep_order`` keeps the file's row order within each frame.
     """
+    return read_track_table(path, format, grid, sequence, keep_order).dataframe()
+
+
+def read_track_table(path, format: str = "auto", grid: GroundGrid | None = None, sequence=None,
+                     keep_order: bool = False) -> TrackTable:
+    """:func:`read_tracks` as the :class:`~mvbench.tracking.tracks.TrackTable` scoring takes (no pandas)."""
     fmt = _format_name(format)
     text = read_text(path, "track file")
     if fmt == "auto":
@@ -369,7 +399,7 @@ def _fmt(v) -> str:
 
 def tracks_text(df, format: str = "csv", grid: GroundGrid | None = None, sequence: int = 0) -> str:
     """The text of a track file (``csv``, ``json``, ``earlybird`` or ``tracktacular``)."""
-    t = as_tracks(df)
+    t = track_table(df)
     has_score = "score" in t.columns
     fmt = format.lower()
     if fmt == "csv":
@@ -383,8 +413,8 @@ def tracks_text(df, format: str = "csv", grid: GroundGrid | None = None, sequenc
     if fmt in ("earlybird", "tracktacular"):
         if grid is None:
             raise UsageError("the BEV MOT text is in grid cells: name the dataset (--dataset/--root)")
-        c = grid.xy_to_cell(t[["x", "y"]].to_numpy(), rounding=False)
-        score = t["score"].to_numpy() if has_score else np.ones(len(t))
+        c = grid.xy_to_cell(np.column_stack([t["x"], t["y"]]), rounding=False)
+        score = t["score"] if has_score else np.ones(len(t))
         lead = f"{float(sequence):f}," if fmt == "tracktacular" else ""
         return "".join(f"{lead}{f}.000000,{i}.000000,-1.000000,-1.000000,-1.000000,-1.000000,{s:f},{x:f},{y:f},-1.000000\n"
                        for f, i, s, x, y in zip(t["frame"].tolist(), t["id"].tolist(), score.tolist(),

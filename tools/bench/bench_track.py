@@ -1,13 +1,16 @@
 """Tracking speed: 5 000 frames x 30 tracks (seeded random walks, noisy predictions with misses,
 false positives and identity changes).
 
-    python tools/bench/bench_track.py [--frames 5000] [--tracks 30] [--repeat 3] [--no-oracle]
+    python tools/bench/bench_track.py [--frames 5000] [--tracks 30] [--repeat 3] [--no-oracle] [--compile]
 
 Prints: the whole ``mvbench eval PRED --track --gt GT --bootstrap 0`` command on CSV track files,
-interpreter start and file reading included (best and median of --repeat; target < 1.5 s),
-mvbench's tracking metrics in process (best of --repeat), the same data through
-py-motmetrics (CLEAR MOT + identity, as EarlyBird feeds it: one update per frame) when it is
-installed, the ratio and whether the numbers agree; and the reference tracker's frames/s.
+interpreter start and file reading included (best and median of --repeat, and the best CPU
+time; target < 1.0 s; the commands run as tools/bench/benchlib.py says: this checkout, bytecode
+cached unless --compile), where its time goes (interpreter and the command's imports, reading
+both files in process), mvbench's tracking metrics in process (best of --repeat), the same data
+through py-motmetrics (CLEAR MOT + identity, as EarlyBird feeds it: one update per frame) when it
+is installed, the ratio (target >= 20x) and whether the numbers agree; and the reference
+tracker's frames/s.
 """
 from __future__ import annotations
 
@@ -19,9 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_eval import time_cmd  # noqa: E402  (one subprocess timer for the benchmarks)
+from benchlib import compile_each_run, conditions, time_cmd
 
 from mvbench.evaluation.matching.strict import RADIUS_TOL
 from mvbench.tracking.metrics import track_metrics
@@ -89,19 +90,22 @@ def main() -> None:
     ap.add_argument("--tracks", type=int, default=30)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-oracle", action="store_true")
+    ap.add_argument("--compile", action="store_true", help="time the commands without a bytecode cache (benchlib)")
     a = ap.parse_args()
+    compile_each_run(a.compile)
     gt, pred = make(a.frames, a.tracks)
     print(f"data: {a.frames} frames x {a.tracks} tracks: {len(gt)} GT rows, {len(pred)} predictions")
     t_best, t_med, cpu = whole_command(gt, pred, a.repeat)
     print(f"whole `mvbench eval PRED --track --gt GT --bootstrap 0` (CSV files, interpreter included): "
           f"{t_best:.3f} s wall best, {t_med:.3f} s median of {a.repeat}, {cpu:.3f} s CPU best (target < 1.0 s)")
-    imp = time_cmd([sys.executable, "-c", "import mvbench.cli, mvbench.tracking.eval_files, pandas"], a.repeat)
+    imp = time_cmd([sys.executable, "-c", "import mvbench.cli, mvbench.commands.eval, mvbench.tracking.eval_files"],
+                   a.repeat)
     with tempfile.TemporaryDirectory() as d:
-        from mvbench.tracking.files import read_tracks, write_tracks
+        from mvbench.tracking.files import read_track_table, write_tracks
         write_tracks(gt, Path(d) / "gt.csv")
         write_tracks(pred, Path(d) / "pred.csv")
-        _, t_read = best(lambda: [read_tracks(Path(d) / n) for n in ("gt.csv", "pred.csv")], a.repeat)
-    print(f"  of which: interpreter + imports (numpy, pandas, click, mvbench) {imp[0]:.3f} s wall best; "
+        _, t_read = best(lambda: [read_track_table(Path(d) / n) for n in ("gt.csv", "pred.csv")], a.repeat)
+    print(f"  of which: interpreter + the command's imports (numpy, click, mvbench) {imp[0]:.3f} s wall best; "
           f"reading both CSV files in process {t_read:.3f} s; the rest is scoring and the report")
     ours, t_ours = best(lambda: track_metrics(gt, pred, 1.0), a.repeat)
     print(f"mvbench tracking metrics (CLEAR, identity, HOTA, MODA) in process: {t_ours:.3f} s")
@@ -119,6 +123,7 @@ def main() -> None:
     det = pred[["frame", "x", "y"]]
     tr, t_tr = best(lambda: track(det, fps=10), a.repeat)
     print(f"reference tracker: {a.frames / t_tr:.0f} frames/s ({t_tr:.3f} s, {tr['id'].nunique()} tracks)")
+    print(conditions())
 
 
 if __name__ == "__main__":

@@ -61,7 +61,7 @@ def _parse_fast(data: bytes) -> np.ndarray | None:
     nc = int(per_line[0])
     if (per_line != nc).any():
         return None
-    vals = _parse_ints(b, delim, start, starts)
+    vals = _parse_decimals(b, delim, start, starts)
     if vals is None:
         import warnings
         with warnings.catch_warnings():
@@ -75,15 +75,19 @@ def _parse_fast(data: bytes) -> np.ndarray | None:
     return vals.reshape(-1, nc)
 
 
-def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
-    """Values of an all-integer table straight from the bytes (the field's '%d' files); None if
-    any token is not a plain (optionally negative) integer of at most 15 digits.
+def _parse_decimals(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
+    """Values of a table of plain decimals straight from the bytes (the field's '%d' files, a
+    '%.3f' score column); None if any token is not ``[-]digits[.digits]`` of at most 15 digits.
 
-    Tokens are grouped by digit count and each group is accumulated digit by digit.
+    Exactly what a correctly rounded parser (numpy, Python) gives: a token is its digits m over
+    10^f (f digits after the point). m < 10^15 < 2^53 is summed exactly from its digits' values
+    (every partial sum an integer below 2^53), 10^f is exact, and one IEEE division rounds
+    m / 10^f correctly. All tokens at once: each digit times its power of ten, summed per token.
     """
     digit = (b >= 48) & (b <= 57)
     minus = b == 45
-    if not (digit | delim | minus).all():
+    point = b == 46
+    if not (digit | delim | minus | point).all():
         return None
     neg = minus[starts]
     if int(neg.sum()) != int(minus.sum()):        # a '-' inside a token
@@ -91,21 +95,26 @@ def _parse_ints(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.
     end = np.flatnonzero(~delim & np.r_[delim[1:], True])   # last byte of every token
     if end.size != starts.size:
         return None
-    ds = starts + neg                             # first digit
-    dl = end - ds + 1                             # digit count
-    if dl.min(initial=1) < 1 or dl.max(initial=1) > 15:
+    at = np.flatnonzero(point)
+    tp = np.searchsorted(starts, at, side="right") - 1        # the token of each point
+    if tp.size > 1 and (tp[1:] == tp[:-1]).any():             # two points in a token
         return None
-    vals = np.zeros(starts.size, np.int64)
-    for n in np.unique(dl).tolist():
-        idx = np.flatnonzero(dl == n) if n != dl[0] or (dl != n).any() else slice(None)
-        base = ds[idx]
-        v = np.zeros(base.shape[0], np.int64)
-        for k in range(n):
-            v = v * 10 + (b[base + k] - 48)
-        vals[idx] = v
-    out = vals.astype(np.float64)
-    out[neg] *= -1.0
-    return out
+    f = np.zeros(starts.size, np.int64)           # digits after the point
+    f[tp] = end[tp] - at
+    n_digits = end - starts + 1 - neg
+    n_digits[tp] -= 1
+    if n_digits.min(initial=1) < 1 or n_digits.max(initial=1) > 15:
+        return None
+    first = np.zeros(starts.size, np.int64)       # each token's first digit among all digits
+    np.cumsum(n_digits[:-1], out=first[1:])
+    value = (b[digit] - 48) * _POW10[np.repeat(first + n_digits - 1, n_digits) - np.arange(int(n_digits.sum()))]
+    vals = np.add.reduceat(value, first) / _POW10[f] if starts.size else np.zeros(0)
+    vals[neg] *= -1.0
+    return vals
+
+
+#: 10^0 .. 10^15, exact floats
+_POW10 = 10.0 ** np.arange(16)
 
 
 def pandas_float_options() -> dict:

@@ -194,10 +194,11 @@ def pairs_by_radius(inp: ScoredInput, radii) -> dict[float, tuple]:
     radii = [float(r) for r in radii]
     if not radii:
         return {}
-    gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, max(radii))
+    top = max(radii)
+    gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, top)
     out = {}
-    for r in radii:
-        keep = d <= r + RADIUS_TOL
+    for r in radii:                               # in the order given (mean_ap averages them so)
+        keep = slice(None) if r == top else d <= r + RADIUS_TOL
         out[r] = (gi[keep], pj[keep], d[keep])
     return out
 
