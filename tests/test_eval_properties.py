@@ -66,7 +66,9 @@ def test_shift_by_30cm_gives_modp_40(mode, gt, angle):
     pred["x"] += 0.3 * np.cos(angle)
     pred["y"] += 0.3 * np.sin(angle)
     r = _ev(gt, pred, mode)
-    assert r.metrics["MODP"] == pytest.approx(40.0, abs=1e-6)
+    # pyeval / matlab score in 2.5 cm cells, and a cell within 1e-6 of a whole number is taken as
+    # it (scoring._to_cells): up to 1e-6 of the 20-cell radius, 5e-6 MODP points
+    assert r.metrics["MODP"] == pytest.approx(40.0, abs=1e-6 if mode == "strict" else 1e-5)
     assert r.metrics["MODA"] == pytest.approx(100.0)
 
 
