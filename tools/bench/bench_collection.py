@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import tempfile
 import time
 from pathlib import Path
 
@@ -140,10 +141,10 @@ def main(argv=None) -> None:
 
     from mvbench.datasets.collection import load_collection
     caches = top / "caches"
-    fresh = iter(range(10 ** 6))
+    caches.mkdir(parents=True, exist_ok=True)
 
     def empty_cache() -> dict:                     # a run that finds nothing parsed before it
-        return {CACHE: str(caches / f"empty-{next(fresh)}")}
+        return {CACHE: tempfile.mkdtemp(prefix="empty-", dir=caches)}
     warm = {CACHE: os.environ[CACHE]}
     os.environ[CACHE] = "off"
     load = best(lambda: load_collection(root).ground_truth("all"), a.repeat)
@@ -170,6 +171,8 @@ def main(argv=None) -> None:
     print("where the time goes (best of each, in process):")
     phases(root, pred, a.repeat)
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    for d in caches.glob("empty-*"):
+        shutil.rmtree(d, ignore_errors=True)
     if tmp is not None:
         tmp.cleanup()
 
