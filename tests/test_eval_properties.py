@@ -55,7 +55,8 @@ def test_permuting_rows_changes_nothing(mode, gt, seed, noise):
     a = _ev(gt, pred, mode)
     b = _ev(gt.sample(frac=1, random_state=seed + 1), pred.sample(frac=1, random_state=seed), mode)
     assert a.counts == b.counts
-    assert a.metrics == pytest.approx(b.metrics, abs=1e-9)
+    # MODP is NaN where nothing matches (hypothesis finds a noisy one-person scene): NaN both ways
+    assert a.metrics == pytest.approx(b.metrics, abs=1e-9, nan_ok=True)
 
 
 @pytest.mark.parametrize("mode", MODES)
