@@ -165,6 +165,8 @@ def main(argv=None) -> None:
     print(f"  {' '.join(line.split())}")
     t1, _ = best_command(["eval", pred, "--root", root, "--split", "all"], a.repeat, warm)
     print(f"whole command, the same with the two-level bootstrap (1000 resamples), cache filled: best {t1:.3f} s")
+    size = sum(f.stat().st_size for f in Path(warm[CACHE]).rglob("*.npz"))
+    print(f"  the cache's entries for this collection: {size / 2 ** 20:.1f} MiB")
     off, _ = best_command(args, a.repeat, {CACHE: "off"})
     print(f"whole command, no bootstrap, MVBENCH_CACHE=off: best {off:.3f} s")
     os.environ[CACHE] = warm[CACHE]
