@@ -82,3 +82,26 @@ def test_look_at_centres_the_target_and_keeps_the_horizon_level():
     assert np.allclose(cam.project(np.array([[1.0, 2.0, 0.0]])), [[320, 240]], atol=1e-9)
     assert np.allclose(cam.center, [8, -6, 3]) and abs(np.linalg.det(cam.R) - 1) < 1e-12
     assert abs(cam.R[0, 2]) < 1e-12  # image x axis is horizontal
+
+
+def test_depth_sign_is_the_sign_that_sees_more_of_the_area():
+    """detect_depth_sign (one projection for both signs) against its definition: project the
+    area's 41 x 41 samples under each sign and keep the one with more points in the image."""
+    from mvbench.geometry import detect_depth_sign
+    from mvbench.grid import WILDTRACK_GRID
+
+    rng = np.random.default_rng(11)
+    x0, x1, y0, y1 = WILDTRACK_GRID.extent
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41))
+    pts = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    signs = []
+    for _ in range(500):
+        K = np.array([[rng.uniform(200, 2000), 0, rng.uniform(0, 1920)],
+                      [0, rng.uniform(200, 2000), rng.uniform(0, 1080)], [0, 0, 1]])
+        R, t = rodrigues(rng.normal(0, 2, 3)), rng.normal(0, 20, 3)
+        cams = {s: Camera(K=K, R=R, t=t, image_size=(1920, 1080), depth_sign=s) for s in (1, -1)}
+        seen = {s: int(c.in_image(c.project(pts, distort=False)).sum()) for s, c in cams.items()}
+        want = 1 if seen[1] >= seen[-1] else -1
+        assert detect_depth_sign(K, R, t, (1920, 1080), WILDTRACK_GRID) == want
+        signs.append(want)
+    assert signs.count(1) > 50 and signs.count(-1) > 50       # both signs are exercised
