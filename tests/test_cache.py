@@ -140,20 +140,28 @@ def test_an_entry_is_checked_against_the_grid(tmp_path, cache_dir):
     assert Path(e.value.path) in files
 
 
-def test_a_file_changed_while_read_is_not_cached(tmp_path, cache_dir, monkeypatch):
+def test_an_entry_is_the_parse_of_the_bytes_its_key_hashes(tmp_path, cache_dir, monkeypatch):
+    """Each file is read once: what is hashed is what is parsed and stored, so a file that
+    changes between two loads is parsed again from its new bytes."""
     from mvbench.datasets import annotations
 
     root = _copy(tmp_path)
-    path = sorted((root / "annotations_positions").glob("*.json"))[0]
+    files = sorted((root / "annotations_positions").glob("*.json"))
     real, calls = annotations._bytes, []
 
-    def first_empty(p):                            # the file's first read sees it empty
+    def first_empty(p):                            # the first load sees the first file empty
         calls.append(p)
-        return b"[]" if p == path and calls.count(p) == 1 else real(p)
+        return b"[]" if p == files[0] and calls.count(p) == 1 else real(p)
     monkeypatch.setattr(annotations, "_bytes", first_empty)
-    files = sorted((root / "annotations_positions").glob("*.json"))
-    out = read_frames(files, 6, None)              # hashed as [], then parsed from the file
-    assert len(out[0].ids) > 0 and _entries(cache_dir) == []
+    out = read_frames(files, 6, None)
+    assert calls.count(files[0]) == 1 and len(out[0].ids) == 0 and len(out[1].ids) > 0
+    assert len(_entries(cache_dir)) == 1
+    again = read_frames(files, 6, None)            # the file's real bytes: another key, parsed
+    assert len(again[0].ids) > 0 and len(_entries(cache_dir)) == 2
+    for a, f in zip(again, files):
+        b = annotations.parse_frame(real(f), f, 6, None)
+        assert np.array_equal(a.ids, b.ids) and np.array_equal(a.pids, b.pids) and a.sha256 == b.sha256
+        assert np.array_equal(a.boxes, b.boxes, equal_nan=True)
 
 
 def test_trim_drops_the_least_recently_used(tmp_path, cache_dir, monkeypatch):

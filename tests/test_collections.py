@@ -214,3 +214,48 @@ def test_kind_and_unknown_split_are_usage_errors(coll):
         load_collection(coll).ground_truth("val")
     code, _, err = cli("info", coll, "--kind", "wildtrack")
     assert code == 2 and "--kind applies to one dataset folder" in err
+
+
+# ---- reading many sequences at once ---------------------------------------------------------
+def _many(tmp_path, n=9):
+    seqs = [f"DATASETS/scene{k % 3 + 1}/config1/seq{k // 3 + 1}" for k in range(n)]
+    for s in seqs:
+        copy_set(tmp_path / "many", "multiviewx", dict(MULTIVIEWX_CONFIG, num_frames=11), s)
+    (tmp_path / "many" / "train_datapath.csv").write_text("".join(f"train,{s},1,0\n" for s in seqs[:2]))
+    (tmp_path / "many" / "test_datapath.csv").write_text("".join(f"test,{s},0,0\n" for s in seqs[2:]))
+    return tmp_path / "many", seqs
+
+
+def test_forked_readers_give_what_one_process_reads_and_its_errors(tmp_path, monkeypatch):
+    """A collection of PARALLEL_FROM sequences or more is read by forked processes; the truths,
+    and the first sequence's error, are what one process reads; ``meanwhile`` runs here, once."""
+    import os
+
+    import numpy as np
+
+    from mvbench.datasets import collection as C
+
+    root, seqs = _many(tmp_path)
+    c = load_collection(root)
+    frames = c.split_frames("all")
+    parallel_from = C.PARALLEL_FROM
+    assert len(frames) >= parallel_from
+    ran = []
+    forked = C.read_truths(c, frames, meanwhile=lambda: ran.append(os.getpid()))
+    assert ran == [os.getpid()]
+    monkeypatch.setattr(C, "PARALLEL_FROM", 10 ** 6)
+    alone = C.read_truths(c, frames)
+    assert list(forked) == list(alone) == list(frames)
+    for name in frames:
+        a, b = forked[name], alone[name]
+        assert a.sha256 == b.sha256 and a.kind == b.kind and len(a.columns["frame"]) > 0
+        assert all(np.array_equal(a.columns[k], b.columns[k]) for k in b.columns)
+    for s in (seqs[6], seqs[4]):                                 # two bad sequences: the first one's error
+        (root / s / "annotations_positions" / "00003.json").write_text('[{"personID": 1}]')
+    errors = []
+    for parallel in (parallel_from, 10 ** 6):
+        monkeypatch.setattr(C, "PARALLEL_FROM", parallel)
+        with pytest.raises(DataError) as e:
+            C.read_truths(c, frames)
+        errors.append(str(e.value))
+    assert errors[0] == errors[1] and seqs[4] in errors[0] and "positionID" in errors[0]

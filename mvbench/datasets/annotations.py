@@ -66,27 +66,31 @@ CACHE_KIND = "annotations-1"
 
 def read_frames(paths: list[Path], n_views: int, n_positions: int | None = None) -> list[FrameAnnotations]:
     """:func:`read_frame` of each of ``paths``, through mvbench's cache (:mod:`mvbench.datasets.cache`):
-    the files' bytes are hashed, and the arrays parsed from the same bytes before are read
-    back instead of parsing the JSON again (a 6 000-file collection: seconds). The result is
-    the parse's, and so are the errors: an entry is used only when it checks out, and a file
-    that changed while it was read is parsed and not cached."""
+    each file is read once and its bytes hashed, and the arrays parsed from the same bytes
+    before are read back instead of parsing the JSON again. The result is the parse's, and so
+    are the errors: an entry is used only when it checks out, and what is parsed and stored
+    is always the bytes the key hashes."""
     from mvbench.datasets import cache
+    from mvbench.datasets.annotation_decoder import decode_frames
 
-    digests = [hashlib.sha256(_bytes(p)).hexdigest() for p in paths]
+    texts = [_bytes(p) for p in paths]        # read once: what is hashed is what is parsed
+    digests = [hashlib.sha256(t).hexdigest() for t in texts]
     key = hashlib.sha256(f"{CACHE_KIND} {n_views}\n{''.join(digests)}".encode()).hexdigest()
     kept = cache.load(CACHE_KIND, key)
     if kept is not None:
         frames = _from_arrays(kept, digests, n_views, n_positions)
         if frames is not None:
             return frames
-    frames = [read_frame(p, n_views, n_positions) for p in paths]
-    if [a.sha256 for a in frames] == digests:
-        cache.store(CACHE_KIND, key, {
-            "counts": np.array([len(a.ids) for a in frames], dtype=np.int64),
-            "ids": np.concatenate([a.ids for a in frames]) if frames else np.zeros(0, np.int64),
-            "pids": np.concatenate([a.pids for a in frames]) if frames else np.zeros(0, np.int64),
-            "boxes": np.concatenate([a.boxes for a in frames]) if frames else np.zeros((0, n_views, 4))})
-    return frames
+    decoded = decode_frames(texts, n_views, n_positions)            # the usual form, every file at once
+    if decoded is None:
+        frames = [parse_frame(t, p, n_views, n_positions) for t, p in zip(texts, paths)]
+        decoded = (np.array([len(a.ids) for a in frames], dtype=np.int64),
+                   np.concatenate([a.ids for a in frames]) if frames else np.zeros(0, np.int64),
+                   np.concatenate([a.pids for a in frames]) if frames else np.zeros(0, np.int64),
+                   np.concatenate([a.boxes for a in frames]) if frames else np.zeros((0, n_views, 4)))
+    arrays = dict(zip(("counts", "ids", "pids", "boxes"), decoded))
+    cache.store(CACHE_KIND, key, arrays)
+    return _from_arrays(arrays, digests, n_views, n_positions)
 
 
 def _from_arrays(kept: dict, digests: list[str], n_views: int, n_positions: int | None):
@@ -116,10 +120,14 @@ def _bytes(path: Path) -> bytes:
 
 def parse_frame(text: bytes, path: Path, n_views: int, n_positions: int | None = None) -> FrameAnnotations:
     """:func:`read_frame` of a file's bytes ``text`` (``path`` names it in errors)."""
+    from mvbench.datasets.annotation_decoder import decode_frame
     from mvbench.fileio import parse_json
 
-    data = parse_json(text, path, DataError)
     digest = hashlib.sha256(text).hexdigest()
+    fast = decode_frame(text, n_views, n_positions)     # the usual form, decoded straight to arrays
+    if fast is not None:
+        return FrameAnnotations(*fast, digest)
+    data = parse_json(text, path, DataError)
     if not isinstance(data, list):
         raise DataError("expected a JSON list of person records", path)
     ids, pids, boxes = _records(data, path, n_views, n_positions)

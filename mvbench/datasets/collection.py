@@ -276,12 +276,15 @@ def _truth_or_error(args):
 PARALLEL_FROM = 8
 
 
-def read_truths(c: "Collection", frames: dict[str, object], cameras=None) -> dict[str, SequenceTruth]:
+def read_truths(c: "Collection", frames: dict[str, object], cameras=None,
+                meanwhile=None) -> dict[str, SequenceTruth]:
     """Each named sequence's :class:`SequenceTruth` on ``frames[name]`` (a list, or 'all'), in
     the collection's order; ``cameras`` ('' = every camera, or a --cameras list) adds each
     person's count of listed cameras with a box. Sequences are independent, so a large
     collection is read by one forked process per core (what a 53-sequence, 6 000-file
-    collection spends its time on: parsing JSON); errors come back as they were raised."""
+    collection spends its time on: parsing JSON); errors come back as they were raised.
+    ``meanwhile`` (no arguments, raising nothing) runs in this process while forked ones read
+    (the caller's imports, say; read in this process, there is no while, and it does not run)."""
     import multiprocessing
     import os
 
@@ -291,7 +294,10 @@ def read_truths(c: "Collection", frames: dict[str, object], cameras=None) -> dic
         return {n: _truth_of(*j) for n, j in zip(frames, jobs)}
     from concurrent.futures import ProcessPoolExecutor
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        out = list(pool.map(_truth_or_error, jobs, chunksize=max(1, len(jobs) // (4 * workers))))
+        results = pool.map(_truth_or_error, jobs, chunksize=max(1, len(jobs) // (4 * workers)))
+        if meanwhile is not None:
+            meanwhile()
+        out = list(results)
     for r in out:
         if isinstance(r, tuple):
             cls, detail, path, line, hint = r

@@ -67,11 +67,13 @@ def normalise_name(text: str) -> str:
     return "/".join(parts)
 
 
-def load_collection_gt(root, split: str | None, compat: str = "strict", views: str | None = None) -> CollectionGT:
+def load_collection_gt(root, split: str | None, compat: str = "strict", views: str | None = None,
+                       meanwhile=None) -> CollectionGT:
     """Every sequence of ``split`` (default test) with its ground truth on its frames of the split
     (compat modes: its whole gt.txt, every annotated frame, as GMVD's evaluator reads it).
     ``views`` ('' = every camera, or a --cameras list): each sequence's per-person camera
-    counts too (numbers only where every sequence has the same cameras)."""
+    counts too (numbers only where every sequence has the same cameras). ``meanwhile``: as
+    :func:`mvbench.datasets.collection.read_truths` takes it."""
     from mvbench.datasets.collection import check_camera_list, load_collection, read_truths
 
     sp = split or "test"
@@ -81,7 +83,8 @@ def load_collection_gt(root, split: str | None, compat: str = "strict", views: s
         raise UsageError(f"the collection has no {sp} frames (its split files name no sequence for {sp})", root)
     if views is not None:
         check_camera_list(c, list(frames), views)
-    truths = read_truths(c, {n: (fr if compat == "strict" else "all") for n, fr in frames.items()}, views)
+    truths = read_truths(c, {n: (fr if compat == "strict" else "all") for n, fr in frames.items()}, views,
+                         meanwhile)
     seqs, h, hs, n_points = [], hashlib.sha256(), hashlib.sha256(), 0
     for name, fr in frames.items():
         t = truths[name]

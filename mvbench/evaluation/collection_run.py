@@ -26,7 +26,7 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
                                         write_outputs)
 
     views = o.camera_counts
-    cg = load_collection_gt(o.root, o.split, o.compat, views)
+    cg = load_collection_gt(o.root, o.split, o.compat, views, meanwhile=_import_readers)
     scs = {s.name: _Scoring(s.G, o.compat, float(o.radius), sequence_mask(o.mask, s.name, s.G.kind, s.G.grid),
                             o.mask_mode, bool(o.allow_extra_frames), not o.no_check, _gt_rule(s.G, o.gt_visible_in))
            for s in cg.sequences}
@@ -58,6 +58,15 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
                                                            threshold_from=list(sopts.validation.values())))
     write_outputs(report, json_out=out.json_out, csv_out=out.csv_out, per_frame=out.per_frame, force=out.force)
     return report
+
+
+def _import_readers() -> None:
+    """What reading and scoring the predictions import (pandas the most), imported while the
+    collection's sequences are read in other processes."""
+    import pandas  # noqa: F401
+
+    from mvbench.evaluation.files import readers  # noqa: F401
+    from mvbench.evaluation.matching import strict  # noqa: F401
 
 
 def _pseudo_gt(cg: CollectionGT):

@@ -11,10 +11,13 @@ noise, 5 % missed and 5 % false positives, as CSV ``sequence,frame,x,y``. Measur
 
 - in process: parsing every sequence's annotations into the ground-truth table
   (``load_collection(root).ground_truth('all')``, no cache), and ``mvbench info ROOT`` as a command;
-- the whole ``mvbench eval PRED --root ROOT --split all`` command: its first run (an empty
-  cache: every file parsed, mvbench's cache of parsed annotations filled), later runs (the
-  parsed arrays read back; the target, < 2 s whole command), with the two-level bootstrap
-  (1 000 resamples), and with the cache off.
+- the whole ``mvbench eval PRED --root ROOT --split all`` command (best, median, CPU time): its
+  first run (an empty cache: every file parsed, mvbench's cache of parsed annotations filled),
+  later runs (the parsed arrays read back) — the target, < 2 s whole command, holds for both —,
+  with the two-level bootstrap (1 000 resamples), and with the cache off;
+- where the time goes: ``json.loads`` of every file against mvbench's typed decode (the fast
+  path of datasets/annotation_decoder.py), the ground truth parsed and from the cache, the
+  prediction file, the whole evaluation.
 
 The runs use caches of their own under the work folder, never the user's.
 
@@ -26,12 +29,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-from benchlib import arguments, best, best_command, work_dir
+from benchlib import arguments, best, best_command, run_timed, work_dir
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("MVBENCH_TEST_DATA", REPO / "tests" / "data"))
@@ -111,6 +116,9 @@ def phases(root: Path, pred: Path, repeat: int) -> None:
     texts = [f.read_bytes() for f in files]
     t_json = best(lambda: [json.loads(b) for b in texts], repeat)
     print(f"  json.loads of the {len(files)} annotation files' bytes: {t_json:.3f} s (one process)")
+    from mvbench.datasets.annotation_decoder import decode_frames
+    t_fast = best(lambda: decode_frames(texts, 6, GRID[0] * GRID[1]), repeat)
+    print(f"  mvbench's typed decode of the same bytes to arrays (the fast path): {t_fast:.3f} s (one process)")
     c = load_collection(root)
     frames = c.split_frames("all")
     os.environ[CACHE] = "off"
@@ -123,6 +131,14 @@ def phases(root: Path, pred: Path, repeat: int) -> None:
     print(f"  prediction CSV read and split by sequence: {t_csv:.3f} s")
     t_all = best(lambda: evaluate_files([str(pred)], root=str(root), split="all", bootstrap=0), repeat)
     print(f"  the whole evaluation (evaluate_files): {t_all:.3f} s")
+
+
+def run(args, repeat: int, env, label: str, target: bool = False) -> str:
+    """Time the whole command ``mvbench ARGS``; print best, median and best CPU; its stdout."""
+    walls, cpus, out = run_timed([sys.executable, "-m", "mvbench", *map(str, args)], repeat, env=env)
+    print(f"whole command, {label}: best {min(walls):.3f} s, median {statistics.median(walls):.3f} s "
+          f"(CPU {min(cpus):.3f} s)" + ("   [target < 2 s]" if target else ""))
+    return out
 
 
 def main(argv=None) -> None:
@@ -154,21 +170,17 @@ def main(argv=None) -> None:
     info, _ = best_command(["info", root], a.repeat, warm)
     print(f"whole command, mvbench info ROOT: best {info:.3f} s")
     args = ["eval", pred, "--root", root, "--split", "all", "--bootstrap", "0"]
-    cold, _ = best_command(args, a.repeat, empty_cache)
-    print(f"whole command, mvbench eval PRED --root ROOT --split all, no bootstrap, first run (empty cache: "
-          f"every file parsed, the cache filled): best {cold:.3f} s")
+    run(args, a.repeat, empty_cache, "mvbench eval PRED --root ROOT --split all, no bootstrap, first run (empty "
+        "cache: every file parsed, the cache filled)", target=True)
     best_command(args, 1, warm)
-    t0, out = best_command(args, a.repeat, warm)
+    out = run(args, a.repeat, warm, "the same again (the files' parsed arrays from the cache)", target=True)
     line = next(ln for ln in out.splitlines() if "(pooled)" in ln)
-    print(f"whole command, the same again (the files' parsed arrays from the cache): best {t0:.3f} s   "
-          "[target < 2 s]")
     print(f"  {' '.join(line.split())}")
-    t1, _ = best_command(["eval", pred, "--root", root, "--split", "all"], a.repeat, warm)
-    print(f"whole command, the same with the two-level bootstrap (1000 resamples), cache filled: best {t1:.3f} s")
+    run(["eval", pred, "--root", root, "--split", "all"], a.repeat, warm,
+        "the same with the two-level bootstrap (1000 resamples), cache filled")
     size = sum(f.stat().st_size for f in Path(warm[CACHE]).rglob("*.npz"))
     print(f"  the cache's entries for this collection: {size / 2 ** 20:.1f} MiB")
-    off, _ = best_command(args, a.repeat, {CACHE: "off"})
-    print(f"whole command, no bootstrap, MVBENCH_CACHE=off: best {off:.3f} s")
+    run(args, a.repeat, {CACHE: "off"}, "no bootstrap, MVBENCH_CACHE=off")
     os.environ[CACHE] = warm[CACHE]
     print("where the time goes (best of each, in process):")
     phases(root, pred, a.repeat)

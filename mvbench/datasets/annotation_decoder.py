@@ -1,0 +1,90 @@
+"""The fast path of annotations_positions/<frame>.json: a typed decode (msgspec) straight to the
+arrays :func:`mvbench.datasets.annotations.parse_frame` builds, for files in the usual form.
+
+It gives exactly the arrays the general parse gives, or None, and then the general parse runs
+(with its errors, naming the record). It takes only files that every rule of the general parse
+accepts without a choice to make:
+
+- ASCII text that msgspec decodes as a list of objects with exactly the keys ``personID``,
+  ``positionID`` (integers, not booleans), ``views`` (a list of objects with exactly
+  ``xmin, ymin, xmax, ymax``, JSON numbers, and optionally ``viewNum``, an integer);
+- every record with ``n_views`` views, view ``j`` numbered ``j`` (or not numbered);
+- ids and positionIDs within int64, positionIDs within the grid; every coordinate finite and
+  not a negative zero (``-0`` is 0.0 to the general parse, -0.0 to msgspec).
+
+Anything else (another key, a string coordinate, NaN, a view out of order, non-ASCII text, ...)
+goes to the general parse. A missing msgspec (it is a dependency; a broken install) only
+makes loading slower.
+"""
+import numpy as np
+
+try:                     # no ``from __future__ import annotations`` here: msgspec reads these types
+    import msgspec
+except ImportError:      # pragma: no cover - msgspec is a dependency
+    msgspec = None
+else:
+    class _View(msgspec.Struct, forbid_unknown_fields=True, gc=False):
+        xmin: float
+        ymin: float
+        xmax: float
+        ymax: float
+        viewNum: int | msgspec.UnsetType = msgspec.UNSET
+
+    class _Record(msgspec.Struct, forbid_unknown_fields=True, gc=False):
+        personID: int
+        positionID: int
+        views: list[_View]
+
+    _DECODER = msgspec.json.Decoder(list[_Record])
+    _UNSET = msgspec.UNSET
+    _REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
+
+
+def decode_frame(text: bytes, n_views: int, n_positions: int | None):
+    """(ids int64 (n,), pids int64 (n,), boxes float64 (n, n_views, 4), NaN = no box) of an
+    annotation file's bytes, or None where the general parse must decide."""
+    got = decode_frames([text], n_views, n_positions)
+    return None if got is None else got[1:]
+
+
+def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
+    """:func:`decode_frame` of many files at once: (counts (files,), ids, pids, boxes), the
+    files' records one after the other, or None where any file must go to the general parse
+    (then each file is decoded on its own)."""
+    if msgspec is None:
+        return None
+    records, counts = [], []
+    for text in texts:
+        if not isinstance(text, bytes) or not text.isascii():
+            return None
+        try:
+            got = _DECODER.decode(text)
+        except _REFUSED:
+            return None
+        records += got
+        counts.append(len(got))
+    n = len(records)
+    try:
+        ids = np.array([r.personID for r in records], dtype=np.int64)
+        pids = np.array([r.positionID for r in records], dtype=np.int64)
+    except OverflowError:
+        return None
+    if n and (pids.min() < 0 or (n_positions is not None and pids.max() >= n_positions)):
+        return None
+    if any(len(r.views) != n_views for r in records):
+        return None
+    views = [v for r in records for v in r.views]
+    numbers = [v.viewNum for v in views]
+    order = list(range(n_views)) * n
+    if numbers != order and [k if m is _UNSET else m for m, k in zip(numbers, order)] != order:
+        return None
+    columns = np.empty((4, len(views)))                     # a column at a time: no tuple per view
+    columns[0] = [v.xmin for v in views]
+    columns[1] = [v.ymin for v in views]
+    columns[2] = [v.xmax for v in views]
+    columns[3] = [v.ymax for v in views]
+    boxes = np.ascontiguousarray(columns.T).reshape(n, n_views, 4)
+    if not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
+        return None
+    boxes[(boxes == -1.0).all(axis=2)] = np.nan             # (-1, -1, -1, -1): the camera has no box
+    return np.array(counts, dtype=np.int64), ids, pids, boxes
