@@ -272,6 +272,14 @@ def _truth_or_error(args):
         return (type(e), e.detail, e.path, e.line, e.hint)
 
 
+def _import_readers() -> None:
+    """What each reader imports on its first sequence, imported once here before forking (else
+    every forked process imports it again: ~0.1 s each)."""
+    import zipfile  # noqa: F401  (numpy's reading of a cache entry)
+
+    from mvbench.datasets import annotation_decoder, cache, cameras  # noqa: F401
+
+
 #: Collections of at least this many sequences are read by a process per core
 PARALLEL_FROM = 8
 
@@ -293,6 +301,8 @@ def read_truths(c: "Collection", frames: dict[str, object], cameras=None,
     if workers < 2 or len(jobs) < PARALLEL_FROM or "fork" not in multiprocessing.get_all_start_methods():
         return {n: _truth_of(*j) for n, j in zip(frames, jobs)}
     from concurrent.futures import ProcessPoolExecutor
+
+    _import_readers()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
         results = pool.map(_truth_or_error, jobs, chunksize=max(1, len(jobs) // (4 * workers)))
         if meanwhile is not None:

@@ -208,7 +208,9 @@ def check_scale(cfg: RigConfig, centres) -> RigConfig:
     x0, x1, y0, y1 = cfg.grid.extent
     diag = math.hypot(x1 - x0, y1 - y0)
     mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
-    dist = float(np.median([np.linalg.norm(np.asarray(c) - mid) for c in centres])) if len(centres) else 0.0
+    d = sorted(float(np.linalg.norm(np.asarray(c) - mid)) for c in centres)
+    # the median by hand: np.median imports numpy.ma (60 ms of every load), statistics 8 ms
+    dist = (d[len(d) // 2] if len(d) % 2 else (d[len(d) // 2 - 1] + d[len(d) // 2]) / 2) if d else 0.0
     ratio = dist / diag
     lo, hi = PLAUSIBLE_CAMERA_DISTANCE
     if not lo <= ratio <= hi:
