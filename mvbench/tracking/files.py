@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import FormatError, UsageError
+from mvbench.evaluation.files.decimals import comma_table
 from mvbench.fileio import atomic_open, read_text
 from mvbench.grid import GroundGrid
 from mvbench.tracking.tracks import TrackTable, exact_integers, track_table
@@ -98,6 +99,9 @@ def _plain_columns(body: str, ncols: int):
     float parse of 17-digit coordinates is most of the reading); None for anything else, which
     :func:`_numeric` and :func:`_integer_columns` then read, naming the line at fault."""
     raw = body.encode()                       # ASCII once checked: parsed as bytes (no 4-byte-wide copy)
+    fast = comma_table(raw, ncols, 2)         # plain decimals straight from the bytes
+    if fast is not None:
+        return fast
     if not raw or raw.isspace() or raw.translate(None, _ALLOWED) != raw:
         return None
     try:

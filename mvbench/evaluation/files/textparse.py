@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mvbench.errors import FormatError
+from mvbench.evaluation.files.decimals import floats, padded, parts, points
 
 
 def line_of_row(path: Path, row: int, skip_header: bool = False) -> int:
@@ -36,32 +37,33 @@ def first_content_line(path: Path) -> int:
     return 1
 
 
-_DELIM = np.zeros(256, bool)
-_DELIM[[9, 10, 11, 12, 13, 32]] = True
+#: the bytes a table read by the decimal reader may hold: whitespace and numbers
+_DECIMAL_BYTES = b"0123456789-.eE+ \t\n\r\x0b\x0c"
 
 
 def _parse_fast(data: bytes) -> np.ndarray | None:
     """(rows, cols) floats of a clean whitespace table, or None to let the slow path explain.
 
     Counts the tokens of every line (vectorised over the bytes) so that ragged lines are never
-    silently re-aligned, then parses all numbers in one C call.
+    silently re-aligned, then reads all numbers at once: plain decimals straight from the bytes
+    (:mod:`~mvbench.evaluation.files.decimals`), anything else in one numpy call.
     """
     if not data.strip():
         return np.zeros((0, 0))
     if b"#" in data:
         return None
-    b = np.frombuffer(data, np.uint8)
-    delim = _DELIM[b]
-    start = ~delim
-    start[1:] &= delim[:-1]
-    starts = np.flatnonzero(start)
-    nl = np.flatnonzero(b == 10)
-    per_line = np.bincount(np.searchsorted(nl, starts), minlength=nl.size + 1)
-    per_line = per_line[per_line > 0]
-    nc = int(per_line[0])
-    if (per_line != nc).any():
+    buf = padded(data)
+    delim = (buf == 32) | ((buf - np.uint8(9)) <= 4)          # space, \t \n \v \f \r
+    starts = np.flatnonzero(delim[:-1] & ~delim[1:]) + 1
+    ends = np.flatnonzero(~delim[:-1] & delim[1:]) + 1
+    nc = _columns(buf, starts, ends)
+    if nc is None:
         return None
-    vals = _parse_decimals(b, delim, start, starts)
+    vals = None
+    if not data.translate(None, _DECIMAL_BYTES):
+        found = points(buf, starts, ends)
+        if found is not None:
+            vals = floats(parts(buf, starts, ends, *found), buf, starts, ends)
     if vals is None:
         import warnings
         with warnings.catch_warnings():
@@ -75,46 +77,22 @@ def _parse_fast(data: bytes) -> np.ndarray | None:
     return vals.reshape(-1, nc)
 
 
-def _parse_decimals(b: np.ndarray, delim: np.ndarray, start: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
-    """Values of a table of plain decimals straight from the bytes (the field's '%d' files, a
-    '%.3f' score column); None if any token is not ``[-]digits[.digits]`` of at most 15 digits.
-
-    Exactly what a correctly rounded parser (numpy, Python) gives: a token is its digits m over
-    10^f (f digits after the point). m < 10^15 < 2^53 is summed exactly from its digits' values
-    (every partial sum an integer below 2^53), 10^f is exact, and one IEEE division rounds
-    m / 10^f correctly. All tokens at once: each digit times its power of ten, summed per token.
-    """
-    digit = (b >= 48) & (b <= 57)
-    minus = b == 45
-    point = b == 46
-    if not (digit | delim | minus | point).all():
+def _columns(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> int | None:
+    """The tokens per line when every line that has any has as many, else None. A line ends
+    after token i where a newline lies between it and the next: the byte after it where that
+    gap is one byte (the usual single separator), a search of the newlines elsewhere."""
+    broken = buf[ends] == 10
+    gap = starts[1:] - ends[:-1]
+    long = np.flatnonzero(gap > 1)
+    if long.size:
+        nl = np.flatnonzero(buf == 10)
+        broken[long] = np.searchsorted(nl, starts[long + 1]) > np.searchsorted(nl, ends[long])
+    last = np.flatnonzero(broken[:-1])                  # the last token of each line but the last
+    nc = int(last[0]) + 1 if last.size else starts.size
+    if starts.size % nc or last.size != starts.size // nc - 1 or (last.size and (last[-1] + 1 != starts.size - nc
+                                                                                 or (np.diff(last) != nc).any())):
         return None
-    neg = minus[starts]
-    if int(neg.sum()) != int(minus.sum()):        # a '-' inside a token
-        return None
-    end = np.flatnonzero(~delim & np.r_[delim[1:], True])   # last byte of every token
-    if end.size != starts.size:
-        return None
-    at = np.flatnonzero(point)
-    tp = np.searchsorted(starts, at, side="right") - 1        # the token of each point
-    if tp.size > 1 and (tp[1:] == tp[:-1]).any():             # two points in a token
-        return None
-    f = np.zeros(starts.size, np.int64)           # digits after the point
-    f[tp] = end[tp] - at
-    n_digits = end - starts + 1 - neg
-    n_digits[tp] -= 1
-    if n_digits.min(initial=1) < 1 or n_digits.max(initial=1) > 15:
-        return None
-    first = np.zeros(starts.size, np.int64)       # each token's first digit among all digits
-    np.cumsum(n_digits[:-1], out=first[1:])
-    value = (b[digit] - 48) * _POW10[np.repeat(first + n_digits - 1, n_digits) - np.arange(int(n_digits.sum()))]
-    vals = np.add.reduceat(value, first) / _POW10[f] if starts.size else np.zeros(0)
-    vals[neg] *= -1.0
-    return vals
-
-
-#: 10^0 .. 10^15, exact floats
-_POW10 = 10.0 ** np.arange(16)
+    return nc
 
 
 def pandas_float_options() -> dict:
