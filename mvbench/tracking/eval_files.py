@@ -124,15 +124,23 @@ def evaluate_tracks(preds: Sequence[str], options: TrackOptions | None = None, o
         report = evaluate_track_collection(preds, o, out, _warn, command)
         report.warnings = warnings
         return report
-    G = load_track_gt(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, check=not o.no_check, warn=_warn)
-    for c in G.changes:
-        _warn(jump_warning(c))
-    mk = _mask(o.mask, o.mask_grid, G, o.mask_mode)
-    methods = []
-    from mvbench.evaluation.files.predfiles import expand_preds
-    for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else [], formats=FORMATS):
-        methods.append(_score_file(name, path, own_fmt or o.format, G, o.compat, float(o.radius), mk, o.mask_mode,
-                                   check=not o.no_check, allow_extra_frames=o.allow_extra_frames, warn=_warn))
+    from mvbench.tracking.read_ahead import read_ahead
+    ahead = read_ahead(preds, o)            # the first prediction file, read by a child meanwhile
+    try:
+        G = load_track_gt(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, check=not o.no_check, warn=_warn)
+        for c in G.changes:
+            _warn(jump_warning(c))
+        mk = _mask(o.mask, o.mask_grid, G, o.mask_mode)
+        methods = []
+        from mvbench.evaluation.files.predfiles import expand_preds
+        for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else [], formats=FORMATS):
+            fmt = own_fmt or o.format
+            methods.append(_score_file(name, path, fmt, G, o.compat, float(o.radius), mk, o.mask_mode,
+                                       check=not o.no_check, allow_extra_frames=o.allow_extra_frames, warn=_warn,
+                                       table=ahead and ahead.table(path, fmt)))
+    finally:
+        if ahead is not None:
+            ahead.close()
     comparisons, boot = _statistics(G, methods, float(o.radius), o.compat, o.bootstrap, o.seed, o.block, o.ci, _warn)
     settings = {**_settings(o, G, mk), **{k: v for k, v in boot.items() if k != "resamples"}}
     report = TrackReport(settings, G.info, G.tracks, methods, comparisons,
@@ -238,9 +246,10 @@ def inside_mask(t, mk):
 
 
 def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, check: bool = True,
-                allow_extra_frames: bool = False, warn=None) -> TrackMethod:
+                allow_extra_frames: bool = False, warn=None, table=None) -> TrackMethod:
     """Read, check and score one track file (rows of other frames than the scored ones are
-    noted; most rows there is an error, see :mod:`mvbench.tracking.checks`)."""
+    noted; most rows there is an error, see :mod:`mvbench.tracking.checks`); ``table``: the
+    file as :mod:`mvbench.tracking.read_ahead` read it already (strict)."""
     from mvbench.fileio import sha256_file
     from mvbench.tracking.files import is_tracktacular, read_track_table, track_format
 
@@ -249,7 +258,7 @@ def _score_file(name, path, fmt, G: TrackGT, compat, radius, mk, mask_mode, chec
         raise UsageError("--compat motmetrics works on grid cells: pass --dataset or --root")
     if keep and "path" in G.info and is_tracktacular(path, fmt) and mk is None:
         return _tracktacular(name, path, G)
-    p = read_track_table(path, fmt, grid=G.grid, keep_order=keep)
+    p = table if table is not None else read_track_table(path, fmt, grid=G.grid, keep_order=keep)
     if not keep:
         return score_table(name, path, p, track_format(path, fmt), G, radius, mk, check, allow_extra_frames, warn,
                            sha256_file(path), fmt)

@@ -171,7 +171,7 @@ def floats(p, buf: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarr
                 d, tie[i:i + BLOCK] = _nearest(m[at], f[at])
                 vals[at] = np.where(neg[at], -d, d)
             big = big[tie]
-        slow = np.union1d(slow, big)
+        slow = np.concatenate([slow, big])
     try:
         for i in slow.tolist():
             vals[i] = float(buf[starts[i]:ends[i]].tobytes())
