@@ -3,8 +3,8 @@ to exactly the values a correctly rounded parser (Python's ``float``, numpy) giv
 
 A token's digits are read eight at a time from unaligned 64-bit words (SWAR: each word's ASCII
 digits become one integer in three multiply-and-add steps), so the work is a few dozen numpy
-operations on one array per token, not per byte. Its digits (at most 19) form an integer m < 10^19
-(exact in uint64) over 10^f, f the digits after the point. Then:
+operations on one array per token, not per byte. Its digits (at most 19) form an integer
+m < 10^19 (exact in uint64) over 10^f, f the digits after the point. Then:
 
 - m < 2^53: one IEEE division m / 10^f is correctly rounded (both operands exact doubles);
 - else, where numpy's long double has at least 64 bits of mantissa (x87 extended, IEEE quad):
@@ -13,8 +13,9 @@ operations on one array per token, not per byte. Its digits (at most 19) form an
   midpoint of two doubles (a rounding between has nothing closer to land on), which is flagged
   and read by ``float`` itself, as is every such token where long doubles are not wider.
 
-Any other token (an exponent, '+', more than 19 digits, a second point, a '-' inside) is read by ``float`` on its own; one that is no number makes the reader answer None:
-the callers then take their careful path, which names the line.
+Any other token (an exponent, '+', more than 19 digits, a second point, a '-' inside) is read
+by ``float`` on its own; one that is no number makes the reader answer None: the callers then
+take their careful path, which names the line.
 """
 from __future__ import annotations
 
