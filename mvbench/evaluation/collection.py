@@ -136,9 +136,9 @@ def drop_unscored(parts: dict, scored: set, split: str, path, allow_extra: bool,
 def sequence_rows(values, known: set, path, line_of) -> dict[str, np.ndarray]:
     """{sequence: its row indices, in file order} of a ``sequence`` column (each spelling
     normalised once, not each row); an unknown sequence is a DataError at ``line_of(row)``."""
-    import pandas as pd
-
-    codes, spelled = pd.factorize(pd.Series(values, dtype=object))
+    index: dict = {}                                          # spelling -> code, in order of first use
+    codes = np.fromiter((index.setdefault(v, len(index)) for v in values), np.int64, len(values))
+    spelled = list(index)
     names = [normalise_name(v) for v in spelled]
     for k, u in enumerate(names):
         if u not in known:

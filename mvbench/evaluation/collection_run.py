@@ -61,11 +61,9 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
 
 
 def _import_readers() -> None:
-    """What reading and scoring the predictions import (pandas the most), imported while the
-    collection's sequences are read in other processes."""
-    import pandas  # noqa: F401
-
-    from mvbench.evaluation.files import readers  # noqa: F401
+    """What reading and scoring the predictions import, imported while the collection's
+    sequences are read in other processes."""
+    from mvbench.evaluation.files import plain_csv, readers  # noqa: F401
     from mvbench.evaluation.matching import strict  # noqa: F401
 
 

@@ -222,4 +222,5 @@ def comma_table(data: bytes, ncols: int, n_int: int):
     vals = floats(parts(buf, s, e, point, two), buf, s, e)
     if vals is None:
         return None
-    return ints.reshape(-1, n_int), vals.reshape(-1, ncols - n_int)
+    n = ends.size // ncols
+    return ints.reshape(n, n_int), vals.reshape(n, ncols - n_int)

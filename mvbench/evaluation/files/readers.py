@@ -98,15 +98,27 @@ def _read_text(p: Path, layout: Layout) -> RawTable:
 
 
 def _read_csv(p: Path) -> RawTable:
+    from mvbench.evaluation.files.plain_csv import plain_csv_columns
+    from mvbench.fileio import check_line_lengths, read_bytes
+
+    data = read_bytes(p, "detection file")
+    check_line_lengths(data, p, "a CSV row")
+    plain = plain_csv_columns(data, (*_CSV_COLS, SEQUENCE), SEQUENCE)    # the plain form, without pandas
+    if plain is not None:
+        out, n = plain
+        return RawTable(str(p), out["frame"], out["x"], out["y"], out.get("score"), out.get("id"),
+                        unit="m", single_line=n == 1, sequence=out.get(SEQUENCE))
+    return _read_csv_pandas(p, data)
+
+
+def _read_csv_pandas(p: Path, data: bytes) -> RawTable:
+    """:func:`_read_csv` of any CSV file through pandas (every error names the file and line)."""
     import io
 
     import pandas as pd
 
     from mvbench.evaluation.files.textparse import pandas_float_options
-    from mvbench.fileio import check_line_lengths, read_bytes
 
-    data = read_bytes(p, "detection file")
-    check_line_lengths(data, p, "a CSV row")
     try:
         with warnings.catch_warnings():          # a row longer than the header would lose fields
             warnings.simplefilter("error", pd.errors.ParserWarning)
