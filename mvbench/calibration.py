@@ -41,6 +41,12 @@ def _parse_binary(text: str, path: Path, node: str) -> np.ndarray:
     return np.array(struct.unpack("<" + fmt * n, body[: n * size]), dtype=np.float64)
 
 
+#: read_opencv_xml's results by the files' bytes (a collection's sequences share their rigs'
+#: files: each parsed once per process); at most this many kept
+_PARSED: dict[bytes, dict] = {}
+_PARSED_MAX = 512
+
+
 def read_opencv_xml(path) -> dict[str, np.ndarray]:
     """All top-level nodes of an OpenCV FileStorage XML file, each as a float64 array."""
     path = Path(path)
@@ -48,6 +54,16 @@ def read_opencv_xml(path) -> dict[str, np.ndarray]:
         raw = read_bytes(path, "calibration file")
     except UsageError as e:
         raise CalibrationError(e.detail, path) from None
+    if raw in _PARSED:
+        return {k: v.copy() for k, v in _PARSED[raw].items()}
+    out = _parse_opencv_xml(raw, path)
+    if len(_PARSED) >= _PARSED_MAX:
+        _PARSED.clear()
+    _PARSED[raw] = {k: v.copy() for k, v in out.items()}
+    return out
+
+
+def _parse_opencv_xml(raw: bytes, path: Path) -> dict[str, np.ndarray]:
     try:
         root = ET.fromstring(raw)
     except ET.ParseError as e:

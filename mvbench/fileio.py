@@ -260,17 +260,38 @@ def check_readable(path: str | os.PathLike, what: str = "file") -> Path:
 
 def read_bytes(path, what: str = "file") -> bytes:
     """The bytes of a regular file (see ``check_readable``, whose message any other entry gets)."""
-    try:                                   # the common case in one stat and one open (thousands of
-        if stat.S_ISREG(os.stat(path).st_mode):        # annotation files per collection)
-            with open(path, "rb") as f:
-                return f.read()
-    except OSError:
-        pass
+    data = _read_regular(path)             # the common case: one open, one fstat, reads to the end
+    if data is not None:
+        return data
     p = check_readable(path, what)
     try:
         return p.read_bytes()
     except OSError as e:
         raise UsageError(f"cannot read {what}: {e.strerror}", p) from None
+
+
+def _read_regular(path) -> bytes | None:
+    """The bytes of ``path`` when it opens as a regular file, else None (opened without blocking,
+    so a FIFO is seen for what it is, not waited on)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except (OSError, TypeError, ValueError):
+        return None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            return None
+        size = st.st_size
+        parts = []
+        while True:                        # a file that grows while read is read to its end
+            part = os.read(fd, max(size + 1, 1 << 16))
+            if not part:
+                return b"".join(parts)
+            parts.append(part)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
 
 
 def read_text(path, what: str = "file") -> str:

@@ -259,6 +259,20 @@ def detect_depth_sign(K, R, t, image_size, grid) -> int:
     (one projection serves both: flipping the sign negates the camera frame, so the pixels stay
     and only which side is in front changes).
     """
+    key = (np.asarray(K, np.float64).tobytes(), np.asarray(R, np.float64).tobytes(),
+           np.asarray(t, np.float64).tobytes(), tuple(image_size), tuple(grid.extent))
+    if key not in _SIGNS:
+        if len(_SIGNS) >= 512:
+            _SIGNS.clear()
+        _SIGNS[key] = _depth_sign(K, R, t, image_size, grid)
+    return _SIGNS[key]
+
+
+#: detect_depth_sign's answers by its inputs (a collection's sequences share their rigs)
+_SIGNS: dict = {}
+
+
+def _depth_sign(K, R, t, image_size, grid) -> int:
     x0, x1, y0, y1 = grid.extent
     gx, gy = np.meshgrid(np.linspace(x0, x1, 41), np.linspace(y0, y1, 41))
     pts = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)

@@ -100,3 +100,14 @@ def rig_collection(tmp_path, images=False):
     (root / "train_datapath.csv").write_text("".join(f"train,./GMVD_DATA/{n},1,0\n" for n in RIG_TRAIN))
     (root / "test_datapath.csv").write_text(f"test,{RIG_TEST},0,10\n")
     return root
+
+
+def many_sequences(tmp_path, n=9):
+    """(root, sequence names) of a collection of ``n`` MultiviewX copies (frames 1..10), enough to
+    be read by forked processes (mvbench.datasets.collection.PARALLEL_FROM): two train, the rest test."""
+    seqs = [f"DATASETS/scene{k % 3 + 1}/config1/seq{k // 3 + 1}" for k in range(n)]
+    for s in seqs:
+        copy_set(tmp_path / "many", "multiviewx", dict(MULTIVIEWX_CONFIG, num_frames=11), s)
+    (tmp_path / "many" / "train_datapath.csv").write_text("".join(f"train,{s},1,0\n" for s in seqs[:2]))
+    (tmp_path / "many" / "test_datapath.csv").write_text("".join(f"test,{s},0,0\n" for s in seqs[2:]))
+    return tmp_path / "many", seqs

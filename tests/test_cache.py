@@ -194,3 +194,29 @@ def test_two_files_of_one_frame_are_refused(tmp_path):
     shutil.copy(first, first.with_name("0" + first.name))
     with pytest.raises(DataError, match="two annotation files for frame"):
         load_dataset(root)
+
+
+@pytest.mark.parametrize("box,dtype", [(1919, np.float16), (3001, np.float32), (0.1, np.float64),
+                                       (2 ** 40 + 0.5, np.float64)])
+def test_boxes_are_kept_as_narrow_as_they_come_back_bit_for_bit(tmp_path, cache_dir, box, dtype):
+    """An entry's boxes are float16 where that gives the file's boxes back bit for bit (pixel
+    boxes up to 2048), else float32, else float64; read back, they are the parse's."""
+    from mvbench.datasets import annotations
+
+    files = []
+    for f in range(3):
+        views = [{"viewNum": v, "xmin": 10 * v, "ymin": 5, "xmax": 100 + v, "ymax": 300} for v in range(5)]
+        views.append({"viewNum": 5, "xmin": -1, "ymin": -1, "xmax": -1, "ymax": -1})
+        if f == 1:
+            views[2].update(xmin=box, ymin=-0.0 if dtype is np.float64 else 0, xmax=box + 1, ymax=box + 2)
+        files.append(tmp_path / f"{f:05d}.json")
+        files[-1].write_text(json.dumps([{"personID": 1, "positionID": 7, "views": views}]))
+    parsed = [annotations.parse_frame(f.read_bytes(), f, 6, None) for f in files]
+    first = read_frames(files, 6, None)
+    (entry,) = _entries(cache_dir)
+    with np.load(entry) as z:
+        assert z["boxes"].dtype == dtype
+    again = read_frames(files, 6, None)
+    for a, b, c in zip(first, again, parsed):
+        for x in (a.boxes, b.boxes):
+            assert x.dtype == np.float64 and np.array_equal(x.view(np.uint64), c.boxes.view(np.uint64))

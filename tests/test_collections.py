@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from conftest import need_data
-from gmvdsets import MULTIVIEWX_CONFIG, WILDTRACK_CONFIG, cli, copy_set
+from gmvdsets import MULTIVIEWX_CONFIG, WILDTRACK_CONFIG, cli, copy_set, many_sequences
 from mvbench.datasets import load_dataset
 from mvbench.datasets.collection import gmvd_frames, load_collection
 from mvbench.errors import DataError, UsageError
@@ -217,15 +217,6 @@ def test_kind_and_unknown_split_are_usage_errors(coll):
 
 
 # ---- reading many sequences at once ---------------------------------------------------------
-def _many(tmp_path, n=9):
-    seqs = [f"DATASETS/scene{k % 3 + 1}/config1/seq{k // 3 + 1}" for k in range(n)]
-    for s in seqs:
-        copy_set(tmp_path / "many", "multiviewx", dict(MULTIVIEWX_CONFIG, num_frames=11), s)
-    (tmp_path / "many" / "train_datapath.csv").write_text("".join(f"train,{s},1,0\n" for s in seqs[:2]))
-    (tmp_path / "many" / "test_datapath.csv").write_text("".join(f"test,{s},0,0\n" for s in seqs[2:]))
-    return tmp_path / "many", seqs
-
-
 def test_forked_readers_give_what_one_process_reads_and_its_errors(tmp_path, monkeypatch):
     """A collection of PARALLEL_FROM sequences or more is read by forked processes; the truths,
     and the first sequence's error, are what one process reads; ``meanwhile`` runs here, once."""
@@ -235,7 +226,7 @@ def test_forked_readers_give_what_one_process_reads_and_its_errors(tmp_path, mon
 
     from mvbench.datasets import collection as C
 
-    root, seqs = _many(tmp_path)
+    root, seqs = many_sequences(tmp_path)
     c = load_collection(root)
     frames = c.split_frames("all")
     parallel_from = C.PARALLEL_FROM

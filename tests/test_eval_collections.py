@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import need_data
 from gmvdsets import cli
 from test_collections import DETECT, SEQ2, TEST_SEQ, build
 from mvbench.datasets.collection import load_collection
@@ -334,3 +335,46 @@ def test_scores_are_not_used_with_ignored_people_on_a_collection_either(coll, pr
     assert "AP" not in m["metrics"] and any("know no ignored people" in n for n in m["notes"])
     code, _, se = cli("eval", d / "A.csv", "--root", coll, "--bootstrap", 0, "--gt-visible-in", 4, "--threshold", 0.5)
     assert code == 2 and "know no ignored people" in se
+
+
+# ---- the first prediction file read while the sequences are read ------------------------------
+def test_a_file_read_ahead_scores_as_read_in_turn_and_errors_keep_their_order(tmp_path, monkeypatch):
+    """On a collection read by forked processes the first prediction file is read meanwhile:
+    the JSON is the one of reading it in turn; a bad file's error is the same; and when the
+    ground truth is bad too, the ground truth's error comes first, as before."""
+    from gmvdsets import many_sequences
+    from mvbench.datasets import collection as C
+    from mvbench.evaluation import collection as E
+
+    root, seqs = many_sequences(tmp_path, 10)                    # 8 test sequences
+    assert len(load_collection(root).split_frames("test")) >= C.PARALLEL_FROM
+    gt = load_collection(root).ground_truth("test")
+    pred = tmp_path / "p.csv"
+    noisy(gt, 3).to_csv(pred, index=False)
+    read, real = [], E.read_ahead
+    monkeypatch.setattr(E, "read_ahead", lambda *a: read.append(a[0]) or real(*a))
+    ahead, _, _ = run_json(tmp_path, pred, "--root", root, "--bootstrap", "50")
+    assert read == [pred]
+    monkeypatch.setattr(C, "PARALLEL_FROM", 10 ** 6)                 # one process: nothing read ahead
+    in_turn, _, _ = run_json(tmp_path, pred, "--root", root, "--bootstrap", "50")
+    assert read == [pred]
+    for doc in (ahead, in_turn):
+        doc.pop("command", None)
+        doc["settings"].pop("command", None)
+    assert ahead["methods"] == in_turn["methods"]
+    monkeypatch.undo()
+    bad = tmp_path / "bad.csv"
+    bad.write_text(pred.read_text().replace(seqs[4], "DATASETS/scene9/config9/seq9", 1))
+    errors = []
+    for parallel in (C.PARALLEL_FROM, 10 ** 6):
+        monkeypatch.setattr(C, "PARALLEL_FROM", parallel)
+        code, _, err = cli("eval", bad, "--root", root)
+        errors.append((code, err))
+        (root / seqs[5] / "annotations_positions" / "00003.json").write_text('[{"personID": 1}]')
+        code, _, err = cli("eval", bad, "--root", root)
+        errors.append((code, err))
+        (root / seqs[5] / "annotations_positions" / "00003.json").write_bytes(
+            need_data("multiviewx", "annotations_positions", "00003.json").read_bytes())
+    assert errors[0] == errors[2] and errors[1] == errors[3]
+    assert errors[0][0] == 2 and "unknown sequence" in errors[0][1] and "bad.csv" in errors[0][1]
+    assert errors[1][0] == 2 and "positionID" in errors[1][1] and seqs[5] in errors[1][1]

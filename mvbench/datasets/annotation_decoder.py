@@ -16,6 +16,9 @@ Anything else (another key, a string coordinate, NaN, a view out of order, non-A
 goes to the general parse. A missing msgspec (it is a dependency; a broken install) only
 makes loading slower.
 """
+from itertools import chain
+from operator import attrgetter
+
 import numpy as np
 
 try:                     # no ``from __future__ import annotations`` here: msgspec reads these types
@@ -38,6 +41,8 @@ else:
     _DECODER = msgspec.json.Decoder(list[_Record])
     _UNSET = msgspec.UNSET
     _REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
+
+_VIEWS, _NUMBER, _BOX = attrgetter("views"), attrgetter("viewNum"), attrgetter("xmin", "ymin", "xmax", "ymax")
 
 
 def decode_frame(text: bytes, n_views: int, n_positions: int | None):
@@ -71,19 +76,15 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
         return None
     if n and (pids.min() < 0 or (n_positions is not None and pids.max() >= n_positions)):
         return None
-    if any(len(r.views) != n_views for r in records):
+    per_record = list(map(_VIEWS, records))
+    if any(len(v) != n_views for v in per_record):
         return None
-    views = [v for r in records for v in r.views]
-    numbers = [v.viewNum for v in views]
+    views = list(chain.from_iterable(per_record))
+    numbers = list(map(_NUMBER, views))
     order = list(range(n_views)) * n
     if numbers != order and [k if m is _UNSET else m for m, k in zip(numbers, order)] != order:
         return None
-    columns = np.empty((4, len(views)))                     # a column at a time: no tuple per view
-    columns[0] = [v.xmin for v in views]
-    columns[1] = [v.ymin for v in views]
-    columns[2] = [v.xmax for v in views]
-    columns[3] = [v.ymax for v in views]
-    boxes = np.ascontiguousarray(columns.T).reshape(n, n_views, 4)
+    boxes = np.fromiter(chain.from_iterable(map(_BOX, views)), np.float64, 4 * len(views)).reshape(n, n_views, 4)
     if not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
         return None
     boxes[(boxes == -1.0).all(axis=2)] = np.nan             # (-1, -1, -1, -1): the camera has no box

@@ -89,8 +89,19 @@ def read_frames(paths: list[Path], n_views: int, n_positions: int | None = None)
                    np.concatenate([a.pids for a in frames]) if frames else np.zeros(0, np.int64),
                    np.concatenate([a.boxes for a in frames]) if frames else np.zeros((0, n_views, 4)))
     arrays = dict(zip(("counts", "ids", "pids", "boxes"), decoded))
-    cache.store(CACHE_KIND, key, arrays)
+    cache.store(CACHE_KIND, key, {**arrays, "boxes": _narrowest(arrays["boxes"])})
     return _from_arrays(arrays, digests, n_views, n_positions)
+
+
+def _narrowest(boxes: np.ndarray) -> np.ndarray:
+    """``boxes`` as the narrowest float type that gives them back bit for bit (pixel boxes up to
+    2048 with NaN for no box: float16, a quarter of the cache entry)."""
+    for dtype in (np.float16, np.float32):
+        with np.errstate(over="ignore", invalid="ignore"):         # too large for it: not taken
+            narrow = boxes.astype(dtype)
+        if np.array_equal(narrow.astype(np.float64).view(np.uint64), boxes.view(np.uint64)):
+            return narrow
+    return boxes
 
 
 def _from_arrays(kept: dict, digests: list[str], n_views: int, n_positions: int | None):
@@ -99,10 +110,11 @@ def _from_arrays(kept: dict, digests: list[str], n_views: int, n_positions: int 
     try:
         counts, ids, pids, boxes = kept["counts"], kept["ids"], kept["pids"], kept["boxes"]
         ok = (counts.shape == (len(digests),) and counts.dtype == np.int64 and (counts >= 0).all()
-              and ids.dtype == pids.dtype == np.int64 and boxes.dtype == np.float64
+              and ids.dtype == pids.dtype == np.int64 and boxes.dtype in (np.float16, np.float32, np.float64)
               and ids.shape == pids.shape == (int(counts.sum()),) and boxes.shape == (len(ids), n_views, 4))
     except (KeyError, AttributeError):
         return None
+    boxes = boxes.astype(np.float64, copy=False)            # stored as narrow as they go (_narrowest)
     if not ok or (len(pids) and (pids.min() < 0 or (n_positions is not None and pids.max() >= n_positions))):
         return None
     ends = np.cumsum(counts).tolist()

@@ -293,6 +293,7 @@ def read_truths(c: "Collection", frames: dict[str, object], cameras=None,
     collection spends its time on: parsing JSON); errors come back as they were raised.
     ``meanwhile`` (no arguments, raising nothing) runs in this process while forked ones read
     (the caller's imports, say; read in this process, there is no while, and it does not run)."""
+    import gc
     import multiprocessing
     import os
 
@@ -303,11 +304,15 @@ def read_truths(c: "Collection", frames: dict[str, object], cameras=None,
     from concurrent.futures import ProcessPoolExecutor
 
     _import_readers()
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        results = pool.map(_truth_or_error, jobs, chunksize=max(1, len(jobs) // (4 * workers)))
-        if meanwhile is not None:
-            meanwhile()
-        out = list(results)
+    gc.freeze()          # what the readers inherit is not scanned (nor copied) by their collections
+    try:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+            results = pool.map(_truth_or_error, jobs)      # one sequence a task: the cores finish together
+            if meanwhile is not None:
+                meanwhile()
+            out = list(results)
+    finally:
+        gc.unfreeze()
     for r in out:
         if isinstance(r, tuple):
             cls, detail, path, line, hint = r

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvbench.errors import DataError, UsageError
+from mvbench.errors import DataError, MvbenchError, UsageError
 from mvbench.evaluation.files.groundtruth import GroundTruth
 from mvbench.evaluation.metrics import METRICS, clear_mod
 from mvbench.evaluation.scoring import EvalResult
@@ -72,8 +72,8 @@ def load_collection_gt(root, split: str | None, compat: str = "strict", views: s
     """Every sequence of ``split`` (default test) with its ground truth on its frames of the split
     (compat modes: its whole gt.txt, every annotated frame, as GMVD's evaluator reads it).
     ``views`` ('' = every camera, or a --cameras list): each sequence's per-person camera
-    counts too (numbers only where every sequence has the same cameras). ``meanwhile``: as
-    :func:`mvbench.datasets.collection.read_truths` takes it."""
+    counts too (numbers only where every sequence has the same cameras). ``meanwhile(collection)``
+    runs while forked processes read the sequences (:func:`mvbench.datasets.collection.read_truths`)."""
     from mvbench.datasets.collection import check_camera_list, load_collection, read_truths
 
     sp = split or "test"
@@ -84,7 +84,7 @@ def load_collection_gt(root, split: str | None, compat: str = "strict", views: s
     if views is not None:
         check_camera_list(c, list(frames), views)
     truths = read_truths(c, {n: (fr if compat == "strict" else "all") for n, fr in frames.items()}, views,
-                         meanwhile)
+                         None if meanwhile is None else lambda: meanwhile(c))
     seqs, h, hs, n_points = [], hashlib.sha256(), hashlib.sha256(), 0
     for name, fr in frames.items():
         t = truths[name]
@@ -108,10 +108,16 @@ def load_collection_gt(root, split: str | None, compat: str = "strict", views: s
 # predictions -> one raw table per sequence
 # ---------------------------------------------------------------------------------------------
 def sequence_tables(path: Path, fmt: str, layout_opts: dict, cg: CollectionGT,
-                    allow_extra: bool) -> tuple[dict, list[str]]:
-    """({sequence: (raw table, layout)}, warnings) of one prediction file or mirrored folder."""
+                    allow_extra: bool, ahead: dict | None = None) -> tuple[dict, list[str]]:
+    """({sequence: (raw table, layout)}, warnings) of one prediction file or mirrored folder;
+    ``ahead``: what :func:`read_ahead` read of it (its tables, or the error to raise here)."""
     known = {s.name for s in cg.collection.sequences}
-    if path.is_dir():
+    done = (ahead or {}).pop((path, fmt), None)
+    if isinstance(done, MvbenchError):
+        raise done
+    if done is not None:
+        parts = done
+    elif path.is_dir():
         parts = _tree_files(path, known)
     else:
         parts = _split_by_sequence(path, fmt, layout_opts, known)
@@ -136,8 +142,11 @@ def drop_unscored(parts: dict, scored: set, split: str, path, allow_extra: bool,
 def sequence_rows(values, known: set, path, line_of) -> dict[str, np.ndarray]:
     """{sequence: its row indices, in file order} of a ``sequence`` column (each spelling
     normalised once, not each row); an unknown sequence is a DataError at ``line_of(row)``."""
+    values = np.asarray(values, dtype=object)
+    heads = np.flatnonzero(np.r_[True, values[1:] != values[:-1]]) if len(values) else np.zeros(0, np.int64)
     index: dict = {}                                          # spelling -> code, in order of first use
-    codes = np.fromiter((index.setdefault(v, len(index)) for v in values), np.int64, len(values))
+    run_codes = [index.setdefault(v, len(index)) for v in values[heads].tolist()]     # rows come in runs
+    codes = np.repeat(np.asarray(run_codes, np.int64), np.diff(np.r_[heads, len(values)]))
     spelled = list(index)
     names = [normalise_name(v) for v in spelled]
     for k, u in enumerate(names):
@@ -151,6 +160,19 @@ def sequence_rows(values, known: set, path, line_of) -> dict[str, np.ndarray]:
     for k, u in enumerate(names):
         rows.setdefault(u, []).append(order[bounds[k]:bounds[k + 1]])
     return {u: np.sort(np.concatenate(r)) if len(r) > 1 else r[0] for u, r in rows.items()}
+
+
+def read_ahead(path: Path, fmt: str, layout_opts: dict, c) -> dict:
+    """{(path, fmt): its tables by sequence, or the MvbenchError reading it raised} of one
+    prediction file of collection ``c``, read before its turn (while the ground truth is read in
+    other processes); :func:`sequence_tables` takes it, and raises the error at the point where
+    reading the file would have raised it. A folder is not read ahead."""
+    if path.is_dir():
+        return {}
+    try:
+        return {(path, fmt): _split_by_sequence(path, fmt, layout_opts, {s.name for s in c.sequences})}
+    except MvbenchError as e:
+        return {(path, fmt): e}
 
 
 def _split_by_sequence(path: Path, fmt: str, layout_opts: dict, known: set) -> dict:

@@ -26,7 +26,9 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
                                         write_outputs)
 
     views = o.camera_counts
-    cg = load_collection_gt(o.root, o.split, o.compat, views, meanwhile=_import_readers)
+    ahead: dict = {}
+    cg = load_collection_gt(o.root, o.split, o.compat, views,
+                            meanwhile=lambda c: ahead.update(_read_first_ahead(preds, o, c)))
     scs = {s.name: _Scoring(s.G, o.compat, float(o.radius), sequence_mask(o.mask, s.name, s.G.kind, s.G.grid),
                             o.mask_mode, bool(o.allow_extra_frames), not o.no_check, _gt_rule(s.G, o.gt_visible_in))
            for s in cg.sequences}
@@ -39,7 +41,7 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
     known = {s.name for s in cg.collection.sequences}
     methods = []
     for name, path, own_fmt in expand_preds(preds, tree=lambda p: mirrors(p, known)):
-        m = _score_method(name, Path(path), own_fmt or o.format, o.layout, cg, scs, sopts, o)
+        m = _score_method(name, Path(path), own_fmt or o.format, o.layout, cg, scs, sopts, o, ahead)
         for s in m.warnings[:SHOWN_WARNINGS]:
             warn(s)
         if len(m.warnings) > SHOWN_WARNINGS:
@@ -60,11 +62,23 @@ def evaluate_collection(preds, o, out, sopts, warn, command):
     return report
 
 
-def _import_readers() -> None:
-    """What reading and scoring the predictions import, imported while the collection's
-    sequences are read in other processes."""
-    from mvbench.evaluation.files import plain_csv, readers  # noqa: F401
-    from mvbench.evaluation.matching import strict  # noqa: F401
+def _read_first_ahead(preds, o, c) -> dict:
+    """The first method's prediction file read while the collection's sequences are read in
+    other processes (:func:`mvbench.evaluation.collection.read_ahead`); nothing where listing
+    the methods fails (that error comes at its usual point)."""
+    from mvbench.evaluation.collection import read_ahead
+    from mvbench.evaluation.files.predfiles import expand_preds
+    from mvbench.evaluation.matching import strict  # noqa: F401  (imported here, meanwhile)
+
+    known = {s.name for s in c.sequences}
+    try:
+        methods = expand_preds(preds[:1], tree=lambda p: mirrors(p, known))
+    except MvbenchError:
+        return {}
+    if not methods:
+        return {}
+    _, path, own_fmt = methods[0]
+    return read_ahead(Path(path), own_fmt or o.format, o.layout, c)
 
 
 def _pseudo_gt(cg: CollectionGT):
@@ -87,11 +101,12 @@ def _empty(has_score: bool) -> dict:
     return t
 
 
-def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dict, sopts, o):
-    """One method's MethodResult: ``result`` pooled, ``sequences`` / ``macro`` beside it."""
+def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dict, sopts, o, ahead=None):
+    """One method's MethodResult: ``result`` pooled, ``sequences`` / ``macro`` beside it
+    (``ahead``: files read before their turn, :func:`mvbench.evaluation.collection.read_ahead`)."""
     from mvbench.evaluation.run import MethodResult, prepare_table, score_table
 
-    parts, mw = sequence_tables(path, fmt, layout_opts, cg, bool(o.allow_extra_frames))
+    parts, mw = sequence_tables(path, fmt, layout_opts, cg, bool(o.allow_extra_frames), ahead)
     tables, lays = {}, {}
     for s in cg.sequences:
         if s.name not in parts:
