@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from clirun import one_line_error
+from mvbench.evaluation.files import forked
 from mvbench.tracking import read_ahead
 from mvbench.tracking.eval_files import evaluate_tracks
 from mvbench.tracking.files import read_track_table
@@ -135,5 +136,5 @@ def test_without_fork_the_reading_is_sequential(pair, monkeypatch):
 
 
 def test_one_processor_reads_in_sequence(pair, monkeypatch):
-    monkeypatch.setattr(read_ahead, "_processors", lambda: 1)
+    monkeypatch.setattr(forked, "_processors", lambda: 1)
     assert read_ahead.start(read_ahead.table_columns, pair[0], "auto") is None

@@ -166,7 +166,6 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
     """
     from mvbench.evaluation.scored import run as scored_run
     from mvbench.evaluation.options import eval_arguments
-    from mvbench.masks.maskfile import resolve_mask
 
     o, out = eval_arguments(options, outputs, kw)
     if out.plot_views and not o.by_views:
@@ -192,6 +191,22 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
         report = evaluate_collection(preds, o, out, sopts, _warn, command)
         report.warnings = warnings
         return report
+    from mvbench.evaluation.files.ahead import read_first_ahead
+    ahead = read_first_ahead(preds, [Path(o.gt)] if o.gt else [], o.format, o.layout)   # read meanwhile
+    try:
+        report = _evaluate(preds, o, out, sopts, _warn, command, warnings, ahead)
+    finally:
+        if ahead is not None:
+            ahead.close()
+    return report
+
+
+def _evaluate(preds, o, out, sopts, _warn, command, warnings, ahead) -> EvalReport:
+    """evaluate_files on a ground truth of one dataset or file (``ahead``: the first
+    prediction file being read, :mod:`mvbench.evaluation.files.ahead`)."""
+    from mvbench.evaluation.scored import run as scored_run
+    from mvbench.masks.maskfile import resolve_mask
+
     G = load_ground_truth(o.dataset, o.root, o.gt, o.split, o.gt_format, o.compat, _warn, o.camera_counts)
     _note_gt(G, o.compat, o.split, _warn)
     gt_ignore = _gt_rule(G, o.gt_visible_in)
@@ -202,7 +217,8 @@ def evaluate_files(preds: Sequence[str], options: EvalOptions | None = None, out
                   gt_ignore)
     methods = []
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else []):
-        m = _score_file(name, path, own_fmt or o.format, o.layout, sc, sopts)
+        m = _score_file(name, path, own_fmt or o.format, o.layout, sc, sopts,
+                        ahead.raw(path, own_fmt or o.format) if ahead is not None else None)
         for s in m.warnings:
             _warn(s)
         if o.radii:
@@ -304,14 +320,15 @@ def _note_gt(G: GroundTruth, compat: str, split, warn) -> None:
             warn(f"ground truth has {nd} duplicate row(s) (same frame and position)")
 
 
-def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring, sopts=None) -> MethodResult:
-    """Read, check and score one prediction file."""
+def _score_file(name: str, path: Path, fmt: str, layout_opts: dict, sc: _Scoring, sopts=None,
+                raw=None) -> MethodResult:
+    """Read, check and score one prediction file (``raw``: its RawTable, read already)."""
     from mvbench.evaluation.files.layouts import resolve_layout
     from mvbench.evaluation.files.readers import read_raw
     from mvbench.fileio import sha256_file
 
     lay = resolve_layout(fmt, path, **layout_opts)
-    raw = read_raw(path, lay)
+    raw = read_raw(path, lay) if raw is None else raw
     if raw.sequence is not None:
         raise UsageError("the file has a 'sequence' column: it is scored against a collection", path,
                          hint="pass --root COLLECTION (a folder with train_datapath.csv / test_datapath.csv)")

@@ -2,97 +2,16 @@
 truth (``eval --track`` with ``--gt FILE``: parsing the two files is most of the command's time
 after its imports, and they are independent).
 
-Only a result crosses back: the table's columns, pickled through a pipe. A child that fails in
-any way (the file is bad, a warning, the pipe breaks, the child dies) sends nothing, and the
-parent then reads the file itself at the point where it always has, so an error is raised in the
-same order as without the child (the ground truth's first), with the same message, and nothing
-the child did is seen. Without ``os.fork`` (Windows) or a second processor the reading is
-sequential.
+Only the table's columns cross back (:mod:`mvbench.evaluation.files.forked`: a child that fails
+in any way sends nothing, and the file is read here at its usual point, so errors keep their
+order and message; without fork, a second processor, or with other threads running, the reading
+is sequential).
 """
 from __future__ import annotations
 
-import os
-import pickle
-import signal
 from pathlib import Path
 
-
-class Forked:
-    """``fn(*args)`` computed by a forked child; :meth:`result` collects it (or computes it
-    here when the child gave nothing), :meth:`close` ends and reaps the child."""
-
-    def __init__(self, pid: int, fd: int, fn, args: tuple):
-        self.pid, self.fd, self.fn, self.args = pid, fd, fn, args
-
-    def result(self):
-        chunks = []
-        try:
-            while chunk := os.read(self.fd, 1 << 20):
-                chunks.append(chunk)
-        except OSError:
-            chunks = []
-        status = self._reap()
-        if status == 0 and chunks:
-            try:
-                return pickle.loads(b"".join(chunks))
-            except Exception:                       # a garbled result: computed here instead
-                pass
-        return self.fn(*self.args)
-
-    def _reap(self) -> int | None:
-        """The child's exit status (None if it was reaped already); closes the pipe."""
-        if self.fd is not None:
-            os.close(self.fd)
-            self.fd = None
-        if self.pid is None:
-            return None
-        pid, self.pid = self.pid, None
-        _, status = os.waitpid(pid, 0)
-        return os.waitstatus_to_exitcode(status)
-
-    def close(self) -> None:
-        if self.pid is not None:
-            try:
-                os.kill(self.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        self._reap()
-
-
-def start(fn, *args) -> Forked | None:
-    """A child computing ``fn(*args)``; None where there is no fork or no second processor."""
-    if not hasattr(os, "fork") or _processors() < 2:
-        return None
-    r, w = os.pipe()
-    try:
-        pid = os.fork()
-    except OSError:
-        os.close(r)
-        os.close(w)
-        return None
-    if pid == 0:                                    # the child: a result or nothing, then out
-        code = 1
-        try:
-            import warnings
-            os.close(r)
-            warnings.simplefilter("error")          # a warning is the parent's to give
-            data = pickle.dumps(fn(*args), protocol=pickle.HIGHEST_PROTOCOL)
-            with open(w, "wb") as f:
-                f.write(data)
-            code = 0
-        except BaseException:
-            pass
-        finally:
-            os._exit(code)
-    os.close(w)
-    return Forked(pid, r, fn, args)
-
-
-def _processors() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
+from mvbench.evaluation.files.forked import Forked, start  # noqa: F401  (Forked: the children it keeps)
 
 
 def table_columns(path, fmt: str):

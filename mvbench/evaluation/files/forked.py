@@ -1,0 +1,95 @@
+"""A value computed by a forked child while this process does something else (the first
+prediction file read while the ground truth is: ``eval`` and ``eval --track``).
+
+Only a result crosses back: pickled through a pipe. A child that fails in any way (an error, a
+warning, the pipe breaks, the child dies) sends nothing, and the parent then computes the value
+itself at the point where it always has, so an error is raised in the same order as without the
+child, with the same message, and nothing the child did is seen. Without ``os.fork`` (Windows),
+a second processor, or where other threads run (a fork copies their locks, not them) there is
+no child: :func:`start` answers None and the caller computes in sequence.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import threading
+
+
+class Forked:
+    """``fn(*args)`` computed by a forked child; :meth:`result` collects it (or computes it
+    here when the child gave nothing), :meth:`close` ends and reaps the child."""
+
+    def __init__(self, pid: int, fd: int, fn, args: tuple):
+        self.pid, self.fd, self.fn, self.args = pid, fd, fn, args
+
+    def result(self):
+        chunks = []
+        try:
+            while chunk := os.read(self.fd, 1 << 20):
+                chunks.append(chunk)
+        except OSError:
+            chunks = []
+        status = self._reap()
+        if status == 0 and chunks:
+            try:
+                return pickle.loads(b"".join(chunks))
+            except Exception:                       # a garbled result: computed here instead
+                pass
+        return self.fn(*self.args)
+
+    def _reap(self) -> int | None:
+        """The child's exit status (None if it was reaped already); closes the pipe."""
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+        if self.pid is None:
+            return None
+        pid, self.pid = self.pid, None
+        _, status = os.waitpid(pid, 0)
+        return os.waitstatus_to_exitcode(status)
+
+    def close(self) -> None:
+        if self.pid is not None:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        self._reap()
+
+
+def start(fn, *args) -> Forked | None:
+    """A child computing ``fn(*args)``; None where there is no fork, no second processor, or
+    other threads run."""
+    if not hasattr(os, "fork") or _processors() < 2 or threading.active_count() > 1:
+        return None
+    r, w = os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(r)
+        os.close(w)
+        return None
+    if pid == 0:                                    # the child: a result or nothing, then out
+        code = 1
+        try:
+            import warnings
+            os.close(r)
+            warnings.simplefilter("error")          # a warning is the parent's to give
+            data = pickle.dumps(fn(*args), protocol=pickle.HIGHEST_PROTOCOL)
+            with open(w, "wb") as f:
+                f.write(data)
+            code = 0
+        except BaseException:
+            pass
+        finally:
+            os._exit(code)
+    os.close(w)
+    return Forked(pid, r, fn, args)
+
+
+def _processors() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1

@@ -1,0 +1,78 @@
+"""mvbench eval reads the first prediction file in a forked child while it reads the ground
+truth (evaluation/files/ahead.py): the same report as reading in sequence, a bad file's error
+after a bad ground truth's, the same message either way; no child where other threads run."""
+from __future__ import annotations
+
+import json
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from clirun import one_line_error
+from mvbench.evaluation.files import ahead, forked
+from mvbench.evaluation.run import evaluate_files
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
+
+
+@pytest.fixture
+def pair(tmp_path):
+    rng = np.random.default_rng(4)
+    gt = rng.uniform(0, 20, (3000, 2))
+    pred = gt + rng.normal(0, 0.1, gt.shape)
+    lines = lambda a, score: "".join(f"{r // 10} {x!r} {y!r}" + (f" {s!r}" if score else "") + "\n"   # noqa: E731
+                                     for r, ((x, y), s) in enumerate(zip(a.tolist(), rng.random(len(a)).tolist())))
+    (tmp_path / "gt.txt").write_text(lines(gt, False))
+    (tmp_path / "pred.txt").write_text(lines(pred, True))
+    return tmp_path / "pred.txt", tmp_path / "gt.txt"
+
+
+def _doc(pred, gt, tmp_path, name):
+    out = tmp_path / name
+    evaluate_files([str(pred)], gt=str(gt), score_column=4, bootstrap=20, json_out=str(out), unit="m")
+    doc = json.loads(out.read_text())
+    return doc["methods"]
+
+
+def test_the_report_is_the_one_of_reading_in_sequence(pair, tmp_path, monkeypatch):
+    pred, gt = pair
+    started, real = [], forked.start
+
+    def start(*a):
+        started.append((a[1], real(*a)))
+        return started[-1][1]
+    monkeypatch.setattr(forked, "start", start)
+    ahead_doc = _doc(pred, gt, tmp_path, "a.json")
+    assert [p for p, _ in started] == [pred] and started[0][1] is not None     # a child read it
+    monkeypatch.setattr(forked, "start", lambda *a: None)
+    assert _doc(pred, gt, tmp_path, "b.json") == ahead_doc
+
+
+def test_errors_keep_their_order_and_message(pair, tmp_path, monkeypatch):
+    from mvbench.errors import MvbenchError
+
+    pred, gt = pair
+    pred.write_text(pred.read_text().replace("\n", "\n1 x 2 0.5\n", 1))
+    args = ("eval", pred, "--gt", gt, "--unit", "m", "--score-column", "4")
+    with_child = one_line_error(*args)                      # a subprocess: two processors, a child
+    monkeypatch.setattr(forked, "start", lambda *a: None)
+    with pytest.raises(MvbenchError) as e:
+        evaluate_files([str(pred)], gt=str(gt), score_column=4, unit="m")
+    assert "pred.txt:2:" in with_child and str(e.value) in with_child
+    gt.write_text("0 1\n")                                  # a bad ground truth: its error first
+    assert "gt.txt" in one_line_error(*args)
+
+
+def test_no_child_where_other_threads_run(pair):
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert forked.start(ahead.raw_table, pair[0], "auto", {"score_column": 4}) is None
+    finally:
+        stop.set()
+        t.join()
+    child = forked.start(ahead.raw_table, pair[0], "auto", {"score_column": 4})
+    assert child is not None and len(child.result().frame) == 3000
