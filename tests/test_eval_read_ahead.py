@@ -41,8 +41,10 @@ def test_the_report_is_the_one_of_reading_in_sequence(pair, tmp_path, monkeypatc
     started, real = [], forked.start
 
     def start(*a):
-        started.append((a[1], real(*a)))
-        return started[-1][1]
+        child = real(*a)
+        if a[0] is ahead.raw_table:
+            started.append((a[1], child))
+        return child
     monkeypatch.setattr(forked, "start", start)
     ahead_doc = _doc(pred, gt, tmp_path, "a.json")
     assert [p for p, _ in started] == [pred] and started[0][1] is not None     # a child read it
@@ -76,3 +78,36 @@ def test_no_child_where_other_threads_run(pair):
         t.join()
     child = forked.start(ahead.raw_table, pair[0], "auto", {"score_column": 4})
     assert child is not None and len(child.result().frame) == 3000
+
+
+def test_the_nuscenes_block_computed_by_a_child_is_the_same(monkeypatch):
+    """A scored report's nuScenes block is computed by a forked child while the rest is: the
+    same numbers as computed here, and a child that fails changes nothing."""
+    from mvbench.evaluation.scored import threshold_protocol as tp
+
+    rng = np.random.default_rng(7)
+    gt_f = np.repeat(np.arange(200), 8)
+    gt_xy = rng.uniform(0, 20, (gt_f.size, 2))
+    keep = rng.random(gt_f.size) < 0.9
+    pr_f, pr_xy = gt_f[keep], gt_xy[keep] + rng.normal(0, 0.4, (keep.sum(), 2))
+    score = np.round(rng.random(pr_f.size), 2)                         # ties in the scores
+    made, real = [], forked.start
+    monkeypatch.setattr(forked, "start", lambda *a: made.append(real(*a)) or made[-1])
+    with_child = tp.scored_report(gt_f, gt_xy, pr_f, pr_xy, score)
+    assert made and made[0] is not None
+    monkeypatch.setattr(forked, "start", lambda *a: None)
+    alone = tp.scored_report(gt_f, gt_xy, pr_f, pr_xy, score)
+    monkeypatch.setattr(forked, "start", lambda fn, *a: forked.Forked(*_failed(fn, a)))     # exits at once
+    failed = tp.scored_report(gt_f, gt_xy, pr_f, pr_xy, score)
+    assert with_child["nuscenes"] == alone["nuscenes"] == failed["nuscenes"]
+    assert with_child == alone == failed
+
+
+def _failed(fn, args):
+    """(pid, read end, fn, args) of a child that exits at once, sending nothing."""
+    r, w = os.pipe()
+    os.close(w)
+    pid = os.fork()
+    if pid == 0:
+        os._exit(1)
+    return pid, r, fn, args

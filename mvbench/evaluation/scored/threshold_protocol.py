@@ -95,6 +95,8 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     ap_radii = sorted({radius, *MAP_RADII})
     nu_radius = max(THRESHOLDS) * unit                   # one candidate query serves AP, mAP and nuScenes
     pairs = pairs_by_radius(inp, [*ap_radii, nu_radius])
+    from mvbench.evaluation.files.forked import start
+    nuscenes = start(nuscenes_of, inp, unit, pairs[nu_radius])      # a forked child, meanwhile (or None)
     aps = {r: ap_of(inp, r, pairs[r]) for r in ap_radii}
     curve = curve_of(inp, radius, pairs[radius])
     out = {"AP": aps[radius].AP}
@@ -107,7 +109,7 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     out["at_threshold"] = kept if record["value"] is None else curve.at(record["value"])
     out["oracle"] = oracle_threshold(curve)
     out["curve"] = curve.to_dict()
-    out["nuscenes"] = nuscenes_of(inp, unit, pairs[nu_radius])
+    out["nuscenes"] = nuscenes.result() if nuscenes is not None else nuscenes_of(inp, unit, pairs[nu_radius])
     out["notes"] = list(inp.notes)
     return out, curve
 
