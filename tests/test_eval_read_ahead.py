@@ -111,3 +111,26 @@ def _failed(fn, args):
     if pid == 0:
         os._exit(1)
     return pid, r, fn, args
+
+
+@pytest.mark.parametrize("threshold", [None, 0.5])
+def test_the_strict_evaluation_by_a_child_is_the_same(pair, tmp_path, monkeypatch, threshold):
+    """The strict evaluation at the protocol's threshold is computed by a forked child while
+    the scored report is: the JSON is the one computed here, and a failed child changes nothing."""
+    pred, gt = pair
+    kw = dict(gt=str(gt), score_column=4, bootstrap=20, unit="m", threshold=threshold)
+    made, real = [], forked.start
+
+    def start(fn, *a):
+        child = real(fn, *a)
+        if getattr(fn, "__name__", "") == "evaluate":
+            made.append(child)
+        return child
+    monkeypatch.setattr(forked, "start", start)
+    evaluate_files([str(pred)], json_out=str(tmp_path / "a.json"), **kw)
+    assert made and made[0] is not None                          # a child evaluated it
+    for fake in (lambda *a: None, lambda fn, *a: forked.Forked(*_failed(fn, a))):
+        monkeypatch.setattr(forked, "start", fake)
+        evaluate_files([str(pred)], json_out=str(tmp_path / "b.json"), force=True, **kw)
+        a, b = (json.loads((tmp_path / n).read_text())["methods"] for n in ("a.json", "b.json"))
+        assert a == b
