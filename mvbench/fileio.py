@@ -274,7 +274,8 @@ def _read_regular(path) -> bytes | None:
     """The bytes of ``path`` when it opens as a regular file, else None (opened without blocking,
     so a FIFO is seen for what it is, not waited on)."""
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+                     | getattr(os, "O_BINARY", 0))           # O_BINARY: Windows, else text mode
     except (OSError, TypeError, ValueError):
         return None
     try:
