@@ -134,3 +134,16 @@ def test_the_strict_evaluation_by_a_child_is_the_same(pair, tmp_path, monkeypatc
         evaluate_files([str(pred)], json_out=str(tmp_path / "b.json"), force=True, **kw)
         a, b = (json.loads((tmp_path / n).read_text())["methods"] for n in ("a.json", "b.json"))
         assert a == b
+
+
+def test_meanwhile_ends_a_child_never_asked_and_computes_here_without_one(monkeypatch):
+    import time
+
+    with forked.meanwhile(time.sleep, 60) as job:
+        pid = job.pid
+        assert pid is not None and pid != os.getpid()
+    with pytest.raises(ProcessLookupError):                     # killed and reaped on leaving
+        os.kill(pid, 0)
+    monkeypatch.setattr(forked, "start", lambda *a: None)
+    with forked.meanwhile(os.getpid) as job:
+        assert job.result() == os.getpid()                      # computed here, when asked

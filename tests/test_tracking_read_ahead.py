@@ -90,7 +90,7 @@ def test_a_garbled_result_is_computed_again():
         os.write(w, b"not a pickle")
         os._exit(0)
     os.close(w)
-    assert read_ahead.Forked(pid, r, lambda: "parent", ()).result() == "parent"
+    assert forked.Forked(pid, r, lambda: "parent", ()).result() == "parent"
 
 
 def test_close_ends_and_reaps_the_child():

@@ -114,9 +114,9 @@ def _from_arrays(kept: dict, digests: list[str], n_views: int, n_positions: int 
               and ids.shape == pids.shape == (int(counts.sum()),) and boxes.shape == (len(ids), n_views, 4))
     except (KeyError, AttributeError):
         return None
-    boxes = boxes.astype(np.float64, copy=False)            # stored as narrow as they go (_narrowest)
     if not ok or (len(pids) and (pids.min() < 0 or (n_positions is not None and pids.max() >= n_positions))):
         return None
+    boxes = boxes.astype(np.float64, copy=False)            # stored as narrow as they go (_narrowest)
     ends = np.cumsum(counts).tolist()
     seen = ~np.all(np.isnan(boxes[:, :, 0]), axis=1)           # ``visible`` of every frame at once
     return [FrameAnnotations(ids[a:b], pids[a:b], boxes[a:b], d, seen[a:b])

@@ -67,18 +67,12 @@ def _read_first_ahead(preds, o, c) -> dict:
     other processes (:func:`mvbench.evaluation.collection.read_ahead`); nothing where listing
     the methods fails (that error comes at its usual point)."""
     from mvbench.evaluation.collection import read_ahead
-    from mvbench.evaluation.files.predfiles import expand_preds
+    from mvbench.evaluation.files.ahead import first_prediction
     from mvbench.evaluation.matching import strict  # noqa: F401  (imported here, meanwhile)
 
     known = {s.name for s in c.sequences}
-    try:
-        methods = expand_preds(preds[:1], tree=lambda p: mirrors(p, known))
-    except MvbenchError:
-        return {}
-    if not methods:
-        return {}
-    _, path, own_fmt = methods[0]
-    return read_ahead(Path(path), own_fmt or o.format, o.layout, c)
+    first = first_prediction(preds, o.format, tree=lambda p: mirrors(p, known))
+    return {} if first is None else read_ahead(*first, o.layout, c)
 
 
 def _pseudo_gt(cg: CollectionGT):

@@ -218,7 +218,7 @@ def _evaluate(preds, o, out, sopts, _warn, command, warnings, ahead) -> EvalRepo
     methods = []
     for name, path, own_fmt in expand_preds(preds, exclude=[Path(o.gt)] if o.gt else []):
         m = _score_file(name, path, own_fmt or o.format, o.layout, sc, sopts,
-                        ahead.raw(path, own_fmt or o.format) if ahead is not None else None)
+                        ahead.value(path, own_fmt or o.format) if ahead is not None else None)
         for s in m.warnings:
             _warn(s)
         if o.radii:

@@ -1,13 +1,30 @@
-"""The first prediction file of ``mvbench eval`` read by a forked child while the ground truth
-is read (:mod:`mvbench.evaluation.files.forked`): the two reads are independent, and on a
-150 000-row pair each is a tenth of the command. The child's RawTable is used only for that
-file in that format; a child that failed gives nothing, and the file is read at its usual point
-(its error, if any, raised there: after the ground truth's)."""
+"""The first prediction file read before its turn, while the ground truth is read: by a forked
+child (:mod:`mvbench.evaluation.files.forked`) in ``mvbench eval`` and ``eval --track``, in this
+process while forked readers read a collection's sequences. The two reads are independent, and
+on a 150 000-row pair each is a tenth of the command. What was read is used only for that file
+in that format; a child that failed gives nothing, and the file is read at its usual point (its
+error, if any, raised there: after the ground truth's)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from mvbench.errors import MvbenchError
+
+
+def first_prediction(preds, fmt: str, exclude=(), formats=None, tree=None) -> tuple[Path, str] | None:
+    """(the first prediction file of ``preds``, its format); None when there is none or listing
+    them fails (that error is raised where it always is). The other arguments are
+    :func:`~mvbench.evaluation.files.predfiles.expand_preds`'s."""
+    from mvbench.evaluation.files.predfiles import expand_preds
+
+    try:
+        found = expand_preds(preds[:1], exclude=exclude, formats=formats, tree=tree)
+    except MvbenchError:
+        return None
+    if not found:
+        return None
+    _, path, own = found[0]
+    return Path(path), own or fmt
 
 
 def raw_table(path, fmt: str, layout_opts: dict):
@@ -19,13 +36,13 @@ def raw_table(path, fmt: str, layout_opts: dict):
 
 
 class FirstFile:
-    """The child reading the first prediction file; :meth:`raw` gives its table once."""
+    """A child reading the first prediction file; :meth:`value` gives what it read, once."""
 
     def __init__(self, path: Path, fmt: str, child):
-        self.path, self.fmt, self.child = path, fmt, child
+        self.path, self.fmt, self.child = Path(path), fmt, child
 
-    def raw(self, path, fmt):
-        """The RawTable of ``path`` read as ``fmt`` if that is the file being read, else None."""
+    def value(self, path, fmt):
+        """The child's result if ``path`` read as ``fmt`` is the file it reads, else None."""
         if self.child is None or (Path(path), fmt) != (self.path, self.fmt):
             return None
         child, self.child = self.child, None
@@ -38,17 +55,10 @@ class FirstFile:
 
 
 def read_first_ahead(preds, exclude, fmt: str, layout_opts: dict) -> FirstFile | None:
-    """The first file of ``preds`` being read by a child; None without a child, or when listing
-    the files fails (that error is raised where it always is)."""
+    """``mvbench eval``'s first prediction file being read by a child (its RawTable); None
+    without a child or a file."""
     from mvbench.evaluation.files.forked import start
-    from mvbench.evaluation.files.predfiles import expand_preds
 
-    try:
-        found = expand_preds(preds, exclude=exclude)
-    except MvbenchError:
-        return None
-    if not found:
-        return None
-    _, path, own = found[0]
-    child = start(raw_table, path, own or fmt, layout_opts)
-    return None if child is None else FirstFile(Path(path), own or fmt, child)
+    first = first_prediction(preds, fmt, exclude)
+    child = None if first is None else start(raw_table, *first, layout_opts)
+    return None if child is None else FirstFile(*first, child)

@@ -14,6 +14,7 @@ import os
 import pickle
 import signal
 import threading
+from contextlib import contextmanager
 
 
 class Forked:
@@ -93,3 +94,25 @@ def _processors() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:
         return os.cpu_count() or 1
+
+
+class _Here:
+    """``fn(*args)`` computed in this process when asked for (where no child could start)."""
+
+    def __init__(self, fn, args: tuple):
+        self.fn, self.args = fn, args
+
+    def result(self):
+        return self.fn(*self.args)
+
+
+@contextmanager
+def meanwhile(fn, *args):
+    """A job computing ``fn(*args)``: a forked child (:func:`start`) or, where none starts, this
+    process when :meth:`result` is called. Leaving the block ends a child never asked for."""
+    child = start(fn, *args)
+    try:
+        yield _Here(fn, args) if child is None else child
+    finally:
+        if child is not None:
+            child.close()

@@ -169,27 +169,19 @@ def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout
     if unused:
         notes.append(unused)
         return sc.evaluate(pdf), None, None
+    from mvbench.evaluation.files.forked import meanwhile
     from mvbench.evaluation.scored.threshold_protocol import scored_report_and_curve
-
-    from mvbench.evaluation.files.forked import start
 
     validation = _validation_record(opts, name, sc.G, sc, fmt, layout_opts)[0] if opts.validation else None
     G = sc.G
     gt, pr = _apply_mask({k: np.asarray(G.df[k]) for k in ("frame", "x", "y")}, pdf, sc)
     t = opts.threshold if opts.threshold is not None else (validation or {}).get("value")     # the protocol's
-    at_t = start(sc.evaluate, _kept(pdf, t))             # the strict evaluation there, by a child meanwhile
-    try:
+    with meanwhile(sc.evaluate, _kept(pdf, t)) as at_t:    # the strict evaluation there, by a child
         rep, curve = scored_report_and_curve(gt["frame"], _xy(gt), pr["frame"], _xy(pr), pr["score"], sc.radius,
                                              G.split_frames, opts.threshold, validation, *opts.boot,
                                              "drop" if sc.allow_extra_frames else "error", opts.nuscenes_unit)
-    except BaseException:
-        if at_t is not None:
-            at_t.close()
-        raise
-    if at_t is not None and rep["threshold"]["value"] == t:
-        return at_t.result(), rep, curve
-    if at_t is not None:
-        at_t.close()
+        if rep["threshold"]["value"] == t:
+            return at_t.result(), rep, curve
     return sc.evaluate(_kept(pdf, rep["threshold"]["value"])), rep, curve
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.forked import meanwhile
 from mvbench.evaluation.scored.nuscenes_ap import THRESHOLDS, nuscenes_of, unit_scale
 from mvbench.evaluation.scored.ap import (MAP_RADII, ScoredInput, ThresholdCurve, ap_bootstrap_ci, ap_of,
                                        check_radius, choose_threshold, curve_of, oracle_threshold,
@@ -95,21 +96,20 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     ap_radii = sorted({radius, *MAP_RADII})
     nu_radius = max(THRESHOLDS) * unit                   # one candidate query serves AP, mAP and nuScenes
     pairs = pairs_by_radius(inp, [*ap_radii, nu_radius])
-    from mvbench.evaluation.files.forked import start
-    nuscenes = start(nuscenes_of, inp, unit, pairs[nu_radius])      # a forked child, meanwhile (or None)
-    aps = {r: ap_of(inp, r, pairs[r]) for r in ap_radii}
-    curve = curve_of(inp, radius, pairs[radius])
-    out = {"AP": aps[radius].AP}
-    if n_boot > 0:
-        out["AP_CI"] = ap_bootstrap_ci(aps[radius], n_boot, seed, level, block)
-    out.update({f"AP@{r:g}": aps[r].AP for r in MAP_RADII})
-    out["mAP"] = float(np.mean([aps[r].AP for r in MAP_RADII]))
-    out["threshold"] = record
-    kept = curve.point(curve.threshold.size - 1 if curve.threshold.size else None)
-    out["at_threshold"] = kept if record["value"] is None else curve.at(record["value"])
-    out["oracle"] = oracle_threshold(curve)
-    out["curve"] = curve.to_dict()
-    out["nuscenes"] = nuscenes.result() if nuscenes is not None else nuscenes_of(inp, unit, pairs[nu_radius])
+    with meanwhile(nuscenes_of, inp, unit, pairs[nu_radius]) as nuscenes:      # a forked child, if one starts
+        aps = {r: ap_of(inp, r, pairs[r]) for r in ap_radii}
+        curve = curve_of(inp, radius, pairs[radius])
+        out = {"AP": aps[radius].AP}
+        if n_boot > 0:
+            out["AP_CI"] = ap_bootstrap_ci(aps[radius], n_boot, seed, level, block)
+        out.update({f"AP@{r:g}": aps[r].AP for r in MAP_RADII})
+        out["mAP"] = float(np.mean([aps[r].AP for r in MAP_RADII]))
+        out["threshold"] = record
+        kept = curve.point(curve.threshold.size - 1 if curve.threshold.size else None)
+        out["at_threshold"] = kept if record["value"] is None else curve.at(record["value"])
+        out["oracle"] = oracle_threshold(curve)
+        out["curve"] = curve.to_dict()
+        out["nuscenes"] = nuscenes.result()
     out["notes"] = list(inp.notes)
     return out, curve
 
