@@ -26,19 +26,24 @@ try:                     # no ``from __future__ import annotations`` here: msgsp
 except ImportError:      # pragma: no cover - msgspec is a dependency
     msgspec = None
 else:
-    class _View(msgspec.Struct, forbid_unknown_fields=True, gc=False):
-        xmin: float
-        ymin: float
-        xmax: float
-        ymax: float
-        viewNum: int | msgspec.UnsetType = msgspec.UNSET
+    def _types(number):
+        """(record, view) Struct types whose box coordinates are ``number``s."""
+        class View(msgspec.Struct, forbid_unknown_fields=True, gc=False):
+            xmin: number
+            ymin: number
+            xmax: number
+            ymax: number
+            viewNum: int | msgspec.UnsetType = msgspec.UNSET
 
-    class _Record(msgspec.Struct, forbid_unknown_fields=True, gc=False):
-        personID: int
-        positionID: int
-        views: list[_View]
+        class Record(msgspec.Struct, forbid_unknown_fields=True, gc=False):
+            personID: int
+            positionID: int
+            views: list[View]
+        return Record
 
-    _DECODER = msgspec.json.Decoder(list[_Record])
+    #: integer coordinates first (the usual files': a quarter faster, no float objects made),
+    #: then any JSON number
+    _DECODERS = tuple(msgspec.json.Decoder(list[_types(t)]) for t in (int, float))
     _UNSET = msgspec.UNSET
     _REFUSED = (msgspec.ValidationError, msgspec.DecodeError)
 
@@ -62,9 +67,13 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
     for text in texts:
         if not isinstance(text, bytes) or not text.isascii():
             return None
-        try:
-            got = _DECODER.decode(text)
-        except _REFUSED:
+        for decoder in _DECODERS:
+            try:
+                got = decoder.decode(text)
+                break
+            except _REFUSED:
+                continue
+        else:
             return None
         records += got
         counts.append(len(got))
@@ -84,7 +93,10 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
     order = list(range(n_views)) * n
     if numbers != order and [k if m is _UNSET else m for m, k in zip(numbers, order)] != order:
         return None
-    boxes = np.fromiter(chain.from_iterable(map(_BOX, views)), np.float64, 4 * len(views)).reshape(n, n_views, 4)
+    try:                  # an integer coordinate is rounded to a double as the general parse rounds it
+        boxes = np.fromiter(chain.from_iterable(map(_BOX, views)), np.float64, 4 * len(views)).reshape(n, n_views, 4)
+    except OverflowError:                                   # an integer beyond any double
+        return None
     if not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
         return None
     boxes[(boxes == -1.0).all(axis=2)] = np.nan             # (-1, -1, -1, -1): the camera has no box
