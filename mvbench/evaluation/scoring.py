@@ -13,6 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct, union
 from mvbench.evaluation.metrics import COMPAT_MODES, METRICS, clear_mod, metric_table, undefined_note
 
 __all__ = ["evaluate", "EvalResult", "sweep", "sweep_rows", "METRICS", "COMPAT_MODES"]
@@ -170,14 +171,14 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
 
     notes: list[str] = []
     if frames is None:
-        fr = np.union1d(gt_f, pr_f)
+        fr = union(gt_f, pr_f)
     else:
-        fr = np.unique(np.asarray(list(frames), dtype=np.int64))
+        fr = distinct(np.asarray(list(frames), dtype=np.int64))
     gt_fi = np.searchsorted(fr, gt_f)            # frame index of every row (valid where selected)
     pr_fi = np.searchsorted(fr, pr_f)
     pr_sel = _member(fr, pr_f, pr_fi)
     if not pr_sel.all():
-        extra = np.unique(pr_f[~pr_sel])
+        extra = distinct(pr_f[~pr_sel])
         msg = (f"{int((~pr_sel).sum())} prediction(s) in {extra.size} frame(s) outside the scored "
                f"frames: {shown_list(extra)}")
         if extra_frames == "error":

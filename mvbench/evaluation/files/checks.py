@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 
 from mvbench.errors import FormatError
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.evaluation.files.layouts import PRESETS, Layout, parse_unit
 from mvbench.evaluation.files.readers import RawTable, to_table
 from mvbench.grid import GroundGrid
@@ -223,7 +224,8 @@ def duplicate_rows(df) -> int:
         return 0
     xy = [_col(df, c)[rows].astype(np.float64) + 0.0 for c in "xy"]
     key = np.column_stack([f[rows].astype(np.float64)] + xy)
-    return int(rows.size - np.unique(key, axis=0).shape[0])
+    key = key[np.lexsort(key.T[::-1])]           # rows in order: a repeat sits beside its first
+    return int((key[1:] == key[:-1]).all(axis=1).sum())
 
 
 def _repeated_hashes(h: np.ndarray) -> np.ndarray:
@@ -234,6 +236,6 @@ def _repeated_hashes(h: np.ndarray) -> np.ndarray:
     same = hs[1:] == hs[:-1]
     if not same.any():
         return np.zeros(0, np.int64)
-    dv = np.unique(hs[1:][same])                 # few: a binary search per row beats np.isin's sort
+    dv = distinct(hs[1:][same])                  # few: a binary search per row beats np.isin's sort
     i = np.minimum(np.searchsorted(dv, h), dv.size - 1)
     return np.flatnonzero(dv[i] == h)

@@ -8,6 +8,7 @@ from typing import Callable
 import numpy as np
 
 from mvbench.errors import FormatError, UsageError
+from mvbench.evaluation.files.frameset import distinct
 
 
 @dataclass
@@ -97,7 +98,7 @@ def _from_file(dataset, root, gt, split, gt_format, warn) -> GroundTruth:
         check_spread(df, raw, lay, grid, "GT points", sf)
         check_area(df, raw, lay, grid, "GT points", sf, warn)
     if sf is None:
-        sf = np.unique(np.asarray(df["frame"])).tolist()
+        sf = distinct(df["frame"]).tolist()
         split = "all frames of the GT file"
     info = {"path": str(gt), "sha256": sha256_file(gt), "format": lay.name, "layout": lay.describe(),
             "n_points": int(len(df["frame"])), "split": split}

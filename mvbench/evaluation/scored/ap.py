@@ -20,6 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct, union
 from mvbench.evaluation.matching.strict import RADIUS_TOL, candidate_pairs
 from mvbench.evaluation.metrics import METRICS, clear_mod
 from mvbench.evaluation.scored.matching import greedy_tp, position_in_group, score_order, threshold_deltas
@@ -65,7 +66,7 @@ class ScoredInput:
     @cached_property
     def frame_rank(self) -> np.ndarray:
         """Each prediction's position in score order among the predictions of its frame."""
-        return position_in_group(self.pr_fi, self.rank, self.frames.size)
+        return position_in_group(self.pr_fi, self.rank, self.frames.size, self.order)
 
 
 def _xy(xy, n: int, what: str) -> np.ndarray:
@@ -95,12 +96,12 @@ def prepare(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, frames=None,
         raise UsageError(f"predictions: {sc.size} scores for {pf.size} points")
     if not np.isfinite(sc).all():
         raise UsageError("predictions have NaN or infinite scores", hint="every score must be a finite number")
-    fr = np.union1d(gf, pf) if frames is None else np.unique(np.asarray(list(frames), np.int64))
+    fr = union(gf, pf) if frames is None else distinct(np.asarray(list(frames), np.int64))
     notes = []
     g_in = np.isin(gf, fr)
     p_in = np.isin(pf, fr)
     if not p_in.all():
-        extra = np.unique(pf[~p_in])
+        extra = distinct(pf[~p_in])
         msg = f"{int((~p_in).sum())} prediction(s) in {extra.size} frame(s) outside the scored frames"
         if extra_frames == "error":
             raise UsageError(msg + f" (first: {int(extra[0])})", hint="pass the frames they belong to, or drop them")
@@ -194,13 +195,14 @@ def pairs_by_radius(inp: ScoredInput, radii) -> dict[float, tuple]:
     radii = [float(r) for r in radii]
     if not radii:
         return {}
-    top = max(radii)
-    gi, pj, d = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, top)
-    out = {}
-    for r in radii:                               # in the order given (mean_ap averages them so)
-        keep = slice(None) if r == top else d <= r + RADIUS_TOL
-        out[r] = (gi[keep], pj[keep], d[keep])
-    return out
+    pairs = candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy, max(radii))
+    found = {}
+    for r in sorted(set(radii), reverse=True):    # each from the last (larger) one's: fewer to filter
+        keep = np.flatnonzero(pairs[2] <= r + RADIUS_TOL)
+        if keep.size < pairs[2].size:
+            pairs = tuple(a[keep] for a in pairs)
+        found[r] = pairs
+    return {r: found[r] for r in radii}           # in the order given (mean_ap averages them so)
 
 
 def ap_bootstrap_ci(ap: APResult, n_boot: int = 1000, seed: int = 0, level: float = 95.0,

@@ -54,13 +54,22 @@ def _graph(gi: np.ndarray, pj: np.ndarray, rank: np.ndarray):
             np.bincount(cp, minlength=n_comp))
 
 
-def position_in_group(group: np.ndarray, key: np.ndarray, n_groups: int) -> np.ndarray:
-    """Rank of each node by ``key`` among the nodes of its group (0-based)."""
-    order = np.lexsort((key, group))
+def position_in_group(group: np.ndarray, key: np.ndarray, n_groups: int, key_order=None) -> np.ndarray:
+    """Rank of each node by ``key`` among the nodes of its group (0-based; ties by index).
+    ``key_order``: the nodes sorted by ``key``, ties by index, where the caller has it."""
+    order = np.argsort(key, kind="stable") if key_order is None else key_order
+    order = order[np.argsort(_narrow(group)[order], kind="stable")]      # by group, then key, then index
     start = np.r_[0, np.cumsum(np.bincount(group, minlength=n_groups))[:-1]]
     pos = np.empty(group.size, np.int64)
     pos[order] = np.arange(group.size) - start[group[order]]
     return pos
+
+
+def _narrow(a: np.ndarray) -> np.ndarray:
+    """Non-negative integers ``a`` as uint8 or uint16 where they fit: numpy's stable sort of
+    those is a radix sort (linear), of wider integers a merge sort."""
+    top = int(a.max(initial=0))
+    return a.astype(np.uint8) if top < 1 << 8 else a.astype(np.uint16) if top < 1 << 16 else a
 
 
 def _lone(gi: np.ndarray, pj: np.ndarray, n_pred: int) -> np.ndarray:
@@ -71,8 +80,12 @@ def _lone(gi: np.ndarray, pj: np.ndarray, n_pred: int) -> np.ndarray:
 
 
 def greedy_groups(pj: np.ndarray, frame_rank: np.ndarray) -> np.ndarray:
-    """Edge order grouping the edges by round (``frame_rank`` of their prediction), then prediction."""
-    return np.argsort(frame_rank[pj] * np.int64(frame_rank.size) + pj)
+    """Edge order grouping the edges by round (``frame_rank`` of their prediction), then prediction
+    (a prediction's edges in any order: :func:`greedy_tp` does not depend on it). Two stable
+    sorts: by prediction (candidate pairs come in a few sorted runs, which the merge sort takes
+    as they are), then by round (few rounds: a radix sort)."""
+    order = np.argsort(pj, kind="stable")
+    return order[np.argsort(_narrow(frame_rank[pj[order]]), kind="stable")]
 
 
 def greedy_tp(gi: np.ndarray, pj: np.ndarray, d: np.ndarray, rank: np.ndarray,

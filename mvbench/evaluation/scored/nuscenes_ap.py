@@ -156,22 +156,30 @@ def nuscenes_of(inp: ScoredInput, unit: float = 1.0, pairs=None) -> dict[str, fl
     doc); ``pairs``: the candidate (gi, pj, d) within the largest threshold, if already known
     (``scored.ap.pairs_by_radius``)."""
     ths = [t * unit for t in THRESHOLDS]
-    order = devkit_order(inp)
-    rank = np.empty(order.size, np.int64)
-    rank[order] = np.arange(order.size)
-    frame_rank = position_in_group(inp.pr_fi, rank, inp.frames.size)
-    gi, pj, _ = pairs if pairs is not None else candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy,
+    ranked = inp.score[inp.order]
+    if not (ranked[1:] == ranked[:-1]).any():      # no equal scores: the devkit's order is mvbench's
+        order, rank, frame_rank = inp.order, inp.rank, inp.frame_rank
+    else:
+        order = devkit_order(inp)
+        rank = np.empty(order.size, np.int64)
+        rank[order] = np.arange(order.size)
+        frame_rank = position_in_group(inp.pr_fi, rank, inp.frames.size, order)
+    gi, pj, d = pairs if pairs is not None else candidate_pairs(inp.gt_fi, inp.gt_xy, inp.pr_fi, inp.pr_xy,
                                                                 max(ths))
     g = greedy_groups(pj, frame_rank)                    # one grouping serves every threshold
     gi, pj = gi[g], pj[g]
-    d = devkit_distance(inp.pr_xy[pj, 0] - inp.gt_xy[gi, 0], inp.pr_xy[pj, 1] - inp.gt_xy[gi, 1])
+    if norm_rounding() == "plain":     # the candidates' sqrt(dx * dx + dy * dy): the devkit's, bit for bit
+        d = d[g]
+    else:
+        d = devkit_distance(inp.pr_xy[pj, 0] - inp.gt_xy[gi, 0], inp.pr_xy[pj, 1] - inp.gt_xy[gi, 1])
     n_gt = int(inp.gt_fi.size)
-    out = {}
-    for t, key in zip(ths, KEYS):
-        keep = d < t
-        tp = greedy_tp(gi[keep], pj[keep], d[keep], rank, frame_rank, grouped=True)[order]
-        out[key] = ap_from_matches(tp, n_gt)
-    out["mAP"] = float(np.mean([out[k] for k in KEYS[:-1]]))
+    aps = {}
+    for t, key in sorted(zip(ths, KEYS), reverse=True):    # each threshold's pairs lie within the last one's
+        keep = np.flatnonzero(d < t)
+        gi, pj, d = gi[keep], pj[keep], d[keep]
+        aps[key] = ap_from_matches(greedy_tp(gi, pj, d, rank, frame_rank, grouped=True)[order], n_gt)
+    out = {k: aps[k] for k in KEYS[:-1]}
+    out["mAP"] = float(np.mean(list(out.values())))
     return out
 
 

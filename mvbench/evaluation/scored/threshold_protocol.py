@@ -96,6 +96,7 @@ def scored_report_and_curve(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, ra
     ap_radii = sorted({radius, *MAP_RADII})
     nu_radius = max(THRESHOLDS) * unit                   # one candidate query serves AP, mAP and nuScenes
     pairs = pairs_by_radius(inp, [*ap_radii, nu_radius])
+    inp.frame_rank                                       # computed once, before the child inherits it
     with meanwhile(nuscenes_of, inp, unit, pairs[nu_radius]) as nuscenes:      # a forked child, if one starts
         aps = {r: ap_of(inp, r, pairs[r]) for r in ap_radii}
         curve = curve_of(inp, radius, pairs[radius])

@@ -1,0 +1,22 @@
+"""Sorted distinct frame numbers: what ``np.unique`` and ``np.union1d`` give, without their
+first call's import of ``numpy.ma`` (numpy 2.x's plain ``np.unique`` asks ``np.ma.is_masked``:
+25-35 ms of a sub-second command, in each process that calls it first)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def distinct(values) -> np.ndarray:
+    """The distinct values of ``values`` (flattened), sorted: ``np.unique(values)``."""
+    a = np.sort(np.asarray(values).reshape(-1))
+    if a.size < 2:
+        return a
+    keep = np.empty(a.size, bool)
+    keep[0] = True
+    np.not_equal(a[1:], a[:-1], out=keep[1:])
+    return a[keep]
+
+
+def union(a, b) -> np.ndarray:
+    """``np.union1d(a, b)``: the sorted distinct values of both."""
+    return distinct(np.concatenate([np.asarray(a).reshape(-1), np.asarray(b).reshape(-1)]))
