@@ -69,6 +69,7 @@ GOOD = [{"personID": 3, "positionID": 17, "views": [view(0), view(1, (-1, -1, -1
     '[{"personID": 1, "positionID": 2, "views": [{"viewNum": 0, "xmin": 9007199254740993, "ymin": 1, '
     '"xmax": 1, "ymax": 1}, {"viewNum": 1, "xmin": 0.1000000000000000055511151231257827, "ymin": 1E2, '
     '"xmax": -1, "ymax": 1}]}]',
+    json.dumps(GOOD).replace('"xmin": 1,', '"xmin": -0,', 1),                         # an integer -0: 0.0
 ])
 def test_regular_files_take_the_fast_path(text):
     fast = decode_frame(text.encode(), 2, 100)
@@ -201,3 +202,20 @@ def test_a_batch_is_its_files_one_after_the_other(tmp_path):
     got = annotations.read_frames(sorted(tmp_path.glob("*.json")), 6, 640 * 1000)
     for a, t in zip(got, texts):
         same((a.ids, a.pids, a.boxes), general(t, 6, 640 * 1000))
+
+
+def test_integer_and_float_files_in_one_batch():
+    """Files of integer coordinates (decoded as integers) and of floats (decoded as floats) in one
+    batch give each file's own decode, one after the other."""
+    from mvbench.datasets.annotation_decoder import decode_frames
+
+    ints = json.dumps(GOOD).encode()
+    floats = json.dumps([{**GOOD[0], "views": [view(0, (0.5, 1.25, 2.0, 3.75)), view(1)]}]).encode()
+    big = ('[{"personID": 1, "positionID": 2, "views": [{"viewNum": 0, "xmin": 9007199254740993, "ymin": 1, '
+           '"xmax": 1, "ymax": 1}, {"viewNum": 1, "xmin": 1, "ymin": 1, "xmax": 1, "ymax": 1}]}]').encode()
+    texts = [ints, floats, big, ints]
+    counts, ids, pids, boxes = decode_frames(texts, 2, 100)
+    assert counts.tolist() == [1, 1, 1, 1] and boxes.dtype == np.float64
+    for i, t in enumerate(texts):
+        same((ids[i:i + 1], pids[i:i + 1], boxes[i:i + 1]), general(t, 2, 100))
+    assert boxes[2, 0, 0] == float(9007199254740993)              # rounded as float() rounds it
