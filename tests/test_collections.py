@@ -231,9 +231,19 @@ def test_forked_readers_give_what_one_process_reads_and_its_errors(tmp_path, mon
     frames = c.split_frames("all")
     parallel_from = C.PARALLEL_FROM
     assert len(frames) >= parallel_from
-    ran = []
+    from mvbench.datasets import forked as F
+    monkeypatch.setattr(F, "_processors", lambda: 2)              # forked even on a one-core machine
+    ran, real = [], C._truth_or_error
+
+    def truth(job):                                              # who read it: a file per process
+        (tmp_path / f"read-by-{os.getpid()}").touch()
+        return real(job)
+    monkeypatch.setattr(C, "_truth_or_error", truth)
     forked = C.read_truths(c, frames, meanwhile=lambda: ran.append(os.getpid()))
     assert ran == [os.getpid()]
+    readers = {int(f.name.split("-")[-1]) for f in tmp_path.glob("read-by-*")}
+    assert readers and os.getpid() not in readers                 # forked processes read them
+    monkeypatch.setattr(C, "_truth_or_error", real)
     monkeypatch.setattr(C, "PARALLEL_FROM", 10 ** 6)
     alone = C.read_truths(c, frames)
     assert list(forked) == list(alone) == list(frames)

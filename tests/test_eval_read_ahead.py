@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from clirun import one_line_error
-from mvbench.evaluation.files import ahead, forked
+from mvbench.datasets import forked
+from mvbench.evaluation.files import ahead
 from mvbench.evaluation.run import evaluate_files
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from clirun import one_line_error
-from mvbench.evaluation.files import forked
+from mvbench.datasets import forked
 from mvbench.tracking import read_ahead
 from mvbench.tracking.eval_files import evaluate_tracks
 from mvbench.tracking.files import read_track_table

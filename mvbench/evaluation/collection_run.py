@@ -12,6 +12,7 @@ from mvbench.errors import MvbenchError, UsageError
 from mvbench.evaluation.collection import (CollectionGT, load_collection_gt,
                                            macro_metrics, mirrors, pooled_result, sequence_counts,
                                            sequence_mask, sequence_tables, tree_sha256)
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.evaluation.metrics import CI_METRICS
 
 
@@ -291,7 +292,7 @@ def _bootstrap(methods, cg: CollectionGT, o) -> list[dict]:
     frames = {}
     for s in cg.sequences:
         fr = [m_res.frames for m in methods for n, m_res in m.seq_results if n == s.name]
-        frames[s.name] = np.unique(np.concatenate(fr)) if fr else np.zeros(0, np.int64)
+        frames[s.name] = distinct(np.concatenate(fr)) if fr else np.zeros(0, np.int64)
     mats = [sequence_counts(m.seq_results, frames) for m in methods]
     pooled, macro = two_level_bootstrap(mats, int(o.bootstrap), int(o.seed), int(o.block), o.compat)
     for m, ps, ms in zip(methods, pooled, macro):

@@ -2,7 +2,7 @@
 truth (``eval --track`` with ``--gt FILE``: parsing the two files is most of the command's time
 after its imports, and they are independent).
 
-Only the table's columns cross back (:mod:`mvbench.evaluation.files.forked`: a child that fails
+Only the table's columns cross back (:mod:`mvbench.datasets.forked`: a child that fails
 in any way sends nothing, and the file is read here at its usual point, so errors keep their
 order and message; without fork, a second processor, or with other threads running, the reading
 is sequential).
@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mvbench.evaluation.files.ahead import FirstFile, first_prediction
-from mvbench.evaluation.files.forked import start
+from mvbench.datasets.forked import start
 
 
 def table_columns(path, fmt: str):

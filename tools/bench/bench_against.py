@@ -7,12 +7,15 @@ field format, and its scored file):
 - track:  ``mvbench eval PRED --track --gt GT --bootstrap 0``
 - scored: ``mvbench eval SCORED --gt GT --score-column 4 --quiet --bootstrap 0``
 - strict: ``mvbench eval PRED --gt GT --quiet --bootstrap 0``
+- collection (only when named in ``--only``: it builds bench_collection.py's 53-sequence
+  collection first): ``mvbench eval PRED --root COLLECTION --split all --bootstrap 0``, each run
+  with an empty cache of its own (the first run on a collection: every annotation file parsed)
 
 Prints each one's best and median wall and CPU time over ``--repeat`` pairs, the median of the
 pairs' CPU ratios, and whether the two printed the same. Both run as benchlib.py says (bytecode
 cached after one untimed run; ``--compile``: as the environment has it).
 
-Usage: python tools/bench/bench_against.py --against /path/to/main [--repeat 6] [--only track,scored,strict]
+Usage: python tools/bench/bench_against.py --against /path/to/main [--repeat 6] [--only track,scored,strict,collection]
        [--compile]
 """
 from __future__ import annotations
@@ -25,6 +28,7 @@ from pathlib import Path
 
 from benchlib import REPO, compile_each_run, conditions, run_timed
 
+import bench_collection
 import bench_eval
 import bench_track
 
@@ -49,12 +53,19 @@ def main(argv=None) -> None:
         commands = {"track": ["eval", d / "pred.csv", "--track", "--gt", d / "gt.csv", "--bootstrap", "0"],
                     "scored": ["eval", scored, "--gt", dgt, "--score-column", "4", "--quiet", "--bootstrap", "0"],
                     "strict": ["eval", dpred, "--gt", dgt, "--quiet", "--bootstrap", "0"]}
+        env = {name: None for name in commands}
+        if "collection" in a.only.split(","):
+            root, cpred = d / "collection", d / "collection.csv"
+            bench_collection.build(root, 53, 113, 25)
+            bench_collection.predictions(root, cpred)
+            commands["collection"] = ["eval", cpred, "--root", root, "--split", "all", "--bootstrap", "0"]
+            env["collection"] = lambda: {bench_collection.CACHE: tempfile.mkdtemp(prefix="cache-", dir=d)}
         for name in a.only.split(","):
             args = [sys.executable, "-m", "mvbench", *map(str, commands[name])]
             runs = {REPO: ([], [], ""), a.against: ([], [], "")}
             for _ in range(a.repeat):
                 for repo in (a.against, REPO):
-                    w, c, out = run_timed(args, 1, repo)
+                    w, c, out = run_timed(args, 1, repo, env[name])
                     runs[repo][0].extend(w)
                     runs[repo][1].extend(c)
                     runs[repo] = (runs[repo][0], runs[repo][1], out)

@@ -1,5 +1,5 @@
 """The first prediction file read before its turn, while the ground truth is read: by a forked
-child (:mod:`mvbench.evaluation.files.forked`) in ``mvbench eval`` and ``eval --track``, in this
+child (:mod:`mvbench.datasets.forked`) in ``mvbench eval`` and ``eval --track``, in this
 process while forked readers read a collection's sequences. The two reads are independent, and
 on a 150 000-row pair each is a tenth of the command. What was read is used only for that file
 in that format; a child that failed gives nothing, and the file is read at its usual point (its
@@ -57,7 +57,7 @@ class FirstFile:
 def read_first_ahead(preds, exclude, fmt: str, layout_opts: dict) -> FirstFile | None:
     """``mvbench eval``'s first prediction file being read by a child (its RawTable); None
     without a child or a file."""
-    from mvbench.evaluation.files.forked import start
+    from mvbench.datasets.forked import start
 
     first = first_prediction(preds, fmt, exclude)
     child = None if first is None else start(raw_table, *first, layout_opts)

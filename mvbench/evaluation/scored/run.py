@@ -169,7 +169,7 @@ def score_method(name: str, pdf: dict, sc, opts: ScoredOptions, fmt: str, layout
     if unused:
         notes.append(unused)
         return sc.evaluate(pdf), None, None
-    from mvbench.evaluation.files.forked import meanwhile
+    from mvbench.datasets.forked import meanwhile
     from mvbench.evaluation.scored.threshold_protocol import scored_report_and_curve
 
     validation = _validation_record(opts, name, sc.G, sc, fmt, layout_opts)[0] if opts.validation else None

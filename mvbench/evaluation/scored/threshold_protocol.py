@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.files.forked import meanwhile
+from mvbench.datasets.forked import meanwhile
 from mvbench.evaluation.scored.nuscenes_ap import THRESHOLDS, nuscenes_of, unit_scale
 from mvbench.evaluation.scored.ap import (MAP_RADII, ScoredInput, ThresholdCurve, ap_bootstrap_ci, ap_of,
                                        check_radius, choose_threshold, curve_of, oracle_threshold,

@@ -1,5 +1,7 @@
-"""A value computed by a forked child while this process does something else (the first
-prediction file read while the ground truth is: ``eval`` and ``eval --track``).
+"""Values computed by forked children while this process does something else: the first
+prediction file read while the ground truth is (``eval``, ``eval --track``), the scored
+evaluation's nuScenes block and strict evaluation, a collection's sequences read one share
+per processor (:func:`map_shares`).
 
 Only a result crosses back: pickled through a pipe. A child that fails in any way (an error, a
 warning, the pipe breaks, the child dies) sends nothing, and the parent then computes the value
@@ -116,3 +118,51 @@ def meanwhile(fn, *args):
     finally:
         if child is not None:
             child.close()
+
+
+def _each(fn, jobs: list) -> list:
+    return [fn(j) for j in jobs]
+
+
+def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
+    """``[fn(job) for job in jobs]`` computed by one forked child per processor, each child on
+    a share of the jobs (shares balanced by ``weights``, a cost per job; each in job order),
+    while ``meanwhile()`` (if given) runs here. None where no child can start (nothing has run,
+    ``meanwhile`` included: the caller computes in sequence). A share whose child fails is
+    computed here when collected. Lighter than a process pool: no pool, no queues, no
+    threads; each child sends its share's results once."""
+    n = min(_processors(), len(jobs))
+    if n < 2:
+        return None
+    shares = _balanced(weights, n)
+    children = []
+    try:
+        for share in shares:
+            child = start(_each, fn, [jobs[i] for i in share])
+            if child is None:
+                if not children:
+                    return None
+                child = _Here(_each, (fn, [jobs[i] for i in share]))
+            children.append(child)
+        if meanwhile is not None:
+            meanwhile()
+        out = [None] * len(jobs)
+        for share, child in zip(shares, children):
+            for i, value in zip(share, child.result()):
+                out[i] = value
+        return out
+    finally:
+        for child in children:
+            if isinstance(child, Forked):
+                child.close()
+
+
+def _balanced(weights: list, n: int) -> list[list[int]]:
+    """``n`` shares of the job indices, heaviest job first into the lightest share; each share
+    in job order."""
+    shares, load = [[] for _ in range(n)], [0.0] * n
+    for i in sorted(range(len(weights)), key=lambda i: -weights[i]):
+        k = load.index(min(load))
+        shares[k].append(i)
+        load[k] += weights[i]
+    return [sorted(s) for s in shares if s]
