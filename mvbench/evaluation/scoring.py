@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.files.frameset import distinct, union
+from mvbench.evaluation.files.frameset import distinct, member, union
 from mvbench.evaluation.metrics import COMPAT_MODES, METRICS, clear_mod, metric_table, undefined_note
 
 __all__ = ["evaluate", "EvalResult", "sweep", "sweep_rows", "METRICS", "COMPAT_MODES"]
@@ -176,7 +176,7 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
         fr = distinct(np.asarray(list(frames), dtype=np.int64))
     gt_fi = np.searchsorted(fr, gt_f)            # frame index of every row (valid where selected)
     pr_fi = np.searchsorted(fr, pr_f)
-    pr_sel = _member(fr, pr_f, pr_fi)
+    pr_sel = member(fr, pr_f, pr_fi)
     if not pr_sel.all():
         extra = distinct(pr_f[~pr_sel])
         msg = (f"{int((~pr_sel).sum())} prediction(s) in {extra.size} frame(s) outside the scored "
@@ -184,7 +184,7 @@ def _evaluate_strict(gt_f, gt_xy, pr_f, pr_xy, radius, mask, mask_mode, frames, 
         if extra_frames == "error":
             raise UsageError(msg, hint=_frames_hint(extra, fr))
         notes.append(msg + " (dropped)")
-    gt_sel = _member(fr, gt_f, gt_fi)
+    gt_sel = member(fr, gt_f, gt_fi)
     gt_care = np.ones(gt_f.shape, bool)
     pr_in = np.ones(pr_f.shape, bool)
     if mask is not None:
@@ -295,13 +295,6 @@ def _rows(f: np.ndarray, xy: np.ndarray, idx: np.ndarray | None):
     if idx is None:
         return f, xy
     return f[idx], xy[idx]
-
-
-def _member(sorted_vals: np.ndarray, x: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """x in sorted_vals, given pos = searchsorted(sorted_vals, x)."""
-    if sorted_vals.size == 0:
-        return np.zeros(x.shape, bool)
-    return sorted_vals[np.minimum(pos, sorted_vals.size - 1)] == x
 
 
 def shown_list(a: np.ndarray, k: int = 8) -> str:

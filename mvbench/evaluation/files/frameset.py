@@ -20,3 +20,10 @@ def distinct(values) -> np.ndarray:
 def union(a, b) -> np.ndarray:
     """``np.union1d(a, b)``: the sorted distinct values of both."""
     return distinct(np.concatenate([np.asarray(a).reshape(-1), np.asarray(b).reshape(-1)]))
+
+
+def member(sorted_vals: np.ndarray, x: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """``x`` in ``sorted_vals`` (``np.isin`` without its sort), given ``pos = searchsorted(sorted_vals, x)``."""
+    if sorted_vals.size == 0:
+        return np.zeros(x.shape, bool)
+    return sorted_vals[np.minimum(pos, sorted_vals.size - 1)] == x

@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from mvbench.errors import UsageError
-from mvbench.evaluation.files.frameset import distinct, union
+from mvbench.evaluation.files.frameset import distinct, member, union
 from mvbench.evaluation.matching.strict import RADIUS_TOL, candidate_pairs
 from mvbench.evaluation.metrics import METRICS, clear_mod
 from mvbench.evaluation.scored.matching import greedy_tp, position_in_group, score_order, threshold_deltas
@@ -98,16 +98,19 @@ def prepare(gt_frame, gt_xy, pred_frame, pred_xy, pred_score, frames=None,
         raise UsageError("predictions have NaN or infinite scores", hint="every score must be a finite number")
     fr = union(gf, pf) if frames is None else distinct(np.asarray(list(frames), np.int64))
     notes = []
-    g_in = np.isin(gf, fr)
-    p_in = np.isin(pf, fr)
+    gfi, pfi = np.searchsorted(fr, gf), np.searchsorted(fr, pf)
+    g_in, p_in = member(fr, gf, gfi), member(fr, pf, pfi)
     if not p_in.all():
         extra = distinct(pf[~p_in])
         msg = f"{int((~p_in).sum())} prediction(s) in {extra.size} frame(s) outside the scored frames"
         if extra_frames == "error":
             raise UsageError(msg + f" (first: {int(extra[0])})", hint="pass the frames they belong to, or drop them")
         notes.append(msg + " (dropped)")
-    return ScoredInput(fr, np.searchsorted(fr, gf[g_in]), gxy[g_in], np.searchsorted(fr, pf[p_in]),
-                       pxy[p_in], sc[p_in], notes)
+    if not g_in.all():
+        gfi, gxy = gfi[g_in], gxy[g_in]
+    if not p_in.all():
+        pfi, pxy, sc = pfi[p_in], pxy[p_in], sc[p_in]
+    return ScoredInput(fr, gfi, gxy, pfi, pxy, sc, notes)
 
 
 def check_radius(radius: float) -> float:
