@@ -16,12 +16,16 @@ from mvbench.evaluation.scored.matching import greedy_groups, position_in_group
 def test_distinct_and_union_are_numpys(seed):
     rng = np.random.default_rng(seed)
     for a in (rng.integers(-5, 50, rng.integers(0, 300)), rng.normal(size=rng.integers(0, 40)).round(1),
-              rng.integers(0, 3, (4, 5)), np.zeros(0, np.int64), np.array([7])):
+              rng.integers(0, 3, (4, 5)), np.zeros(0, np.int64), np.array([7]),
+              np.array([2.0, np.nan, 1.0, np.nan, 2.0, np.inf, -np.inf]), np.array([np.nan, np.nan]),
+              np.array(["seq2", "seq1", "seq2"], dtype=object)):
         got, want = distinct(a), np.unique(a)
-        assert got.dtype == want.dtype and np.array_equal(got, want)
+        assert got.dtype == want.dtype and np.array_equal(got, want, equal_nan=a.dtype.kind == "f")
+        if a.dtype == object:
+            continue
         b = rng.integers(-5, 50, rng.integers(0, 100))
         got, want = union(a, b), np.union1d(a, b)
-        assert got.dtype == want.dtype and np.array_equal(got, want)
+        assert got.dtype == want.dtype and np.array_equal(got, want, equal_nan=a.dtype.kind == "f")
 
 
 @pytest.mark.parametrize("n_groups", [1, 7, 300, 70_000])

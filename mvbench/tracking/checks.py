@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct
 
 #: The layout of each track format, as detection eval's checks describe a file read.
 _METRES = ("csv", "json")
@@ -79,7 +80,7 @@ def check_frames(t, frames, path, allow_extra: bool = False) -> int:
     n_out = int(outside.sum())
     if allow_extra or 2 * n_out <= f.size:
         return n_out
-    extra = np.unique(f[outside])
+    extra = distinct(f[outside])
     shown = ", ".join(map(str, extra[:6].tolist())) + (f", ... ({extra.size} frames)" if extra.size > 6 else "")
     conv = frame_convention(extra, frames)
     hint = (f"they look like {conv}: write the dataset's frame numbers; " if conv else "")

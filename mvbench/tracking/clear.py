@@ -16,6 +16,8 @@ from functools import cached_property
 
 import numpy as np
 
+from mvbench.evaluation.files.frameset import distinct
+
 MATCH, SWITCH, MISS = 0, 1, 2
 
 
@@ -201,7 +203,7 @@ def clear_counts(fd: FrameData, ev: ClearEvents) -> dict:
             "num_false_positives": int(n_pred - ev.pred_matched.sum()),
             "num_fragmentations": _fragmentations(fd, matched),
             "mostly_tracked": mt, "partially_tracked": pt, "mostly_lost": ml,
-            "num_unique_objects": int(np.unique(fd.g_id).size),
+            "num_unique_objects": int(distinct(fd.g_id).size),
             "num_transfer": ev.transfer, "num_ascend": ev.ascend, "num_migrate": ev.migrate,
             "dist_sum": float(ev.dist[matched].sum())}
 

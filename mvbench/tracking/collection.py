@@ -36,6 +36,7 @@ from mvbench.errors import MvbenchError, UsageError
 from mvbench.evaluation.collection import (drop_unscored, load_collection_gt, mirrors,
                                            no_sequence_column, normalise_name, sequence_mask, sequence_rows,
                                            tree_paths, tree_sha256)
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.tracking.eval_files import TrackGT, TrackMethod, TrackReport, jump_warning, score_table
 from mvbench.tracking.metrics import METRIC_KEYS
 
@@ -101,7 +102,7 @@ def load_sequences(o, warn) -> tuple:
         mk = sequence_mask(o.mask, s.name, s.G.kind, s.G.grid)
         if mk is not None and o.mask_mode == "both":
             g = inside_mask(g, mk)
-        info = {**s.G.info, "n_points": int(len(g)), "n_ids": int(np.unique(g["id"]).size), "changes": len(changes)}
+        info = {**s.G.info, "n_points": int(len(g)), "n_ids": int(distinct(g["id"]).size), "changes": len(changes)}
         gts[s.name] = TrackGT(g, s.G.grid, s.G.kind, np.asarray(s.G.split_frames, np.int64), info, changes)
         masks[s.name] = mk
     return cg, gts, masks
@@ -142,7 +143,7 @@ def _tree_file(p: Path, fmt: str, grid, name: str):
     if table is None:
         return read_track_table(p, fmt, grid=grid)
     if seq is not None:
-        other = [v for v in np.unique(seq) if normalise_name(v) != name]
+        other = [v for v in distinct(seq) if normalise_name(v) != name]
         if other:
             raise DataError(f"its 'sequence' column names another sequence ({other[0]}) than its path ({name})", p)
     return track_table(table, p, RowSubset(lines, np.arange(len(table["frame"]))))

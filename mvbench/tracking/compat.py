@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.evaluation.matching.strict import candidate_pairs
 from mvbench.grid import GroundGrid
 from mvbench.tracking.clear import clear_counts, clear_events
@@ -52,7 +53,7 @@ def _partial(gt, pred, grid: GroundGrid, scale: float | None, frames) -> dict:
     gt, pred = track_table(gt, keep_order=True), track_table(pred, keep_order=True)
     scale = grid.cell if scale is None else float(scale)
     if frames is None:
-        frames = np.unique(np.asarray(gt["frame"], np.int64))
+        frames = distinct(np.asarray(gt["frame"], np.int64))
     fd = prepare(gt, pred, 1.0, frames, keep_order=True, pairs=_gate(grid, scale))
     c = clear_counts(fd, clear_events(fd))
     ids = identity(fd)
@@ -94,7 +95,7 @@ def tracktacular_compat(gt_seqs: dict, pred_seqs: dict, grid: GroundGrid, scale:
     has GT in any sequence, and py-motmetrics' ``OVERALL`` row (counts summed, ratios recomputed
     from the sums, MOTP weighted by matches). ``*_seqs``: sequence -> track table (file order).
     Returns {sequence: summary, ..., "OVERALL": summary}."""
-    frames = np.unique(np.concatenate([np.asarray(g["frame"], np.int64) for g in gt_seqs.values()]
+    frames = distinct(np.concatenate([np.asarray(g["frame"], np.int64) for g in gt_seqs.values()]
                                       or [np.zeros(0, np.int64)]))
     empty = track_table(next(iter(gt_seqs.values())), keep_order=True).take(slice(0, 0)) if gt_seqs else None
     parts = {s: _partial(g, pred_seqs.get(s, empty), grid, scale, frames) for s, g in sorted(gt_seqs.items())}

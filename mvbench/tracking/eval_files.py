@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.evaluation.options import Outputs
 from mvbench.tracking.files import FORMATS
 from mvbench.tracking.metrics import DEFAULT_RADIUS, METRIC_KEYS
@@ -204,8 +205,8 @@ def load_track_gt(dataset, root, gt, split, gt_format, compat="strict", check: b
         changes = rep.to_dict("records")
     g = track_table(g, keep_order=keep)
     if keep:                                     # mot_bev.py: the GT frames (of every sequence)
-        frames = every if every is not None else np.unique(g["frame"])
-    info.update({"n_points": len(g), "n_ids": int(np.unique(g["id"]).size), "changes": len(changes)})
+        frames = every if every is not None else distinct(g["frame"])
+    info.update({"n_points": len(g), "n_ids": int(distinct(g["id"]).size), "changes": len(changes)})
     return TrackGT(g, grid, kind, frames, info, changes)
 
 
@@ -216,7 +217,7 @@ def _gt_file(gt, fmt, grid, keep):
 
     if keep and grid is not None and is_tracktacular(gt, fmt):
         seqs = read_sequences(gt, grid)
-        frames = np.unique(np.concatenate([t["frame"] for t in seqs.values()]))
+        frames = distinct(np.concatenate([t["frame"] for t in seqs.values()]))
         return next(iter(seqs.values())), frames
     return read_track_table(gt, fmt, grid=grid, keep_order=keep), None
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from mvbench.errors import FormatError, UsageError
 from mvbench.evaluation.files.decimals import comma_table
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.fileio import atomic_open, read_text
 from mvbench.grid import GroundGrid
 from mvbench.tracking.tracks import TrackTable, exact_integers, track_table
@@ -319,7 +320,7 @@ def _read_mot(path, text: str, grid: GroundGrid | None, seq_col: bool, sequence,
     ints = _integer_columns(text, a, {"frame": off, "id": 1 + off}, path, lines)
     rows = np.arange(a.shape[0])
     if seq_col and a.shape[0]:
-        seqs = np.unique(a[:, 0])
+        seqs = distinct(a[:, 0])
         if sequence is None and seqs.size > 1:
             raise FormatError(f"{seqs.size} sequences ({', '.join(f'{s:g}' for s in seqs[:5])}); pick one",
                               path, hint="pass sequence=<number> (--sequence)")
@@ -342,7 +343,7 @@ def read_sequences(path, grid: GroundGrid | None, keep_order: bool = True) -> di
     """Every sequence of a TrackTacular file: {sequence number: TrackTable} (file order)."""
     text = read_text(path, "track file")
     a = _numeric(text, path, 1, _MOT_COLS + 1)
-    seqs = np.unique(a[:, 0]) if a.shape[0] else np.zeros(0)
+    seqs = distinct(a[:, 0]) if a.shape[0] else np.zeros(0)
     out = {}
     for s in seqs.tolist():
         out[int(s) if float(s).is_integer() else s] = _read_mot(path, text, grid, True, s, keep_order)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.tracking.tracks import as_tracks
 
 #: Faster than this (m/s) between two annotated positions of one id is not a pedestrian (3 m in
@@ -41,7 +42,7 @@ def steps(gt, fps: float):
 def step_summary(gt, fps: float) -> dict:
     """Ids, rows, median / max step (m) and the number of jumps, for a dataset's GT table."""
     s = steps(gt, fps)
-    return {"ids": int(np.unique(np.asarray(gt["id"])).size), "rows": int(len(gt)),
+    return {"ids": int(distinct(np.asarray(gt["id"])).size), "rows": int(len(gt)),
             "median_step_m": float(np.median(s["distance"])) if len(s) else float("nan"),
             "max_step_m": float(s["distance"].max()) if len(s) else float("nan"),
             "jumps": int((s["speed"] > MAX_SPEED).sum())}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.tracking.clear import FrameData
 
 #: TrackEval's localisation thresholds α (``np.arange(0.05, 0.99, 0.05)``: the same floats).
@@ -70,7 +71,7 @@ def _matches(fd: FrameData, gi, pj, score, s) -> tuple[np.ndarray, np.ndarray, n
     ng = np.bincount(gi, minlength=fd.g_id.size)
     npr = np.bincount(pj, minlength=fd.p_id.size)
     lone = (ng[gi] == 1) & (npr[pj] == 1)
-    contested = np.unique(fd.g_fi[gi[~lone]])
+    contested = distinct(fd.g_fi[gi[~lone]])
     in_contested = np.isin(fd.g_fi[gi], contested)
     out = [(gi[~in_contested], pj[~in_contested], s[~in_contested])]
     sel = np.flatnonzero(in_contested)

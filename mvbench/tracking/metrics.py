@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct, union
 from mvbench.evaluation.matching.strict import candidate_pairs, max_matching_min_cost
 from mvbench.evaluation.metrics import TRACK_METRICS, tracking_metrics
 from mvbench.tracking.clear import FrameData, clear_counts, clear_events, per_frame_counts
@@ -61,8 +62,8 @@ def prepare(gt, pred, radius: float, frames=None, keep_order: bool = False, pair
     (the compatibility mode's own distance); default: distance <= radius.
     """
     if frames is None:
-        frames = np.union1d(np.asarray(gt["frame"], np.int64), np.asarray(pred["frame"], np.int64))
-    frames = np.unique(np.asarray(frames, np.int64))
+        frames = union(np.asarray(gt["frame"], np.int64), np.asarray(pred["frame"], np.int64))
+    frames = distinct(np.asarray(frames, np.int64))
     g_fi, g_ids, g_xy = _cut(gt, frames, keep_order)
     p_fi, p_ids, p_xy = _cut(pred, frames, keep_order)
     gu, g_id = np.unique(g_ids, return_inverse=True)
@@ -141,7 +142,7 @@ def _top_columns(g: np.ndarray, p: np.ndarray, w: np.ndarray):
     """Keep, for each GT id, its ``n`` heaviest prediction ids (``n`` = number of GT ids): a
     maximum-weight matching can always be found among them (a GT id matched elsewhere has a free
     one of its top ``n``), so the optimum is unchanged and the matrix stays ids x (<= ids^2)."""
-    n = np.unique(g).size
+    n = distinct(g).size
     order = np.lexsort((p, -w, g))                       # per GT id, heaviest first
     g, p, w = g[order], p[order], w[order]
     start = np.searchsorted(g, g, side="left")

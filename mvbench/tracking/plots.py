@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mvbench.evaluation.files.frameset import distinct, union
 from mvbench.tracking.metrics import DEFAULT_RADIUS
 
 #: tab10 colours, cycled by predicted id (no dependence on matplotlib's colour cycle state).
@@ -52,7 +53,7 @@ def plot_tracks(gt, pred, path, frames=None, radius: float = DEFAULT_RADIUS, tit
     check_writable(path, force)
     gt, pred = as_tracks(gt), as_tracks(pred)
     if frames is not None:
-        keep = np.unique(np.asarray(frames, np.int64))
+        keep = distinct(np.asarray(frames, np.int64))
         gt, pred = gt[gt["frame"].isin(keep)], pred[pred["frame"].isin(keep)]
     sw = switches(gt, pred, radius, frames)
     plt = pyplot()
@@ -66,7 +67,7 @@ def plot_tracks(gt, pred, path, frames=None, radius: float = DEFAULT_RADIUS, tit
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    n_frames = int(np.union1d(gt["frame"], pred["frame"]).size)
+    n_frames = int(union(gt["frame"], pred["frame"]).size)
     ax.set_title(title or f"tracks: {gt['id'].nunique()} GT, {pred['id'].nunique()} predicted, "
                  f"{n_frames} frames, radius {float(radius):g} m", fontsize=9)
     ax.legend(loc="best", fontsize=8)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.evaluation.metrics import MetricNames, resampled_tracking_metrics
 from mvbench.evaluation.statistics import CHUNK, block_weights, p_better, percentile_ci
 
@@ -215,9 +216,9 @@ def track_report(gt_tracks, preds: dict, radius: float = 1.0, bootstrap: int = 1
     gt_tracks = track_table(gt_tracks)
     preds = {str(k): track_table(v) for k, v in preds.items()}
     if frames is None:
-        frames = np.unique(np.concatenate([np.asarray(gt_tracks["frame"], np.int64)]
+        frames = distinct(np.concatenate([np.asarray(gt_tracks["frame"], np.int64)]
                                           + [np.asarray(v["frame"], np.int64) for v in preds.values()]))
-    frames = np.unique(np.asarray(frames, np.int64))
+    frames = distinct(np.asarray(frames, np.int64))
     preps = [prepare_method(gt_tracks, v, radius, frames) for v in preds.values()]
     block = effective_block(block, frames.size)
     samples, mode = resample(preps, bootstrap, seed, block, hota, circular) if bootstrap else ([], None)

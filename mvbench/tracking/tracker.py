@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mvbench.errors import UsageError
+from mvbench.evaluation.files.frameset import distinct
 from mvbench.tracking.clear import assign_gated
 
 #: Extra cost (metres) of matching a detection to a track not yet confirmed.
@@ -198,7 +199,7 @@ def _result(out: list, min_hits: int, has_score: bool):
     cols = [np.concatenate(c) for c in zip(*out)] if out else [np.zeros(0)] * 6
     frame, key, x, y, score, hits = cols
     key = key.astype(np.int64)
-    confirmed = np.unique(key[hits >= min_hits])
+    confirmed = distinct(key[hits >= min_hits])
     keep = np.isin(key, confirmed)
     ids = np.searchsorted(confirmed, key[keep]) + 1
     df = pd.DataFrame({"frame": frame[keep].astype(np.int64), "id": ids.astype(np.int64),

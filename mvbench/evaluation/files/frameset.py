@@ -14,6 +14,8 @@ def distinct(values) -> np.ndarray:
     keep = np.empty(a.size, bool)
     keep[0] = True
     np.not_equal(a[1:], a[:-1], out=keep[1:])
+    if a.dtype.kind == "f" and np.isnan(a[-1]):           # NaNs sort last; np.unique keeps one
+        keep[int(np.searchsorted(a, np.nan)) + 1:] = False
     return a[keep]
 
 
