@@ -36,7 +36,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from benchlib import arguments, best, best_command, run_timed, work_dir
+from benchlib import arguments, best, best_command, conditions, run_timed, work_dir
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("MVBENCH_TEST_DATA", REPO / "tests" / "data"))
@@ -184,7 +184,7 @@ def main(argv=None) -> None:
     os.environ[CACHE] = warm[CACHE]
     print("where the time goes (best of each, in process):")
     phases(root, pred, a.repeat)
-    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    print(conditions())
     for d in caches.glob("empty-*"):
         shutil.rmtree(d, ignore_errors=True)
     if tmp is not None:

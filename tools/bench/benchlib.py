@@ -49,10 +49,32 @@ def child_env(repo: Path = REPO) -> dict:
 
 
 def conditions() -> str:
-    """One line saying how the commands were timed and how loaded the machine was."""
+    """One line saying how the commands were timed, how loaded the machine was and how fast it
+    ran just then (:func:`machine_speed`)."""
     how = "bytecode cached" if _SETTINGS["cache"] else "compiled on each run (--compile)"
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
-    return f"(commands: {how}; load average {load} on {os.cpu_count()} cores)"
+    return (f"(commands: {how}; load average {load} on {os.cpu_count()} cores; machine speed: the fixed "
+            f"workload {machine_speed():.3f} s)")
+
+
+def machine_speed(repeat: int = 5) -> float:
+    """The best of ``repeat`` runs of one fixed single-core workload (JSON decoding, a numpy
+    sort, a Python loop), in seconds: the same work every time, so its time says how fast the
+    machine ran in that minute (a shared machine's speed drifts by tens of percent), and
+    figures printed beside it compare across runs in proportion to it."""
+    import json
+
+    import numpy as np
+
+    doc = json.dumps([{"id": i, "xy": [i * 0.5, i * 0.25], "views": [{"v": v, "box": [1, 2, 3, 4]} for v in range(6)]}
+                      for i in range(3000)])
+    a = np.random.default_rng(0).random(300_000)
+
+    def work():
+        json.loads(doc)
+        np.sort(a)
+        sum(i * i for i in range(200_000))
+    return best(work, repeat)
 
 
 def arguments(doc: str, argv=None, **sizes: int) -> argparse.Namespace:
