@@ -21,6 +21,9 @@ from mvbench.datasets.config import CONFIG_FILE, read_config
 from mvbench.datasets.kinds import ANNOTATIONS_DIR
 from mvbench.datasets.layout import camera_names, detect_kind
 
+#: an annotation file's frame number: its name's leading digits
+_LEADING_DIGITS = re.compile(r"\d+")
+
 #: GMVD's split files, looked for at the collection root
 SPLIT_FILES = ("train_datapath.csv", "test_datapath.csv")
 #: the split values a row may name
@@ -154,12 +157,8 @@ class Sequence:
         d = self.root / ANNOTATIONS_DIR
         if not d.is_dir():
             raise DataError("no annotations_positions/ folder", self.root)
-        out = set()
-        for e in os.scandir(d):
-            m = re.match(r"(\d+)", e.name)
-            if m and e.name.endswith(".json"):
-                out.add(int(m.group(1)))
-        return frozenset(out)
+        leading = _LEADING_DIGITS.match
+        return frozenset(int(m.group()) for m in (leading(n) for n in os.listdir(d) if n.endswith(".json")) if m)
 
     def frames(self, split: str) -> list[int]:
         """The sequence's frames of 'train' / 'test' by GMVD's rule (its row for that split), kept
