@@ -70,11 +70,24 @@ def resolve_path(root: Path, text: str, file: Path, line: int) -> tuple[str, Pat
         raise DataError(f"path {text.strip()!r} must be relative to the collection root, without '..'", file, line)
     rest = parts[1:] if parts[0] == DATA_DIR and len(parts) > 1 else parts
     candidates = [root.joinpath(*parts)] + ([root.joinpath(*rest)] if rest != parts else [])
-    folder = next((c for c in candidates if c.is_dir()), None)
+    folder = next((c for c in candidates if _is_dir(c)), None)
     if folder is None:
-        raise DataError(f"sequence {text.strip()!r} not found: no folder {candidates[-1]}", file, line,
-                        hint="paths are relative to the collection root; a leading GMVD_DATA/ may be left out")
+        raise DataError(f"sequence {_shown(text.strip())!r} not found: no folder {_shown(str(candidates[-1]))}", file,
+                        line, hint="paths are relative to the collection root; a leading GMVD_DATA/ may be left out")
     return "/".join(rest), folder
+
+
+def _is_dir(p: Path) -> bool:
+    """``p.is_dir()``, False too where the path cannot even be looked up (a name too long, a NUL)."""
+    try:
+        return p.is_dir()
+    except (OSError, ValueError):
+        return False
+
+
+def _shown(text: str, most: int = 200) -> str:
+    """``text`` as an error shows it: at most ``most`` characters, the middle elided."""
+    return text if len(text) <= most else f"{text[:most // 2]}...({len(text)} characters)...{text[-most // 4:]}"
 
 
 def _row(root: Path, fields: list[str], file: Path, line: int) -> SplitRow:
@@ -166,7 +179,8 @@ class Sequence:
         r = self.rows.get(split)
         if r is None:
             return []
-        return [f for f in gmvd_frames(self.num_frames, r.train_ratio, r.sample_require, split) if f in self.annotated]
+        chosen = gmvd_frames(self.num_frames, r.train_ratio, r.sample_require, split)    # a range: O(1) membership
+        return [f for f in sorted(self.annotated) if f in chosen]
 
     @property
     def train_frames(self) -> list[int]:

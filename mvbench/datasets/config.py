@@ -90,12 +90,18 @@ def read_config(root: Path, kind: str) -> RigConfig | None:
                      frame_rate=_frame_rate(doc, path))
 
 
-def _is_number(v, integer: bool) -> bool:
-    """A JSON number (not a boolean): a positive integer when ``integer``, else any finite one."""
+#: the largest value each integer field may hold: far beyond any rig (a million 2.5 cm cells is
+#: 25 km), small enough that no array or float built from it overflows
+MOST = {"grid_shape": 10 ** 6, "img_shape": 10 ** 5, "num_cam": 10 ** 4, "num_frames": 10 ** 9}
+
+
+def _is_number(v, integer: bool, most: int | None = None) -> bool:
+    """A JSON number (not a boolean): a positive integer (at most ``most``) when ``integer``, else
+    any finite one."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         return False
     if integer:
-        return isinstance(v, int) and v > 0
+        return isinstance(v, int) and 0 < v <= (most or v)
     return math.isfinite(v)
 
 
@@ -106,9 +112,9 @@ def _pair(doc: dict, key: str, path: Path, integer: bool, required: bool):
         if required:
             raise DataError(f"no {key!r}", path, hint="config.json needs grid_shape [R, C], grid_cell and origin [x0, y0]")
         return None
-    what = "positive integers" if integer else "finite numbers"
-    if not isinstance(v, list) or len(v) != 2 or not all(_is_number(x, integer) for x in v):
-        raise DataError(f"{key} must be a list of two {what}, got {v!r}", path)
+    what = f"positive integers up to {MOST[key]:,}" if integer else "finite numbers"
+    if not isinstance(v, list) or len(v) != 2 or not all(_is_number(x, integer, MOST.get(key)) for x in v):
+        raise DataError(f"{key} must be a list of two {what}, got {_shown(v)}", path)
     return [int(x) for x in v] if integer else [float(x) for x in v]
 
 
@@ -127,9 +133,15 @@ def _count(doc: dict, key: str, path: Path) -> int | None:
     v = doc.get(key)
     if v is None:
         return None
-    if not _is_number(v, integer=True):
-        raise DataError(f"{key} must be a positive integer, got {v!r}", path)
+    if not _is_number(v, integer=True, most=MOST[key]):
+        raise DataError(f"{key} must be a positive integer up to {MOST[key]:,}, got {_shown(v)}", path)
     return int(v)
+
+
+def _shown(v, most: int = 80) -> str:
+    """``repr(v)`` as an error shows it: at most ``most`` characters."""
+    text = repr(v)
+    return text if len(text) <= most else f"{text[:most]}... ({len(text)} characters)"
 
 
 #: the frame rates a config.json may give (frames per second): the range `mvbench track --fps` takes
