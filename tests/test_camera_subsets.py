@@ -280,8 +280,31 @@ def test_a_collection_refuses_camera_numbers_across_rigs_and_info_on_it(tmp_path
     pytest.importorskip("torch")
     from mvbench.datasets.collection import load_collection
     from mvbench.datasets.torch_adapter import torch_dataset
-    with pytest.raises(Exception, match="cameras= applies to one dataset folder"):
-        torch_dataset(load_collection(root), cameras="1")
+    with pytest.raises(Exception, match="different rigs"):
+        torch_dataset(load_collection(root), split="train", cameras="1")
+
+
+def test_the_torch_adapter_on_a_collection_takes_camera_names_of_every_sequence(tmp_path):
+    """cameras= on a collection as eval --cameras takes it: names present in every sequence of the
+    split (each sequence's items then have those views only, in that order); a name one sequence
+    lacks is refused naming that sequence."""
+    pytest.importorskip("torch")
+    from gmvdsets import RIG_TEST, RIG_TRAIN
+    from mvbench.datasets.collection import load_collection
+    from mvbench.datasets.torch_adapter import torch_dataset
+    c = load_collection(rig_collection(tmp_path))
+    sub = torch_dataset(c, split="train", images=False, cameras="Camera5,Camera1")
+    whole = torch_dataset(c, split="train", images=False)
+    assert sub.cameras == {n: ["Camera5", "Camera1"] for n in RIG_TRAIN}
+    for i in (0, len(whole) - 1):                                  # an item of each train sequence
+        got, ref = sub[i], whole[i]
+        assert got["sequence"] == ref["sequence"] and len(got["boxes"]) == 2
+        at = [whole.cameras[ref["sequence"]].index(n) for n in ("Camera5", "Camera1")]
+        assert all(np.array_equal(got["boxes"][k].numpy(), ref["boxes"][j].numpy()) for k, j in enumerate(at))
+        assert np.array_equal(got["positions"].numpy(), ref["positions"].numpy())
+    with pytest.raises(Exception, match=f"sequence {RIG_TEST}") as e:
+        torch_dataset(c, split="all", images=False, cameras="Camera5,Camera1")
+    assert "Camera5" in str(e.value)
 
 
 def test_info_on_a_collection_of_one_rig_describes_each_sequences_subset(tmp_path):

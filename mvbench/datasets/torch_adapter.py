@@ -30,14 +30,25 @@ def bev_grid_of(ds, bev_factor: int) -> GroundGrid:
                          ds.root) from None
 
 
-def _folders(source, split: str) -> tuple[dict, list[tuple[str | None, int]]]:
-    """({sequence name or None: Dataset}, [(name, frame)]) of every frame the adapter serves."""
-    from mvbench.datasets.collection import Collection
+def _folders(source, split: str, cameras=None) -> tuple[dict, list[tuple[str | None, int]]]:
+    """({sequence name or None: Dataset}, [(name, frame)]) of every frame the adapter serves, each
+    folder seen by ``cameras`` when given."""
+    from mvbench.datasets.collection import Collection, check_camera_list, sequence_error
+    from mvbench.errors import MvbenchError
     if isinstance(source, Collection):
         frames = source.split_frames(split)
-        folders = {name: source.sequence(name).dataset for name in frames}
+        if cameras is not None:
+            check_camera_list(source, list(frames), cameras)       # numbers only on one rig
+        folders = {}
+        for name in frames:
+            d = source.sequence(name).dataset
+            try:
+                folders[name] = d if cameras is None else d.with_cameras(cameras)
+            except MvbenchError as e:
+                raise sequence_error(e, name, d.root) from None
         return folders, [(name, f) for name, fr in frames.items() for f in fr]
-    return {None: source}, [(None, f) for f in source.split(split)]
+    return ({None: source if cameras is None else source.with_cameras(cameras)},
+            [(None, f) for f in source.split(split)])
 
 
 def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = True, image_scale: float = 1.0,
@@ -52,20 +63,16 @@ def torch_dataset(ds, split: str = "train", bev_factor: int = 4, images: bool = 
     Gaussian target on the folder's own grid (its config.json's, where it has one) coarsened by
     ``bev_factor`` (4 → 10 cm on 2.5 cm grids). V and the BEV shape are each folder's own, so the
     items of a collection's sequences may differ in size; ``.bev_grids`` maps each sequence name
-    (None for a Dataset) to its BEV grid. ``cameras`` (a Dataset only; '1,3,5,7' or names): only
-    those views, renumbered 0..k-1 in the order given (``images`` and ``boxes`` have k entries;
-    ``positions`` and ``bev`` stay every annotated person); ``.cameras`` records their names.
+    (None for a Dataset) to its BEV grid. ``cameras`` ('1,3,5,7' or names): only those views,
+    renumbered 0..k-1 in the order given (``images`` and ``boxes`` have k entries; ``positions``
+    and ``bev`` stay every annotated person); ``.cameras`` records their names. On a collection,
+    as ``eval --cameras`` takes them: names in every sequence of the split, numbers only where
+    all of them have the same rig (a sequence that lacks a name is named in the error).
     """
     from mvbench.extras import require
 
     require("the torch adapter (torch_dataset)", "torch")
-    if cameras is not None:
-        from mvbench.datasets.collection import Collection
-        if isinstance(ds, Collection):
-            raise UsageError("cameras= applies to one dataset folder: a collection's sequences have rigs of their own",
-                             ds.root, hint="wrap one sequence's Dataset, or leave cameras out")
-        ds = ds.with_cameras(cameras)
-    folders, items = _folders(ds, split)
+    folders, items = _folders(ds, split, cameras)
     if images and any(d.has_images for d in folders.values()):
         require("the torch adapter's images (torch_dataset(images=True))", "cv2", instead="images=False")
     import torch
