@@ -152,6 +152,37 @@ def test_two_level_bootstrap_resamples_sequences_as_well_as_frames():
     np.testing.assert_array_equal(again, macro[0]["MODA"])
 
 
+def test_two_level_bootstrap_resamples_extra_columns_with_the_same_draws():
+    """Extra per-frame columns (the --by-views buckets) are resampled with the metrics' own draws:
+    the metrics do not change, and columns equal to the counts give back the pooled totals."""
+    from mvbench.evaluation.metrics import clear_mod
+    rng = np.random.default_rng(5)
+    seqs = [np.column_stack([rng.integers(0, 9, (n, 3)), rng.integers(9, 12, n), rng.random(n)])
+            for n in (30, 45, 12)]
+    pooled, macro = two_level_bootstrap([seqs], 500, seed=9, block=2)
+    p2, m2, tot = two_level_bootstrap([seqs], 500, seed=9, block=2, extra=[a[:, :4] for a in seqs])
+    for k in pooled[0]:
+        np.testing.assert_array_equal(pooled[0][k], p2[0][k])
+        np.testing.assert_array_equal(macro[0][k], m2[0][k])
+    assert tot.shape == (500, 4)
+    again = clear_mod(tot[:, 0], tot[:, 1], tot[:, 2], tot[:, 3], np.ones(500))
+    np.testing.assert_array_equal(again["recall"], pooled[0]["recall"])
+    np.testing.assert_array_equal(again["precision"], pooled[0]["precision"])
+
+
+def test_by_views_on_a_collection_has_bucket_intervals_from_the_two_level_draws(coll, preds, tmp_path):
+    d, _, _ = preds
+    doc, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 300, "--by-views")
+    ref, _, _ = run_json(tmp_path, d / "A_noscore.csv", "--root", coll, "--bootstrap", 300)
+    m, r = doc["methods"][0], ref["methods"][0]
+    assert m["ci"] == r["ci"] and m["macro_ci"] == r["macro_ci"]          # the same draws
+    seen = [e for e in m["by_views"] if e["n_gt"] > 0]
+    assert seen and all(e["recall_ci"][0] <= e["recall_ci"][1] for e in seen)
+    assert all(e["recall_ci"] == [None, None] for e in m["by_views"] if e["n_gt"] == 0)
+    wide = max(seen, key=lambda e: e["n_gt"])
+    assert wide["recall_ci"][0] <= wide["recall"] <= wide["recall_ci"][1]
+
+
 def test_cis_and_paired_comparisons_on_a_collection(coll, preds, tmp_path):
     d, _, _ = preds
     doc, so, _ = run_json(tmp_path, d / "A.csv", d / "B.csv", "--root", coll, "--bootstrap", 300,

@@ -118,7 +118,7 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
     if has_score:
         _check_in_split(tables, cg, scs, path, mw)
         scored, curve, tables = _pooled_scored(name, path, tables, cg, scs, sopts, fmt, layout_opts, mw)
-    results, seq_docs, views_sum = [], [], None
+    results, seq_docs, views_seq = [], [], []
     for s in cg.sequences:
         pdf = tables.get(s.name)
         if pdf is None:
@@ -136,30 +136,34 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
                          "counts": dict(res.counts)})
         if o.by_views:
             from mvbench.evaluation.by_views import views_tables
-            views_sum = _stack_views(views_sum, views_tables(s.G, res, pdf, scs[s.name].mask, o.mask_mode))
+            views_seq.append((s.name, views_tables(s.G, res, pdf, scs[s.name].mask, o.mask_mode)))
     pooled = pooled_result(results, o.compat)
     lay0 = next(iter(lays.values()))[0] if lays else None
     by_views = None
     if o.by_views:                      # the buckets of every sequence's people, pooled
         from mvbench.evaluation.by_views import entries
-        by_views = entries(views_sum, o.gt_visible_in)
+        by_views = entries(_stack_views([vt for _, vt in views_seq]), o.gt_visible_in)
     m = MethodResult(name, str(path), tree_sha256(path), lay0.describe() if lay0 else "", pooled,
                      lay0.name if lay0 else fmt, _pooled_columns(tables), warnings=mw, scored=scored, curve=curve)
     m.sequences = seq_docs
     m.by_views = by_views
+    m.views_seq = dict(views_seq)       # each sequence's bucket tables: the bootstrap's extra columns
     m.macro = macro_metrics(results)
     m.seq_results = results
     return m
 
 
-def _stack_views(acc: dict | None, vt: dict) -> dict:
-    """Bucket tables of one more sequence under those of the others (rigs with fewer cameras
-    padded with empty buckets)."""
-    if acc is None:
-        return vt
-    nb = max(acc["n_gt"].shape[1], vt["n_gt"].shape[1])
-    pad = lambda a: np.pad(a, ((0, 0), (0, nb - a.shape[1])))           # noqa: E731
-    return {k: (np.r_[acc[k], vt[k]] if k == "frames" else np.vstack([pad(acc[k]), pad(vt[k])])) for k in vt}
+def _stack_views(tables: list[dict]) -> dict:
+    """Bucket tables of several sequences one under the other (rigs with fewer cameras padded
+    with empty buckets)."""
+    nb = max(vt["n_gt"].shape[1] for vt in tables)
+    return {k: (np.concatenate([vt[k] for vt in tables]) if k == "frames" else
+                np.vstack([_padded(vt[k], nb) for vt in tables])) for k in tables[0]}
+
+
+def _padded(a: np.ndarray, nb: int) -> np.ndarray:
+    """Bucket columns ``a`` widened to ``nb`` buckets with empty ones."""
+    return np.pad(a, ((0, 0), (0, nb - a.shape[1])))
 
 
 def _pooled_columns(tables: dict) -> dict:
@@ -283,6 +287,22 @@ def _validation(name, sopts, cg: CollectionGT, fmt, layout_opts, offsets: dict, 
                                      sha256_file(vpath), radius)[0]
 
 
+def _views_columns(methods, cg: CollectionGT, frames: dict) -> tuple[list[np.ndarray], int]:
+    """(per sequence, every method's bucket tables side by side on the sequence's frame list,
+    each widened to the collection's largest camera count + 1; that bucket count)."""
+    from mvbench.evaluation.by_views import TABLES, stacked_columns
+
+    nb = max(vt["n_gt"].shape[1] for m in methods for vt in m.views_seq.values())
+    out = []
+    for s in cg.sequences:
+        cols = []
+        for m in methods:
+            vt = m.views_seq[s.name]
+            cols.append(stacked_columns({**vt, **{k: _padded(vt[k], nb) for k in TABLES}}, frames[s.name]))
+        out.append(np.hstack(cols))
+    return out, nb
+
+
 def _bootstrap(methods, cg: CollectionGT, o) -> list[dict]:
     """Two-level bootstrap CIs (pooled ``ci``, macro ``macro_ci``) and paired comparisons."""
     from mvbench.evaluation.statistics import p_better, percentile_ci, two_level_bootstrap
@@ -294,10 +314,15 @@ def _bootstrap(methods, cg: CollectionGT, o) -> list[dict]:
         fr = [m_res.frames for m in methods for n, m_res in m.seq_results if n == s.name]
         frames[s.name] = distinct(np.concatenate(fr)) if fr else np.zeros(0, np.int64)
     mats = [sequence_counts(m.seq_results, frames) for m in methods]
-    pooled, macro = two_level_bootstrap(mats, int(o.bootstrap), int(o.seed), int(o.block), o.compat)
-    for m, ps, ms in zip(methods, pooled, macro):
+    extra, nb = _views_columns(methods, cg, frames) if o.by_views else (None, 0)
+    got = two_level_bootstrap(mats, int(o.bootstrap), int(o.seed), int(o.block), o.compat, extra)
+    pooled, macro = got[:2]
+    for i, (m, ps, ms) in enumerate(zip(methods, pooled, macro)):
         m.ci = {k: percentile_ci(ps[k], float(o.ci)) for k in CI_METRICS}
         m.macro_ci = {k: percentile_ci(ms[k], float(o.ci)) for k in CI_METRICS}
+        if extra is not None:           # --by-views: each bucket's recall and precision, same draws
+            from mvbench.evaluation.by_views import add_cis
+            add_cis(m.by_views, got[2][:, 4 * nb * i:4 * nb * (i + 1)], float(o.ci))
     from mvbench.evaluation.run import _sortval
     order = sorted(range(len(methods)), key=lambda i: (-_sortval(methods[i].result.metrics["MODA"]), methods[i].name))
     out = []

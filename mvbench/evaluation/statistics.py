@@ -119,8 +119,11 @@ def p_better(moda_a: np.ndarray, moda_b: np.ndarray) -> float | None:
 
 
 def two_level_bootstrap(counts: list[list[np.ndarray]], n_boot: int, seed: int = 0, block: int = 1,
-                        compat: str = "strict") -> tuple[list[dict], list[dict]]:
-    """(pooled, macro) per-resample metrics of several methods on a collection of sequences.
+                        compat: str = "strict", extra: list[np.ndarray] | None = None) -> tuple:
+    """(pooled, macro) per-resample metrics of several methods on a collection of sequences;
+    with ``extra`` (one (n_frames_s, E) matrix per sequence, on the same frame lists: more
+    per-frame counts, the ``--by-views`` buckets), (pooled, macro, their (n_boot, E) resampled
+    totals) from the same draws (the draws do not depend on ``extra``).
 
     ``counts[i][s]`` is method i's (n_frames_s, 5) count matrix on sequence s's common frame list.
     A resample draws as many sequences as there are, with replacement, then within each drawn
@@ -133,11 +136,13 @@ def two_level_bootstrap(counts: list[list[np.ndarray]], n_boot: int, seed: int =
     if not counts or n_boot <= 0 or n_seq == 0:
         return [], []
     n_m = len(counts)
+    n_e = 0 if extra is None else int(np.asarray(extra[0]).shape[1])
     rng = np.random.default_rng(seed)
     draws = rng.integers(0, n_seq, size=(n_boot, n_seq))
-    tot = np.zeros((n_boot, n_seq, 5 * n_m))
+    tot = np.zeros((n_boot, n_seq, 5 * n_m + n_e))
     for s in range(n_seq):
-        stacked = np.hstack([np.asarray(c[s], np.float64) for c in counts])        # (F_s, 5 M)
+        parts = [np.asarray(c[s], np.float64) for c in counts] + ([] if extra is None else [np.asarray(extra[s], float)])
+        stacked = np.hstack(parts)                                                  # (F_s, 5 M + E)
         where = np.nonzero(draws == s)
         k_all = where[0].size
         chunk = max(1, CHUNK_CELLS // max(stacked.shape[0], 1))
@@ -152,4 +157,6 @@ def two_level_bootstrap(counts: list[list[np.ndarray]], n_boot: int, seed: int =
         pooled.append(clear_mod(s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], compat))
         per = clear_mod(t[..., 0], t[..., 1], t[..., 2], t[..., 3], t[..., 4], compat)
         macro.append({k: v.mean(axis=1) for k, v in per.items()})
-    return pooled, macro
+    if extra is None:
+        return pooled, macro
+    return pooled, macro, tot[:, :, 5 * n_m:].sum(axis=1)
