@@ -187,3 +187,23 @@ def test_img_shape_contradicting_the_images_is_refused(tmp_path):
         load_dataset(root)
     (root / "config.json").write_text(json.dumps(MULTIVIEWX_CONFIG))
     assert load_dataset(root).cameras[0].image_size == (1920, 1080)
+
+
+def test_info_warns_when_the_grid_does_not_sit_where_the_cameras_see_the_people(tmp_path):
+    """A cm cell with a metre origin passes every check of the file (the unit rule says cm, the
+    region agrees, the cameras' distance is plausible) but shifts the grid by the origin: `info`
+    projects the annotated people into their boxes and warns; the right origin, the real data
+    and a custom rig put every one in its box."""
+    from gmvdsets import custom_rig
+    mixed = copy_set(tmp_path, "wildtrack", dict(WILDTRACK_CONFIG, origin=[-3, -9]), "mixed")
+    code, out, err = cli("info", mixed)
+    assert code == 0 and err.count("\n") == 1 and "mvbench: warning:" in err and "config.json" in err
+    assert "project into their boxes" in err and "origin, grid_cell and the unit" in err
+    line = next(ln for ln in out.splitlines() if ln.startswith("boxes"))
+    assert float(line.split()[1]) < 10
+    for root in (copy_set(tmp_path, "wildtrack", WILDTRACK_CONFIG, "right"), need_data("wildtrack"),
+                 custom_rig(tmp_path)):
+        code, out, err = cli("info", root, "--json")
+        s = json.loads(out)
+        assert code == 0 and err == "" and s["warnings"] == [] and s["boxes"]["inside"] == 1.0, root
+        assert s["boxes"]["sampled"] > 100 and s["boxes"]["frames"] == 5

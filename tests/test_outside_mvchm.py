@@ -288,7 +288,9 @@ def test_info_says_how_many_frames_are_annotated_plus(partial, capsys):
 def test_info_json_keeps_its_keys_and_adds_the_outside_frame_counts(partial, capsys):
     main(["info", str(partial), "--json"])
     s = json.loads(capsys.readouterr().out)
-    assert list(s) == ["root", "kind", "synthetic", "cameras", "grid", "frames", "people", "outside", "images", "config"]
+    assert list(s) == ["root", "kind", "synthetic", "cameras", "grid", "frames", "people", "outside", "images", "config",
+                       "boxes", "warnings"]
+    assert s["boxes"]["inside"] == 1.0 and s["warnings"] == []        # the scene's people sit in their boxes
     assert s["outside"]["frames"] == 1 and s["outside"]["of_frames"] == 3 and s["outside"]["complete"] is False
     assert set(s["outside"]) == {"frames", "person_frames", "of_frames", "complete"}
 

@@ -34,6 +34,10 @@ def _text(s: dict) -> str:
     lines.append(f"outside   {o['person_frames']} people summed over the {o['frames']} frames with an outside file"
                  + ("" if o["complete"] else f"; the other {o['of_frames'] - o['frames']} frames are not annotated outside")
                  if o else "outside   none")
+    b = s.get("boxes")
+    if b and b["inside"] is not None:
+        lines.append(f"boxes     {100 * b['inside']:.1f} % of {b['sampled']} annotated people's ground points project "
+                     f"into their boxes (first {b['frames']} frames, boxes grown by {100 * b['margin']:g} %)")
     im = s["images"]
     lines.append("images    " + (f"present, per view {im['per_view']}" + (f", image = frame {im['frame_offset']:+d}" if im['frame_offset'] else "")
                                  if im["present"] else "none"))
@@ -99,6 +103,8 @@ def info_cmd(root, kind, split_files, cameras, as_json):
     """Describe a dataset folder (kind, cameras, grid and area in metres, frames, splits, people) or a
     GMVD collection (scenes, configs, sequences, cameras, frames per split)."""
     s = info(root=root, kind=kind, split_files=list(split_files) or None, cameras=cameras)
+    for w in s.get("warnings", ()):
+        click.echo(f"mvbench: warning: {w}", err=True)
     click.echo(json.dumps(s, indent=2) if as_json else (_collection_text(s) if s.get("collection") else _text(s)))
 
 

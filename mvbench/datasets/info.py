@@ -7,6 +7,12 @@ from mvbench.errors import UsageError
 
 #: ground sample spacing (m) of the area coverage of a camera subset
 COVERAGE_STEP = 0.1
+#: annotated frames whose people are projected into their boxes (:func:`boxes_agree`)
+AGREE_FRAMES = 5
+#: a box grown by this fraction of its width and height on each side still holds its person's
+#: ground point; below :data:`AGREE_WARN` of the sampled boxes holding it, `info` warns
+AGREE_MARGIN = 0.25
+AGREE_WARN = 0.5
 
 
 def info(root, kind=None, split_files=None, cameras=None) -> dict:
@@ -28,9 +34,50 @@ def info(root, kind=None, split_files=None, cameras=None) -> dict:
     from mvbench.datasets.dataset import load_dataset
     ds = load_dataset(root, kind=kind)
     s = ds.summary()
+    s["boxes"] = boxes_agree(ds)
+    s["warnings"] = _agreement_warnings(ds, s["boxes"])
     if cameras is not None:
         s["subset"] = subset_coverage(ds, cameras)
     return s
+
+
+def boxes_agree(ds, n_frames: int = AGREE_FRAMES) -> dict:
+    """How the grid agrees with the calibration, seen through the annotations: each annotated
+    person's ground point (their positionID on the folder's grid, height 0) projected into every
+    camera that has a box of them, on the first ``n_frames`` annotated frames; ``inside`` is the
+    fraction of those boxes (grown by :data:`AGREE_MARGIN` of their size on each side) that hold
+    the projection (None without any box). A grid whose origin or unit is off by a metre or more
+    puts most of them outside (docs/datasets.md, "config.json")."""
+    inside = total = 0
+    frames = ds.frames[:n_frames]
+    for f in frames:
+        a = ds.annotations(f)
+        pts = np.c_[ds.grid.pid_to_xy(a.pids).reshape(-1, 2), np.zeros(len(a.pids))]
+        for v, cam in enumerate(ds.cameras):
+            b = a.boxes[:, v]
+            has = ~np.isnan(b[:, 0])
+            if not has.any():
+                continue
+            uv, front = cam.project(pts[has], return_mask=True)
+            b = b[has]
+            w, h = AGREE_MARGIN * (b[:, 2] - b[:, 0]), AGREE_MARGIN * (b[:, 3] - b[:, 1])
+            with np.errstate(invalid="ignore"):
+                hit = front & (uv[:, 0] >= b[:, 0] - w) & (uv[:, 0] <= b[:, 2] + w) & \
+                    (uv[:, 1] >= b[:, 1] - h) & (uv[:, 1] <= b[:, 3] + h)
+            inside += int(hit.sum())
+            total += int(has.sum())
+    return {"inside": round(inside / total, 4) if total else None, "sampled": total, "frames": len(frames),
+            "margin": AGREE_MARGIN}
+
+
+def _agreement_warnings(ds, agree: dict) -> list[str]:
+    """A warning where a config.json's grid and the calibration disagree (:func:`boxes_agree`):
+    what the file's checks cannot see, an origin in another unit than the cell, say."""
+    if ds.config is None or agree["inside"] is None or agree["sampled"] < 20 or agree["inside"] >= AGREE_WARN:
+        return []
+    return [f"{ds.config.path}: only {100 * agree['inside']:.0f} % of {agree['sampled']} annotated people's ground "
+            f"points project into their boxes (a correct rig puts nearly all there): the grid does not sit where "
+            f"the cameras see the people; check origin, grid_cell and the unit (write \"unit\")"]
 
 
 def _collection_subsets(c, s: dict, cameras) -> None:
