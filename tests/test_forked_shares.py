@@ -74,3 +74,8 @@ def test_shares_are_balanced_by_cost():
     assert sorted(i for s in shares for i in s) == list(range(8)) and all(s == sorted(s) for s in shares)
     loads = sorted(sum(weights[i] for i in s) for s in shares)
     assert loads == [103, 102] or loads == [102, 103]
+
+
+def test_jobs_of_no_stated_cost_are_still_spread():
+    shares = forked._balanced([0, 0, 0, 0], 2)
+    assert sorted(len(s) for s in shares) == [2, 2]

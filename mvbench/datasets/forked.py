@@ -158,11 +158,12 @@ def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
 
 
 def _balanced(weights: list, n: int) -> list[list[int]]:
-    """``n`` shares of the job indices, heaviest job first into the lightest share; each share
-    in job order."""
+    """``n`` shares of the job indices, heaviest job first into the lightest share (a job of no
+    stated cost counts 1); each share in job order."""
+    cost = [max(float(w), 1.0) for w in weights]
     shares, load = [[] for _ in range(n)], [0.0] * n
-    for i in sorted(range(len(weights)), key=lambda i: -weights[i]):
+    for i in sorted(range(len(cost)), key=lambda i: -cost[i]):
         k = load.index(min(load))
         shares[k].append(i)
-        load[k] += weights[i]
+        load[k] += cost[i]
     return [sorted(s) for s in shares if s]
