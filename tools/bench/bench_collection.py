@@ -14,7 +14,8 @@ noise, 5 % missed and 5 % false positives, as CSV ``sequence,frame,x,y``. Measur
 - the whole ``mvbench eval PRED --root ROOT --split all`` command (best, median, CPU time): its
   first run (an empty cache: every file parsed, mvbench's cache of parsed annotations filled),
   later runs (the parsed arrays read back) — the target, < 2 s whole command, holds for both —,
-  with the two-level bootstrap (1 000 resamples), and with the cache off;
+  with the two-level bootstrap (1 000 resamples), and with the cache off; then the first run
+  and the cache-off run in alternating pairs (what writing the cache costs, drift aside);
 - where the time goes: ``json.loads`` of every file against mvbench's typed decode (the fast
   path of datasets/annotation_decoder.py), the ground truth parsed and from the cache, the
   prediction file, the whole evaluation.
@@ -141,6 +142,18 @@ def run(args, repeat: int, env, label: str, target: bool = False) -> str:
     return out
 
 
+def pairs(args, repeat: int, empty_cache) -> None:
+    """The first run and the cache-off run in alternating pairs (the machine drifts between the
+    blocks above, so only pairs compare them): their medians and the median of the pairs' ratios."""
+    first, off = [], []
+    for _ in range(repeat):
+        first += run_timed([sys.executable, "-m", "mvbench", *map(str, args)], 1, env=empty_cache)[0]
+        off += run_timed([sys.executable, "-m", "mvbench", *map(str, args)], 1, env={CACHE: "off"})[0]
+    ratio = statistics.median(a / b for a, b in zip(first, off))
+    print(f"alternating pairs: first run median {statistics.median(first):.3f} s, cache off median "
+          f"{statistics.median(off):.3f} s; median ratio first / off {ratio:.2f} (writing the cache costs this)")
+
+
 def main(argv=None) -> None:
     a = arguments(__doc__, argv, sequences=53, frames=113, people=25)
     top, tmp = work_dir(a.keep)
@@ -181,6 +194,7 @@ def main(argv=None) -> None:
     size = sum(f.stat().st_size for f in Path(warm[CACHE]).rglob("*.npz"))
     print(f"  the cache's entries for this collection: {size / 2 ** 20:.1f} MiB")
     run(args, a.repeat, {CACHE: "off"}, "no bootstrap, MVBENCH_CACHE=off")
+    pairs(args, a.repeat, empty_cache)
     os.environ[CACHE] = warm[CACHE]
     print("where the time goes (best of each, in process):")
     phases(root, pred, a.repeat)
