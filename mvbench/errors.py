@@ -15,6 +15,14 @@ def plain_numbers(text: str) -> str:
     return _NUMPY_REPR.sub(lambda m: m.group(1) if m.group(1) is not None else m.group(2), text)
 
 
+def shortened(text: str, most: int = 200) -> str:
+    """``text`` as a one-line message shows it: at most about ``most`` characters, its middle
+    replaced by how long it is (a 3 000-character path or a 400-digit number from a damaged file)."""
+    if len(text) <= most:
+        return text
+    return f"{text[:most // 2]}...({len(text)} characters)...{text[-(most // 4):]}"
+
+
 class MvbenchError(Exception):
     """A user-facing error; the message names the file, the line or record, and what to do.
 

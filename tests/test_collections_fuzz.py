@@ -88,3 +88,14 @@ def test_eval_on_a_collection_refuses_a_mutated_prediction_file_in_one_line(tmp_
             assert len(lines) == 1 and lines[0].startswith("mvbench: ") and "Traceback" not in err, (label, err)
             assert "pred.csv" in lines[0], (label, err)              # it names the file
     assert 2 in codes
+
+
+def test_a_path_too_long_to_look_up_is_not_found_in_a_short_message(tmp_path):
+    """A split-file row whose path the operating system cannot even look up (a name too long)
+    is 'not found', one line, the path shortened to its ends and its length."""
+    root, _ = many_sequences(tmp_path)
+    long_path = "DATASETS/scene1/config1/" + "se" * 3000
+    (root / "test_datapath.csv").write_text(f"test,{long_path},0,0\n")
+    code, _, err = cli("info", root)
+    assert code == 2 and err.count("\n") == 1 and "not found" in err and "test_datapath.csv" in err
+    assert len(err) < 700 and "characters)" in err

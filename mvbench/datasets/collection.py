@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path, PurePosixPath
 
-from mvbench.errors import DataError, UsageError
+from mvbench.errors import DataError, UsageError, shortened
 from mvbench.datasets.config import CONFIG_FILE, read_config
 from mvbench.datasets.kinds import ANNOTATIONS_DIR
 from mvbench.datasets.layout import camera_names, detect_kind
@@ -72,8 +72,8 @@ def resolve_path(root: Path, text: str, file: Path, line: int) -> tuple[str, Pat
     candidates = [root.joinpath(*parts)] + ([root.joinpath(*rest)] if rest != parts else [])
     folder = next((c for c in candidates if _is_dir(c)), None)
     if folder is None:
-        raise DataError(f"sequence {_shown(text.strip())!r} not found: no folder {_shown(str(candidates[-1]))}", file,
-                        line, hint="paths are relative to the collection root; a leading GMVD_DATA/ may be left out")
+        raise DataError(f"sequence {shortened(text.strip())!r} not found: no folder {shortened(str(candidates[-1]))}",
+                        file, line, hint="paths are relative to the collection root; a leading GMVD_DATA/ may be left out")
     return "/".join(rest), folder
 
 
@@ -83,11 +83,6 @@ def _is_dir(p: Path) -> bool:
         return p.is_dir()
     except (OSError, ValueError):
         return False
-
-
-def _shown(text: str, most: int = 200) -> str:
-    """``text`` as an error shows it: at most ``most`` characters, the middle elided."""
-    return text if len(text) <= most else f"{text[:most // 2]}...({len(text)} characters)...{text[-most // 4:]}"
 
 
 def _row(root: Path, fields: list[str], file: Path, line: int) -> SplitRow:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvbench.errors import DataError
+from mvbench.errors import DataError, shortened
 from mvbench.grid import GroundGrid
 from mvbench.datasets.annotations import load_json
 from mvbench.datasets.kinds import get_kind
@@ -114,7 +114,7 @@ def _pair(doc: dict, key: str, path: Path, integer: bool, required: bool):
         return None
     what = f"positive integers up to {MOST[key]:,}" if integer else "finite numbers"
     if not isinstance(v, list) or len(v) != 2 or not all(_is_number(x, integer, MOST.get(key)) for x in v):
-        raise DataError(f"{key} must be a list of two {what}, got {_shown(v)}", path)
+        raise DataError(f"{key} must be a list of two {what}, got {shortened(repr(v), 80)}", path)
     return [int(x) for x in v] if integer else [float(x) for x in v]
 
 
@@ -134,14 +134,8 @@ def _count(doc: dict, key: str, path: Path) -> int | None:
     if v is None:
         return None
     if not _is_number(v, integer=True, most=MOST[key]):
-        raise DataError(f"{key} must be a positive integer up to {MOST[key]:,}, got {_shown(v)}", path)
+        raise DataError(f"{key} must be a positive integer up to {MOST[key]:,}, got {shortened(repr(v), 80)}", path)
     return int(v)
-
-
-def _shown(v, most: int = 80) -> str:
-    """``repr(v)`` as an error shows it: at most ``most`` characters."""
-    text = repr(v)
-    return text if len(text) <= most else f"{text[:most]}... ({len(text)} characters)"
 
 
 #: the frame rates a config.json may give (frames per second): the range `mvbench track --fps` takes

@@ -107,17 +107,19 @@ class _Here:
     def result(self):
         return self.fn(*self.args)
 
+    def close(self) -> None:
+        """Nothing to end: no child."""
+
 
 @contextmanager
 def meanwhile(fn, *args):
     """A job computing ``fn(*args)``: a forked child (:func:`start`) or, where none starts, this
     process when :meth:`result` is called. Leaving the block ends a child never asked for."""
-    child = start(fn, *args)
+    job = start(fn, *args) or _Here(fn, args)
     try:
-        yield _Here(fn, args) if child is None else child
+        yield job
     finally:
-        if child is not None:
-            child.close()
+        job.close()
 
 
 def _each(fn, jobs: list) -> list:
@@ -138,12 +140,11 @@ def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
     children = []
     try:
         for share in shares:
-            child = start(_each, fn, [jobs[i] for i in share])
-            if child is None:
-                if not children:
-                    return None
-                child = _Here(_each, (fn, [jobs[i] for i in share]))
-            children.append(child)
+            mine = [jobs[i] for i in share]
+            child = start(_each, fn, mine)
+            if child is None and not children:
+                return None
+            children.append(child or _Here(_each, (fn, mine)))
         if meanwhile is not None:
             meanwhile()
         out = [None] * len(jobs)
@@ -153,8 +154,7 @@ def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
         return out
     finally:
         for child in children:
-            if isinstance(child, Forked):
-                child.close()
+            child.close()
 
 
 def _balanced(weights: list, n: int) -> list[list[int]]:
