@@ -1,6 +1,6 @@
 """Sorted distinct frame numbers: what ``np.unique`` and ``np.union1d`` give, without their
 first call's import of ``numpy.ma`` (numpy 2.x's plain ``np.unique`` asks ``np.ma.is_masked``:
-25-35 ms of a sub-second command, in each process that calls it first)."""
+an import in each process that calls it first, a visible part of a sub-second command)."""
 from __future__ import annotations
 
 import numpy as np
