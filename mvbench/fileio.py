@@ -270,12 +270,41 @@ def read_bytes(path, what: str = "file") -> bytes:
         raise UsageError(f"cannot read {what}: {e.strerror}", p) from None
 
 
-def _read_regular(path) -> bytes | None:
-    """The bytes of ``path`` when it opens as a regular file, else None (opened without blocking,
-    so a FIFO is seen for what it is, not waited on)."""
+def read_many(paths: list, what: str = "file") -> list[bytes]:
+    """``[read_bytes(p, what) for p in paths]``, opening the files of one folder relative to it
+    (a folder of 6 000 annotation files: the path is resolved once, not once per file)."""
+    out, folder, dfd = [], None, None
+    try:
+        for p in paths:
+            parent, name = os.path.split(os.fspath(p))
+            if parent != folder:
+                if dfd is not None:
+                    os.close(dfd)
+                folder, dfd = parent, _open_folder(parent)
+            data = None if dfd is None else _read_regular(name, dfd)
+            out.append(read_bytes(p, what) if data is None else data)
+    finally:
+        if dfd is not None:
+            os.close(dfd)
+    return out
+
+
+def _open_folder(path: str) -> int | None:
+    if os.open not in os.supports_dir_fd:
+        return None
+    try:
+        return os.open(path or ".", os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
+    except (OSError, ValueError):
+        return None
+
+
+def _read_regular(path, dir_fd: int | None = None) -> bytes | None:
+    """The bytes of ``path`` (relative to the folder ``dir_fd`` when given) when it opens as a
+    regular file, else None (opened without blocking, so a FIFO is seen for what it is, not
+    waited on)."""
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
-                     | getattr(os, "O_BINARY", 0))           # O_BINARY: Windows, else text mode
+                     | getattr(os, "O_BINARY", 0), dir_fd=dir_fd)   # O_BINARY: Windows, else text mode
     except (OSError, TypeError, ValueError):
         return None
     try:
@@ -283,12 +312,14 @@ def _read_regular(path) -> bytes | None:
         if not stat.S_ISREG(st.st_mode):
             return None
         size = st.st_size
-        parts = []
-        while True:                        # a file that grows while read is read to its end
+        part = os.read(fd, size + 1)
+        if len(part) == size:              # the common case: the whole file, as its size says
+            return part
+        parts = [part]
+        while part:                        # a file that grows while read is read to its end
             part = os.read(fd, max(size + 1, 1 << 16))
-            if not part:
-                return b"".join(parts)
             parts.append(part)
+        return b"".join(parts)
     except OSError:
         return None
     finally:

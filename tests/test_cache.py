@@ -147,19 +147,20 @@ def test_an_entry_is_the_parse_of_the_bytes_its_key_hashes(tmp_path, cache_dir, 
 
     root = _copy(tmp_path)
     files = sorted((root / "annotations_positions").glob("*.json"))
-    real, calls = annotations._bytes, []
+    real, calls = annotations._all_bytes, []
 
-    def first_empty(p):                            # the first load sees the first file empty
-        calls.append(p)
-        return b"[]" if p == files[0] and calls.count(p) == 1 else real(p)
-    monkeypatch.setattr(annotations, "_bytes", first_empty)
+    def first_empty(paths):                        # the first load sees the first file empty
+        calls.extend(paths)
+        got = real(paths)
+        return [b"[]" if p == files[0] and calls.count(p) == 1 else b for p, b in zip(paths, got)]
+    monkeypatch.setattr(annotations, "_all_bytes", first_empty)
     out = read_frames(files, 6, None)
     assert calls.count(files[0]) == 1 and len(out[0].ids) == 0 and len(out[1].ids) > 0
     assert len(_entries(cache_dir)) == 1
     again = read_frames(files, 6, None)            # the file's real bytes: another key, parsed
     assert len(again[0].ids) > 0 and len(_entries(cache_dir)) == 2
     for a, f in zip(again, files):
-        b = annotations.parse_frame(real(f), f, 6, None)
+        b = annotations.parse_frame(f.read_bytes(), f, 6, None)
         assert np.array_equal(a.ids, b.ids) and np.array_equal(a.pids, b.pids) and a.sha256 == b.sha256
         assert np.array_equal(a.boxes, b.boxes, equal_nan=True)
 

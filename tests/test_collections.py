@@ -242,7 +242,7 @@ def test_forked_readers_give_what_one_process_reads_and_its_errors(tmp_path, mon
     forked = C.read_truths(c, frames, meanwhile=lambda: ran.append(os.getpid()))
     assert ran == [os.getpid()]
     readers = {int(f.name.split("-")[-1]) for f in tmp_path.glob("read-by-*")}
-    assert readers and os.getpid() not in readers                 # forked processes read them
+    assert readers - {os.getpid()}                                # forked processes read (this one may too)
     monkeypatch.setattr(C, "_truth_or_error", real)
     monkeypatch.setattr(C, "PARALLEL_FROM", 10 ** 6)
     alone = C.read_truths(c, frames)

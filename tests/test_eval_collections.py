@@ -409,3 +409,42 @@ def test_a_file_read_ahead_scores_as_read_in_turn_and_errors_keep_their_order(tm
     assert errors[0] == errors[2] and errors[1] == errors[3]
     assert errors[0][0] == 2 and "unknown sequence" in errors[0][1] and "bad.csv" in errors[0][1]
     assert errors[1][0] == 2 and "positionID" in errors[1][1] and seqs[5] in errors[1][1]
+
+
+def test_sequences_scored_by_forked_processes_give_the_document_of_one_process(tmp_path, monkeypatch):
+    """A large collection's sequences are scored by forked processes taking them in turn: the
+    JSON and the warnings (their order included) are those of scoring them in one process."""
+    import os
+
+    from gmvdsets import many_sequences
+    from mvbench.datasets import forked as F
+    from mvbench.evaluation import collection_run as R
+    from mvbench.evaluation import run as RUN
+
+    root, _ = many_sequences(tmp_path, 10)
+    gt = load_collection(root).ground_truth("test")
+    names = list(gt["sequence"].unique())
+    p = noisy(gt, 4)
+    p = p[p["sequence"] != names[2]]                              # a sequence without predictions: a warning
+    p.loc[p["sequence"] == names[5], "x"] += 4.0                  # partly off the area: another warning
+    pred = tmp_path / "p.csv"
+    p.to_csv(pred, index=False)
+    monkeypatch.setattr(F, "_processors", lambda: 2)
+    real = RUN.score_table
+
+    def score_table(*a, **k):                                     # who scored: a file per process
+        (tmp_path / f"scored-by-{os.getpid()}").touch()
+        return real(*a, **k)
+    monkeypatch.setattr(RUN, "score_table", score_table)
+    docs = []
+    for points in (0, 10 ** 12):
+        monkeypatch.setattr(R, "PARALLEL_POINTS", points)
+        doc, so, se = run_json(tmp_path, pred, "--root", root, "--bootstrap", "30")
+        doc.pop("command", None)
+        docs.append((doc["methods"], so, se))
+        if points == 0:
+            scorers = {int(f.name.split("-")[-1]) for f in tmp_path.glob("scored-by-*")}
+            assert scorers - {os.getpid()}                        # forked processes scored
+    assert docs[0] == docs[1]
+    notes = json.dumps(docs[0][0])
+    assert "no predictions for sequence" in notes and "outside" in notes and "outside" in docs[0][2]

@@ -73,7 +73,7 @@ def read_frames(paths: list[Path], n_views: int, n_positions: int | None = None)
     from mvbench.datasets import cache
     from mvbench.datasets.annotation_decoder import decode_frames
 
-    texts = [_bytes(p) for p in paths]        # read once: what is hashed is what is parsed
+    texts = _all_bytes(paths)                 # read once: what is hashed is what is parsed
     digests = [hashlib.sha256(t).hexdigest() for t in texts]
     key = hashlib.sha256(f"{CACHE_KIND} {n_views}\n{''.join(digests)}".encode()).hexdigest()
     kept = cache.load(CACHE_KIND, key)
@@ -128,6 +128,15 @@ def _bytes(path: Path) -> bytes:
         return read_bytes(path, "dataset file")
     except UsageError as e:
         raise DataError(e.detail, path) from None
+
+
+def _all_bytes(paths: list[Path]) -> list[bytes]:
+    """:func:`_bytes` of each of ``paths`` (one folder's files opened relative to it)."""
+    from mvbench.fileio import read_many
+    try:
+        return read_many(paths, "dataset file")
+    except UsageError as e:
+        raise DataError(e.detail, e.path) from None
 
 
 def parse_frame(text: bytes, path: Path, n_views: int, n_positions: int | None = None) -> FrameAnnotations:

@@ -297,25 +297,19 @@ def read_truths(c: "Collection", frames: dict[str, object], cameras=None,
     """Each named sequence's :class:`SequenceTruth` on ``frames[name]`` (a list, or 'all'), in
     the collection's order; ``cameras`` ('' = every camera, or a --cameras list) adds each
     person's count of listed cameras with a box. Sequences are independent, so a large
-    collection is read by forked processes, one share of the sequences per core (what a
+    collection is read by forked processes, one per core, taking the sequences in turn (what a
     53-sequence, 6 000-file collection spends its time on: parsing JSON); errors come back as
     they were raised, the first sequence's first. ``meanwhile`` (no arguments, raising nothing)
     runs in this process while forked ones read (the caller's imports, say; read in this
     process, there is no while, and it does not run)."""
-    import gc
-
     from mvbench.datasets.forked import map_shares
 
     jobs = [(c.sequence(n).root, f, cameras) for n, f in frames.items()]
     out = None
     if len(jobs) >= PARALLEL_FROM:
-        _import_readers()
-        gc.freeze()      # what the readers inherit is not scanned (nor copied) by their collections
-        try:             # a sequence's cost: its frames (all of them: a guess of 1 000)
-            out = map_shares(_truth_or_error, jobs, [len(f) if isinstance(f, list) else 1000 for f in frames.values()],
-                             meanwhile)
-        finally:
-            gc.unfreeze()
+        _import_readers()   # a sequence's cost: its frames (all of them: a guess of 1 000)
+        out = map_shares(_truth_or_error, jobs, [len(f) if isinstance(f, list) else 1000 for f in frames.values()],
+                         meanwhile)
     if out is None:
         return {n: _truth_of(*j) for n, j in zip(frames, jobs)}
     for r in out:

@@ -1,7 +1,7 @@
 """Values computed by forked children while this process does something else: the first
 prediction file read while the ground truth is (``eval``, ``eval --track``), the scored
-evaluation's nuScenes block and strict evaluation, a collection's sequences read one share
-per processor (:func:`map_shares`).
+evaluation's nuScenes block and strict evaluation, a collection's sequences read by a child per
+processor taking them in turn (:func:`map_shares`).
 
 Only a result crosses back: pickled through a pipe. A child that fails in any way (an error, a
 warning, the pipe breaks, the child dies) sends nothing, and the parent then computes the value
@@ -16,6 +16,7 @@ import os
 import pickle
 import signal
 import threading
+import warnings
 from contextlib import contextmanager
 
 
@@ -76,7 +77,6 @@ def start(fn, *args) -> Forked | None:
     if pid == 0:                                    # the child: a result or nothing, then out
         code = 1
         try:
-            import warnings
             os.close(r)
             warnings.simplefilter("error")          # a warning is the parent's to give
             data = pickle.dumps(fn(*args), protocol=pickle.HIGHEST_PROTOCOL)
@@ -122,48 +122,76 @@ def meanwhile(fn, *args):
         job.close()
 
 
-def _each(fn, jobs: list) -> list:
-    return [fn(j) for j in jobs]
+#: The most entries of a queue (4 bytes each: 16 KiB, within any pipe's buffer, so it is written
+#: whole before a child starts); more jobs go in this many batches of neighbouring turns
+QUEUE_MOST = 4096
 
 
 def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
-    """``[fn(job) for job in jobs]`` computed by one forked child per processor, each child on
-    a share of the jobs (shares balanced by ``weights``, a cost per job; each in job order),
-    while ``meanwhile()`` (if given) runs here. None where no child can start (nothing has run,
-    ``meanwhile`` included: the caller computes in sequence). A share whose child fails is
-    computed here when collected. Lighter than a process pool: no pool, no queues, no
-    threads; each child sends its share's results once."""
+    """``[fn(job) for job in jobs]`` computed by forked children, one per processor, that take
+    the jobs in turn from one queue, heaviest first (``weights``: a cost per job; none stated
+    counts 1), while ``meanwhile()`` (if given) runs here; then this process takes turns too,
+    so the work stays balanced whatever each job costs and however the processors are shared.
+    None where no child can start (nothing has run, ``meanwhile`` included: the caller
+    computes in sequence). A job that fails or warns, wherever it ran, and the jobs of a child
+    that dies, are done again here at the end, in job order: the first failing job's error is
+    raised, and warnings are shown, as computing in sequence would. ``fn`` must change nothing
+    outside (what a child changes is not seen). Lighter than a process pool: no pool, no
+    threads; the queue is a pipe of job numbers, and each child sends its results once."""
+    import gc
+
     n = min(_processors(), len(jobs))
     if n < 2:
         return None
-    shares = _balanced(weights, n)
+    batches = _batches(weights)
+    r, w = os.pipe()
     children = []
+    gc.freeze()         # what the children inherit is not scanned (nor copied) by their collections
     try:
-        for share in shares:
-            mine = [jobs[i] for i in share]
-            child = start(_each, fn, mine)
-            if child is None and not children:
-                return None
-            children.append(child or _Here(_each, (fn, mine)))
+        with open(w, "wb", closefd=True) as f:      # whole and closed before any child starts
+            f.write(b"".join(b.to_bytes(4, "little") for b in range(len(batches))))
+        for _ in range(n):
+            child = start(_take, fn, jobs, batches, r)
+            if child is None:
+                break
+            children.append(child)
+        if not children:
+            return None
         if meanwhile is not None:
             meanwhile()
-        out = [None] * len(jobs)
-        for share, child in zip(shares, children):
-            for i, value in zip(share, child.result()):
-                out[i] = value
-        return out
+        with warnings.catch_warnings():             # a job that warns is done again below
+            warnings.simplefilter("error")
+            done = dict(_take(fn, jobs, batches, r))
+        for child in children:
+            done.update(child.result())             # a failed child: nothing left in the queue, so []
+        for child in children:
+            child.close()
+        children = []
+        return [done[i] if i in done else fn(job) for i, job in enumerate(jobs)]
     finally:
         for child in children:
             child.close()
+        os.close(r)
+        gc.unfreeze()
 
 
-def _balanced(weights: list, n: int) -> list[list[int]]:
-    """``n`` shares of the job indices, heaviest job first into the lightest share (a job of no
-    stated cost counts 1); each share in job order."""
+def _take(fn, jobs: list, batches: list[list[int]], fd: int) -> list[tuple[int, object]]:
+    """(job number, result) of each batch taken from the queue ``fd`` until it is empty; a job
+    that fails or warns (warnings are errors here) is left out, to be done again in order."""
+    out = []
+    while len(entry := os.read(fd, 4)) == 4:        # 4 bytes: a pipe read is whole, one reader at a time
+        for i in batches[int.from_bytes(entry, "little")]:
+            try:
+                out.append((i, fn(jobs[i])))
+            except Exception:                       # noqa: BLE001 (raised again, in order, by the caller)
+                pass
+    return out
+
+
+def _batches(weights: list) -> list[list[int]]:
+    """The job numbers in the order they are taken, heaviest first (a job of no stated cost
+    counts 1; equal costs in job order), in at most :data:`QUEUE_MOST` batches of neighbours."""
     cost = [max(float(w), 1.0) for w in weights]
-    shares, load = [[] for _ in range(n)], [0.0] * n
-    for i in sorted(range(len(cost)), key=lambda i: -cost[i]):
-        k = load.index(min(load))
-        shares[k].append(i)
-        load[k] += cost[i]
-    return [sorted(s) for s in shares if s]
+    order = sorted(range(len(cost)), key=lambda i: -cost[i])
+    size = -(-len(order) // QUEUE_MOST) or 1
+    return [order[k:k + size] for k in range(0, len(order), size)]

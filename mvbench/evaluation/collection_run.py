@@ -118,19 +118,23 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
     if has_score:
         _check_in_split(tables, cg, scs, path, mw)
         scored, curve, tables = _pooled_scored(name, path, tables, cg, scs, sopts, fmt, layout_opts, mw)
-    results, seq_docs, views_seq = [], [], []
-    for s in cg.sequences:
-        pdf = tables.get(s.name)
+    def score(s):                       # one sequence: (its result, its warnings)
+        pdf, w = tables.get(s.name), []
         if pdf is None:
             pdf = _empty(False)
-            mw.append(f"{path}: no predictions for sequence {s.name}: its {len(s.G.df['frame'])} GT points count as missed"
-                      if o.compat == "strict" else f"{path}: no predictions for sequence {s.name}")
+            w.append(f"{path}: no predictions for sequence {s.name}: its {len(s.G.df['frame'])} GT points count as missed"
+                     if o.compat == "strict" else f"{path}: no predictions for sequence {s.name}")
         lay, raw = lays.get(s.name, (None, None))
         try:
             res, _, _ = score_table(name, f"{path} (sequence {s.name})", pdf, lay, scs[s.name], None, fmt,
-                                    layout_opts, mw, lambda raw=raw: raw)
+                                    layout_opts, w, lambda raw=raw: raw)
         except MvbenchError as e:
             raise sequence_error(e, s.name) from None
+        return res, w
+    results, seq_docs, views_seq = [], [], []
+    for s, (res, w) in zip(cg.sequences, _each_sequence(score, cg, tables)):
+        mw += w
+        pdf = tables[s.name] if s.name in tables else _empty(False)
         results.append((s.name, res))
         seq_docs.append({"sequence": s.name, "frames": res.n_frames, "metrics": dict(res.metrics),
                          "counts": dict(res.counts)})
@@ -151,6 +155,26 @@ def _score_method(name, path: Path, fmt, layout_opts, cg: CollectionGT, scs: dic
     m.macro = macro_metrics(results)
     m.seq_results = results
     return m
+
+
+#: a collection whose sequences hold at least this many GT and predicted points, together, is
+#: scored by a forked process per core (below it, starting them costs more than they save)
+PARALLEL_POINTS = 50_000
+
+
+def _each_sequence(score, cg: CollectionGT, tables: dict) -> list:
+    """``[score(s) for s in cg.sequences]``, by forked processes taking the sequences in turn
+    when there are many (:func:`mvbench.datasets.forked.map_shares`: a sequence that fails is
+    scored again here, in order, so the first one's error is raised)."""
+    from mvbench.datasets.collection import PARALLEL_FROM
+    from mvbench.datasets.forked import map_shares
+
+    seqs = cg.sequences
+    cost = [len(s.G.df["frame"]) + len(tables.get(s.name, {"frame": ()})["frame"]) for s in seqs]
+    out = None
+    if len(seqs) >= PARALLEL_FROM and sum(cost) >= PARALLEL_POINTS:
+        out = map_shares(score, seqs, cost)
+    return [score(s) for s in seqs] if out is None else out
 
 
 def _stack_views(tables: list[dict]) -> dict:
