@@ -27,7 +27,7 @@ def cache_dir(tmp_path, monkeypatch):
 
 
 def _entries(d):
-    return sorted((d / CACHE_KIND).glob("*.npz")) if (d / CACHE_KIND).is_dir() else []
+    return sorted((d / CACHE_KIND).glob("*" + cache.SUFFIX)) if (d / CACHE_KIND).is_dir() else []
 
 
 def _same(a, b):
@@ -90,7 +90,8 @@ def test_a_changed_file_is_read_again(tmp_path, cache_dir):
     assert len(_entries(cache_dir)) == 2
 
 
-@pytest.mark.parametrize("damage", ["truncate", "garbage", "other key", "wrong shapes", "fifo"])
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "other key", "wrong shapes", "one byte more", "objects",
+                                    "fifo"])
 def test_a_damaged_entry_is_a_miss(damage, tmp_path, cache_dir, monkeypatch):
     root = need_data("multiviewx")
     good = load_dataset(root)
@@ -100,15 +101,18 @@ def test_a_damaged_entry_is_a_miss(damage, tmp_path, cache_dir, monkeypatch):
     elif damage == "garbage":
         entry.write_bytes(b"not a zip file\n" * 10)
     elif damage == "other key":
-        with np.load(entry) as z:
-            arrays = {k: z[k] for k in z.files}
-        arrays["_key"] = np.array("0" * 64)
-        np.savez(entry, **arrays)
+        arrays = cache.unpack(entry.read_bytes(), entry.stem)
+        entry.write_bytes(cache.pack("0" * 64, arrays))
     elif damage == "wrong shapes":
-        with np.load(entry) as z:
-            arrays = {k: z[k] for k in z.files}
+        arrays = cache.unpack(entry.read_bytes(), entry.stem)
         arrays["ids"] = arrays["ids"][:-1]
-        np.savez(entry, **arrays)
+        entry.write_bytes(cache.pack(entry.stem, arrays))
+    elif damage == "one byte more":
+        entry.write_bytes(entry.read_bytes() + b"\0")
+    elif damage == "objects":
+        arrays = cache.unpack(entry.read_bytes(), entry.stem)
+        text = cache.pack(entry.stem, arrays)
+        entry.write_bytes(text.replace(b'"<i8"', b'"|O"', 1))
     else:
         if not hasattr(os, "mkfifo"):
             pytest.skip("no FIFOs here")
@@ -170,13 +174,16 @@ def test_trim_drops_the_least_recently_used(tmp_path, cache_dir, monkeypatch):
     foreign = folder / "notes.txt"
     for i in range(4):
         cache.store("k", f"{i:064x}", {"a": np.zeros(1000)})
-        os.utime(folder / f"{i:064x}.npz", (100 + i, 100 + i))
+        os.utime(folder / f"{i:064x}.arrays", (100 + i, 100 + i))
     foreign.write_text("mine")
-    size = (folder / f"{0:064x}.npz").stat().st_size
+    size = (folder / f"{0:064x}.arrays").stat().st_size
+    old = folder / f"{7:064x}.npz"                 # an entry of the earlier form: trimmed first
+    old.write_bytes(b"x" * size)
+    os.utime(old, (50, 50))
     monkeypatch.setattr(cache, "LIMIT_BYTES", 3 * size)
     cache.store("k", f"{9:064x}", {"a": np.zeros(1000)})
     left = sorted(p.name for p in folder.iterdir())
-    assert left == [f"{i:064x}.npz" for i in (2, 3, 9)] + ["notes.txt"]
+    assert left == [f"{i:064x}.arrays" for i in (2, 3, 9)] + ["notes.txt"]
 
 
 def test_leaderboard_check_parses_afresh(cache_dir, monkeypatch):
@@ -215,9 +222,27 @@ def test_boxes_are_kept_as_narrow_as_they_come_back_bit_for_bit(tmp_path, cache_
     parsed = [annotations.parse_frame(f.read_bytes(), f, 6, None) for f in files]
     first = read_frames(files, 6, None)
     (entry,) = _entries(cache_dir)
-    with np.load(entry) as z:
-        assert z["boxes"].dtype == dtype
+    assert cache.unpack(entry.read_bytes(), entry.stem)["boxes"].dtype == dtype
     again = read_frames(files, 6, None)
     for a, b, c in zip(first, again, parsed):
         for x in (a.boxes, b.boxes):
             assert x.dtype == np.float64 and np.array_equal(x.view(np.uint64), c.boxes.view(np.uint64))
+
+
+def test_an_entry_gives_back_its_arrays_bit_for_bit_and_nothing_else():
+    rng = np.random.default_rng(0)
+    arrays = {"counts": np.array([2, 0, 3]), "ids": rng.integers(-2 ** 62, 2 ** 62, 5),
+              "boxes": rng.normal(size=(5, 3, 4)).astype(np.float16), "none": np.zeros((0, 6, 4)),
+              "flags": rng.random(7) < 0.5, "strided": np.arange(20.0)[::3]}
+    key = "ab" * 32
+    back = cache.unpack(cache.pack(key, arrays), key)
+    assert list(back) == list(arrays)
+    for name, a in arrays.items():
+        assert back[name].dtype == a.dtype and back[name].shape == a.shape and back[name].flags.writeable
+        assert back[name].tobytes() == np.ascontiguousarray(a).tobytes()
+    data = cache.pack(key, arrays)
+    assert cache.unpack(data, "cd" * 32) is None                      # another key's
+    for cut in (0, 10, len(data) // 2, len(data) - 1):
+        assert cache.unpack(data[:cut], key) is None                  # truncated anywhere
+    with pytest.raises(ValueError):
+        cache.pack(key, {"o": np.array([object()])})                  # numbers only

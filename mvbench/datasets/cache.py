@@ -9,13 +9,19 @@ cannot be written is skipped, and nothing outside the cache folder is touched.
 
 Where: ``$MVBENCH_CACHE`` (a folder; ``off`` or ``0`` turns the cache off), else
 ``$XDG_CACHE_HOME/mvbench``, else ``~/.cache/mvbench``. Each kind of entry has its own
-subfolder (``annotations-1/``: the format's version is in the name); the cache keeps at most
-:data:`LIMIT_BYTES` per kind, dropping the least recently used entries. ``leaderboard check``
-does not use it (:func:`disabled`).
+subfolder (``annotations-1/``: the version of what is parsed is in the name); the cache keeps
+at most :data:`LIMIT_BYTES` per kind, dropping the least recently used entries. ``leaderboard
+check`` does not use it (:func:`disabled`).
+
+An entry (``<key>.arrays``) is one line naming the format, one line of JSON (the key, then each
+array's name, dtype and shape) and the arrays' bytes one after the other: written and read
+back without a zip archive (a collection's 53 entries: a fraction of ``numpy.savez``'s time).
+Entries of the earlier ``.npz`` form are never read, and are dropped first when trimming.
 """
 from __future__ import annotations
 
-import io
+import json
+import math
 import os
 import re
 import tempfile
@@ -27,7 +33,10 @@ import numpy as np
 ENV = "MVBENCH_CACHE"
 LIMIT_BYTES = 2 * 1024 ** 3
 _OFF = {"", "0", "off", "no", "false", "none"}
-_ENTRY = re.compile(r"[0-9a-f]{64}\.npz")
+_ENTRY = re.compile(r"[0-9a-f]{64}\.(arrays|npz)")    # .npz: the earlier form, only ever trimmed
+SUFFIX = ".arrays"
+_MAGIC = b"mvbench cache entry 1\n"
+_KINDS = set("biuf")                       # numbers only: no objects, nothing pickled
 
 
 def directory() -> Path | None:
@@ -67,14 +76,13 @@ def load(kind: str, key: str) -> dict[str, np.ndarray] | None:
         return None
     from mvbench.fileio import read_bytes
 
-    path = folder / f"{key}.npz"
+    path = folder / f"{key}{SUFFIX}"
     try:
-        with np.load(io.BytesIO(read_bytes(path)), allow_pickle=False) as z:
-            arrays = {name: z[name] for name in z.files}
-        if str(arrays.pop("_key")) != key:
+        arrays = unpack(read_bytes(path), key)
+        if arrays is None:
             return None
         os.utime(path)                     # recently used: kept the longest
-    except Exception:                      # noqa: BLE001 (absent, truncated, foreign: a miss)
+    except Exception:                      # noqa: BLE001 (absent, unreadable, foreign: a miss)
         return None
     return arrays
 
@@ -87,11 +95,12 @@ def store(kind: str, key: str, arrays: dict[str, np.ndarray]) -> None:
         return
     tmp = None
     try:
+        data = pack(key, arrays)
         folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=SUFFIX, dir=folder)
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, _key=np.array(key), **arrays)
-        os.replace(tmp, folder / f"{key}.npz")
+            f.write(data)
+        os.replace(tmp, folder / f"{key}{SUFFIX}")
         tmp = None
         _trim(folder)
     except OSError:
@@ -102,6 +111,38 @@ def store(kind: str, key: str, arrays: dict[str, np.ndarray]) -> None:
                 os.unlink(tmp)
             except OSError:
                 pass
+
+
+def pack(key: str, arrays: dict[str, np.ndarray]) -> bytes:
+    """An entry's bytes: the format line, the JSON line, the arrays' bytes (C order)."""
+    arrays = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
+    if any(a.dtype.kind not in _KINDS for a in arrays.values()):
+        raise ValueError("a cache entry holds numbers only")
+    head = json.dumps({"key": key, "arrays": [[n, a.dtype.str, list(a.shape)] for n, a in arrays.items()]})
+    return b"".join([_MAGIC, head.encode("ascii"), b"\n", *(a.tobytes() for a in arrays.values())])
+
+
+def unpack(data: bytes, key: str) -> dict[str, np.ndarray] | None:
+    """The arrays of an entry's bytes ``data`` if it is whole and ``key``'s, else None (writable
+    arrays over a copy of the bytes of their own)."""
+    try:
+        if not data.startswith(_MAGIC):
+            return None
+        end = data.index(b"\n", len(_MAGIC))
+        head = json.loads(data[len(_MAGIC):end])
+        if head["key"] != key:
+            return None
+        buf, pos, out = bytearray(data), end + 1, {}
+        for name, dtype, shape in head["arrays"]:
+            dt = np.dtype(dtype)
+            if dt.kind not in _KINDS or not all(isinstance(n, int) and n >= 0 for n in shape):
+                return None
+            count = math.prod(shape)
+            out[name] = np.frombuffer(buf, dt, count, pos).reshape(shape)
+            pos += count * dt.itemsize
+        return out if pos == len(data) else None
+    except (ValueError, TypeError, KeyError, IndexError):
+        return None
 
 
 def _trim(folder: Path) -> None:

@@ -282,10 +282,8 @@ def _truth_or_error(args):
 
 def _import_readers() -> None:
     """What each reader imports on its first sequence, imported once here before forking (else
-    every forked process imports it again: ~0.1 s each)."""
-    import zipfile  # noqa: F401  (numpy's reading of a cache entry)
-
-    from mvbench.datasets import annotation_decoder, cache, cameras  # noqa: F401
+    every forked process, and this one when it takes its turns, imports it again)."""
+    from mvbench.datasets import annotation_decoder, cache, cameras, dataset  # noqa: F401
 
 
 #: Collections of at least this many sequences are read by a process per core

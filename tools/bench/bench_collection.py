@@ -191,7 +191,7 @@ def main(argv=None) -> None:
     print(f"  {' '.join(line.split())}")
     run(["eval", pred, "--root", root, "--split", "all"], a.repeat, warm,
         "the same with the two-level bootstrap (1000 resamples), cache filled")
-    size = sum(f.stat().st_size for f in Path(warm[CACHE]).rglob("*.npz"))
+    size = sum(f.stat().st_size for f in Path(warm[CACHE]).rglob("*.arrays"))
     print(f"  the cache's entries for this collection: {size / 2 ** 20:.1f} MiB")
     run(args, a.repeat, {CACHE: "off"}, "no bootstrap, MVBENCH_CACHE=off")
     pairs(args, a.repeat, empty_cache)

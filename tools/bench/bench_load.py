@@ -42,7 +42,7 @@ def main() -> None:
     root = str(Path(a.data) / "wildtrack")
     with tempfile.TemporaryDirectory() as cache:
         run(LOAD.format(root=root), cache)                 # fills the benchmark's cache
-        size = sum(f.stat().st_size for f in Path(cache).rglob("*.npz"))
+        size = sum(f.stat().st_size for f in Path(cache).rglob("*.arrays"))
         print(f"the cache's entry for Wildtrack's annotations: {size / 2 ** 20:.1f} MiB")
         for what, where in (("parsed", "off"), ("from the cache", cache)):
             loads = [run(LOAD.format(root=root), where) for _ in range(a.repeat)]
