@@ -219,3 +219,34 @@ def test_integer_and_float_files_in_one_batch():
     for i, t in enumerate(texts):
         same((ids[i:i + 1], pids[i:i + 1], boxes[i:i + 1]), general(t, 2, 100))
     assert boxes[2, 0, 0] == float(9007199254740993)              # rounded as float() rounds it
+
+
+@pytest.mark.parametrize("top,dtype", [(2048, np.float16), (-2048, np.float16), (2049, np.float64),
+                                       (9007199254740993, np.float64), (2.5, np.float64)])
+def test_narrow_boxes_are_float16_only_where_that_is_exact(top, dtype):
+    """decode_frames(narrow=True): boxes of whole pixels within 2048 come as float16, which widen
+    back to the float64 boxes bit for bit; anything else comes as float64, the same as without."""
+    from mvbench.datasets.annotation_decoder import decode_frames
+
+    texts = [json.dumps(GOOD).encode(),
+             json.dumps([{**GOOD[0], "views": [view(0, (top, 1, 2, 3)), view(1, (-1, -1, -1, -1))]}]).encode()]
+    plain = decode_frames(texts, 2, 100)
+    narrow = decode_frames(texts, 2, 100, narrow=True)
+    assert plain[3].dtype == np.float64 and narrow[3].dtype == dtype
+    for a, b in zip(plain, narrow):
+        assert np.array_equal(a.astype(np.float64).view(np.uint64), b.astype(np.float64).view(np.uint64))
+    for i, t in enumerate(texts):
+        same((plain[1][i:i + 1], plain[2][i:i + 1], plain[3][i:i + 1]), general(t, 2, 100))
+
+
+def test_real_files_read_through_the_cache_are_the_general_parse(tmp_path, monkeypatch):
+    """read_frames on real files (boxes beyond 2048 px: float64 from the fast path, narrowed to
+    float32 for the cache), parsed and then from the cache: the general parse's boxes."""
+    from mvbench.datasets import cache
+
+    monkeypatch.setenv(cache.ENV, str(tmp_path / "cache"))
+    for name, n_views, n_pos in (("wildtrack", 7, 480 * 1440), ("multiviewx", 6, 640 * 1000)):
+        files = sorted(need_data(name, "annotations_positions").glob("*.json"))[:20]
+        for got in (annotations.read_frames(files, n_views, n_pos), annotations.read_frames(files, n_views, n_pos)):
+            for a, f in zip(got, files):
+                same((a.ids, a.pids, a.boxes), general(f.read_bytes(), n_views, n_pos))

@@ -57,17 +57,18 @@ def decode_frame(text: bytes, n_views: int, n_positions: int | None):
     return None if got is None else got[1:]
 
 
-def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
+def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None, narrow: bool = False):
     """:func:`decode_frame` of many files at once: (counts (files,), ids, pids, boxes), the
     files' records one after the other, or None where any file must go to the general parse
-    (then each file is decoded on its own)."""
+    (then each file is decoded on its own). ``narrow``: boxes of whole pixels within
+    :data:`HALF_EXACT` come as float16 (the same values, bit for bit, once widened), else float64."""
     if msgspec is None:
         return None
-    records, counts = [], []
+    records, counts, whole = [], [], True
     for text in texts:
         if not isinstance(text, bytes) or not text.isascii():
             return None
-        for decoder in _DECODERS:
+        for k, decoder in enumerate(_DECODERS):
             try:
                 got = decoder.decode(text)
                 break
@@ -75,6 +76,7 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
                 continue
         else:
             return None
+        whole = whole and k == 0                            # integer coordinates only, so far
         records += got
         counts.append(len(got))
     n = len(records)
@@ -93,11 +95,34 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None):
     order = list(range(n_views)) * n
     if numbers != order and [k if m is _UNSET else m for m, k in zip(numbers, order)] != order:
         return None
-    try:                  # an integer coordinate is rounded to a double as the general parse rounds it
-        boxes = np.fromiter(chain.from_iterable(map(_BOX, views)), np.float64, 4 * len(views)).reshape(n, n_views, 4)
-    except OverflowError:                                   # an integer beyond any double
-        return None
-    if not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
-        return None
-    boxes[(boxes == -1.0).all(axis=2)] = np.nan             # (-1, -1, -1, -1): the camera has no box
+    boxes = _whole_boxes(views, n, n_views, narrow) if whole else None
+    if boxes is None:
+        try:              # an integer coordinate is rounded to a double as the general parse rounds it
+            boxes = np.fromiter(chain.from_iterable(map(_BOX, views)), np.float64, 4 * len(views)).reshape(n, n_views, 4)
+        except OverflowError:                               # an integer beyond any double
+            return None
+        if not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
+            return None
+        boxes[(boxes == -1.0).all(axis=2)] = np.nan         # (-1, -1, -1, -1): the camera has no box
     return np.array(counts, dtype=np.int64), ids, pids, boxes
+
+
+#: whole pixels up to this size are exact in float16 (11 significant bits)
+HALF_EXACT = 2048
+
+
+def _whole_boxes(views: list, n: int, n_views: int, narrow: bool):
+    """The boxes of integer coordinates, or None where the float path must decide (an integer
+    beyond 2**53, where the general parse's rounding to a double is the rule): int64 first, so
+    there is no NaN, infinity or -0.0 to look for (an integer -0 is 0)."""
+    try:
+        raw = np.fromiter(chain.from_iterable(map(_BOX, views)), np.int64, 4 * len(views)).reshape(n, n_views, 4)
+    except OverflowError:
+        return None
+    top = max(int(raw.max()), -int(raw.min())) if raw.size else 0
+    if top > 2 ** 53:
+        return None
+    none = (raw == -1).all(axis=2)                           # (-1, -1, -1, -1): the camera has no box
+    boxes = raw.astype(np.float16 if narrow and top <= HALF_EXACT else np.float64)
+    boxes[none] = np.nan
+    return boxes

@@ -81,7 +81,7 @@ def read_frames(paths: list[Path], n_views: int, n_positions: int | None = None)
         frames = _from_arrays(kept, digests, n_views, n_positions)
         if frames is not None:
             return frames
-    decoded = decode_frames(texts, n_views, n_positions)            # the usual form, every file at once
+    decoded = decode_frames(texts, n_views, n_positions, narrow=True)   # the usual form, every file at once
     if decoded is None:
         frames = [parse_frame(t, p, n_views, n_positions) for t, p in zip(texts, paths)]
         decoded = (np.array([len(a.ids) for a in frames], dtype=np.int64),
@@ -89,7 +89,8 @@ def read_frames(paths: list[Path], n_views: int, n_positions: int | None = None)
                    np.concatenate([a.pids for a in frames]) if frames else np.zeros(0, np.int64),
                    np.concatenate([a.boxes for a in frames]) if frames else np.zeros((0, n_views, 4)))
     arrays = dict(zip(("counts", "ids", "pids", "boxes"), decoded))
-    cache.store(CACHE_KIND, key, {**arrays, "boxes": _narrowest(arrays["boxes"])})
+    boxes = arrays["boxes"]                 # float16 from the fast path where that is exact, else float64
+    cache.store(CACHE_KIND, key, {**arrays, "boxes": boxes if boxes.dtype == np.float16 else _narrowest(boxes)})
     return _from_arrays(arrays, digests, n_views, n_positions)
 
 

@@ -168,10 +168,13 @@ class Dataset:
         """:meth:`ground_truth` as its columns (frame, x, y, id), without pandas."""
         frames = self._frames_of(split)
         people = [self.annotations(f) for f in frames]
-        keep = [a.visible for a in people]
-        fr = np.repeat(np.array(frames, dtype=np.int64), [int(k.sum()) for k in keep])
-        pid = np.concatenate([a.pids[k] for a, k in zip(people, keep)]) if people else np.zeros(0, np.int64)
-        ids = np.concatenate([a.ids[k] for a, k in zip(people, keep)]) if people else np.zeros(0, np.int64)
+        if not people:
+            pid = ids = fr = np.zeros(0, np.int64)
+        else:                               # every frame's people at once, then who is seen
+            keep = np.concatenate([a.visible for a in people])
+            fr = np.repeat(np.array(frames, dtype=np.int64), [len(a.pids) for a in people])[keep]
+            pid = np.concatenate([a.pids for a in people])[keep]
+            ids = np.concatenate([a.ids for a in people])[keep]
         xy = self.grid.pid_to_xy(pid).reshape(-1, 2)
         return {"frame": fr, "x": xy[:, 0], "y": xy[:, 1], "id": ids}
 
