@@ -83,10 +83,15 @@ def _pseudo_gt(cg: CollectionGT):
 
 def _gt_columns(cg: CollectionGT) -> dict:
     parts = [s.G.df for s in cg.sequences]
-    out = {"sequence": np.asarray([s.name for s in cg.sequences for _ in range(len(s.G.df["frame"]))], dtype=object)}
+    out = {"sequence": _repeated([s.name for s in cg.sequences], [len(s.G.df["frame"]) for s in cg.sequences])}
     for k in ("frame", "x", "y", "id"):
         out[k] = np.concatenate([np.asarray(p[k]) for p in parts])
     return out
+
+
+def _repeated(names: list[str], counts: list[int]) -> np.ndarray:
+    """Each of ``names`` ``counts`` times, one after the other, as an object array."""
+    return np.repeat(np.array(names, dtype=object), counts)
 
 
 def _empty(has_score: bool) -> dict:
@@ -192,7 +197,7 @@ def _padded(a: np.ndarray, nb: int) -> np.ndarray:
 
 def _pooled_columns(tables: dict) -> dict:
     names = list(tables)
-    out = {"sequence": np.asarray([n for n in names for _ in range(len(tables[n]["frame"]))], dtype=object)}
+    out = {"sequence": _repeated(names, [len(tables[n]["frame"]) for n in names])}
     for k in ("frame", "x", "y", "score"):
         if names and all(k in tables[n] for n in names):
             out[k] = np.concatenate([np.asarray(tables[n][k]) for n in names])

@@ -293,9 +293,9 @@ class EvalOptions(Options):
 
     def _check_scored(self) -> None:
         """The scored options on their own (the validation files are read by the run)."""
-        from mvbench.evaluation.scored.nuscenes_ap import unit_scale
-
-        unit_scale(self.nuscenes_unit)
+        if self.nuscenes_unit != "m":       # the default is a unit (no need to import the nuScenes block)
+            from mvbench.evaluation.scored.nuscenes_ap import unit_scale
+            unit_scale(self.nuscenes_unit)
         t = self.threshold
         if t is not None:
             try:
