@@ -147,3 +147,12 @@ def test_a_job_that_fails_only_in_a_child_is_done_here(monkeypatch):
     got = forked.map_shares(fails_in_children_on_even, list(range(12)), [1] * 12, lambda: time.sleep(0.2))
     assert [v for _, v in got] == [x * x for x in range(12)]
     assert all(got[i][0] == parent for i in range(0, 12, 2))
+
+
+def test_a_queue_that_does_not_fit_the_pipe_means_no_children(monkeypatch):
+    monkeypatch.setattr(forked, "_processors", lambda: 2)
+    real = os.write
+    monkeypatch.setattr(forked.os, "write", lambda fd, data: real(fd, data[:4]))   # room for one entry only
+    ran = []
+    assert forked.map_shares(_pid_and_square, list(range(5)), [1] * 5, lambda: ran.append(1)) is None
+    assert ran == []

@@ -122,9 +122,9 @@ def meanwhile(fn, *args):
         job.close()
 
 
-#: The most entries of a queue (4 bytes each: 16 KiB, within any pipe's buffer, so it is written
-#: whole before a child starts); more jobs go in this many batches of neighbouring turns
-QUEUE_MOST = 4096
+#: The most entries of a queue (4 bytes each: 4 KiB, the smallest buffer a pipe has, so it is
+#: written whole before a child starts); more jobs go in this many batches of neighbouring turns
+QUEUE_MOST = 1024
 
 
 def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
@@ -145,11 +145,20 @@ def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
         return None
     batches = _batches(weights)
     r, w = os.pipe()
+    queue = b"".join(b.to_bytes(4, "little") for b in range(len(batches)))
+    try:                                            # whole and closed before any child starts
+        os.set_blocking(w, False)
+        whole = os.write(w, queue) == len(queue)
+    except OSError:                                 # a pipe with less room than ever seen: no children
+        whole = False
+    finally:
+        os.close(w)
+    if not whole:
+        os.close(r)
+        return None
     children = []
     gc.freeze()         # what the children inherit is not scanned (nor copied) by their collections
     try:
-        with open(w, "wb", closefd=True) as f:      # whole and closed before any child starts
-            f.write(b"".join(b.to_bytes(4, "little") for b in range(len(batches))))
         for _ in range(n):
             child = start(_take, fn, jobs, batches, r)
             if child is None:
