@@ -96,12 +96,9 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None, nar
     if numbers != order and [k if m is _UNSET else m for m, k in zip(numbers, order)] != order:
         return None
     boxes = _whole_boxes(views, n, n_views, narrow) if whole else None
-    if boxes is None:
-        try:              # an integer coordinate is rounded to a double as the general parse rounds it
-            boxes = np.fromiter(chain.from_iterable(map(_BOX, views)), np.float64, 4 * len(views)).reshape(n, n_views, 4)
-        except OverflowError:                               # an integer beyond any double
-            return None
-        if not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
+    if boxes is None:     # an integer coordinate is rounded to a double as the general parse rounds it
+        boxes = _gathered(views, n, n_views, np.float64)    # None: an integer beyond any double
+        if boxes is None or not np.isfinite(boxes).all() or (np.signbit(boxes) & (boxes == 0)).any():
             return None
         boxes[(boxes == -1.0).all(axis=2)] = np.nan         # (-1, -1, -1, -1): the camera has no box
     return np.array(counts, dtype=np.int64), ids, pids, boxes
@@ -111,16 +108,22 @@ def decode_frames(texts: list[bytes], n_views: int, n_positions: int | None, nar
 HALF_EXACT = 2048
 
 
+def _gathered(views: list, n: int, n_views: int, dtype):
+    """The views' box coordinates as an (n, n_views, 4) array of ``dtype``, or None where one
+    does not fit it."""
+    try:
+        return np.fromiter(chain.from_iterable(map(_BOX, views)), dtype, 4 * len(views)).reshape(n, n_views, 4)
+    except OverflowError:
+        return None
+
+
 def _whole_boxes(views: list, n: int, n_views: int, narrow: bool):
     """The boxes of integer coordinates, or None where the float path must decide (an integer
     beyond 2**53, where the general parse's rounding to a double is the rule): int64 first, so
     there is no NaN, infinity or -0.0 to look for (an integer -0 is 0)."""
-    try:
-        raw = np.fromiter(chain.from_iterable(map(_BOX, views)), np.int64, 4 * len(views)).reshape(n, n_views, 4)
-    except OverflowError:
-        return None
-    top = max(int(raw.max()), -int(raw.min())) if raw.size else 0
-    if top > 2 ** 53:
+    raw = _gathered(views, n, n_views, np.int64)
+    top = 0 if raw is None or not raw.size else max(int(raw.max()), -int(raw.min()))
+    if raw is None or top > 2 ** 53:
         return None
     none = (raw == -1).all(axis=2)                           # (-1, -1, -1, -1): the camera has no box
     boxes = raw.astype(np.float16 if narrow and top <= HALF_EXACT else np.float64)

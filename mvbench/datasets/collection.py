@@ -160,13 +160,14 @@ class Sequence:
         return cfg.num_frames
 
     @cached_property
-    def annotated(self) -> frozenset[int]:
-        """Frame numbers with an annotation file (the name's leading digits, as the Dataset reads them)."""
+    def annotated(self) -> tuple[int, ...]:
+        """Frame numbers with an annotation file, sorted (the name's leading digits, as the
+        Dataset reads them)."""
         d = self.root / ANNOTATIONS_DIR
         if not d.is_dir():
             raise DataError("no annotations_positions/ folder", self.root)
         leading = _LEADING_DIGITS.match
-        return frozenset(int(m.group()) for m in (leading(n) for n in os.listdir(d) if n.endswith(".json")) if m)
+        return tuple(sorted({int(m.group()) for m in (leading(n) for n in os.listdir(d) if n.endswith(".json")) if m}))
 
     def frames(self, split: str) -> list[int]:
         """The sequence's frames of 'train' / 'test' by GMVD's rule (its row for that split), kept
@@ -175,7 +176,7 @@ class Sequence:
         if r is None:
             return []
         chosen = gmvd_frames(self.num_frames, r.train_ratio, r.sample_require, split)    # a range: O(1) membership
-        return [f for f in sorted(self.annotated) if f in chosen]
+        return [f for f in self.annotated if f in chosen]
 
     @property
     def train_frames(self) -> list[int]:

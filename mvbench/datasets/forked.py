@@ -171,11 +171,8 @@ def map_shares(fn, jobs: list, weights: list, meanwhile=None) -> list | None:
         with warnings.catch_warnings():             # a job that warns is done again below
             warnings.simplefilter("error")
             done = dict(_take(fn, jobs, batches, r))
-        for child in children:
+        for child in children:                      # each reaped as its result comes
             done.update(child.result())             # a failed child: nothing left in the queue, so []
-        for child in children:
-            child.close()
-        children = []
         return [done[i] if i in done else fn(job) for i, job in enumerate(jobs)]
     finally:
         for child in children:
